@@ -1,0 +1,568 @@
+//! The 34 FMI 2.0 co-simulation functions as generic Rust functions over a `Model`. `export_fmi2!`
+//! gives each its C name in the FMU's cdylib. Every pointer is checked here; every call runs under
+//! `catch_unwind`, so no panic crosses into the master.
+
+use crate::instance::{Instance, Snapshot};
+use crate::logger::Logger;
+use crate::model::{Failure, Model};
+use crate::state::{self, State, States};
+use crate::types::*;
+use model_description::BaseType;
+use std::any::TypeId;
+use std::collections::BTreeMap;
+use std::ffi::{CStr, CString};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Mutex;
+
+/// The instances alive in this process, with their model type: a pointer the framework did not hand
+/// out, one already freed, or one of another model is refused instead of dereferenced.
+static INSTANCES: Mutex<BTreeMap<usize, TypeId>> = Mutex::new(BTreeMap::new());
+
+fn registered<M: Model>(c: fmi2Component) -> bool {
+    let instances = INSTANCES.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    instances.get(&(c as usize)) == Some(&TypeId::of::<M>())
+}
+
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic without message".into())
+}
+
+/// Runs `body` on a checked instance in an allowed state and turns its result into a status, logging
+/// every failure with the function's name.
+fn call<M: Model>(
+    c: fmi2Component,
+    function: &'static str,
+    allowed: States,
+    body: impl FnOnce(&mut Instance<M>) -> Result<(), Failure>,
+) -> fmi2Status {
+    if !registered::<M>(c) {
+        // No instance, so no logger: the status is all that can be said.
+        return fmi2Status::Error;
+    }
+    // SAFETY: the registry holds only pointers made by `Box::into_raw` of an `Instance<M>` not yet freed.
+    let instance = unsafe { &mut *(c as *mut Instance<M>) };
+    let state = instance.state();
+    if !allowed.contains(state) {
+        let message = format!("{function}: not allowed in state {}", state.name());
+        instance.logger.error(&message);
+        if state != State::Fatal {
+            instance.core.state = State::Error;
+        }
+        return fmi2Status::Error;
+    }
+    if instance.logger.wants_trace() {
+        instance.logger.trace(&format!("{function} in state {}", state.name()));
+    }
+    let outcome = catch_unwind(AssertUnwindSafe(|| body(&mut *instance)));
+    let failure = match outcome {
+        Ok(Ok(())) => return fmi2Status::OK,
+        Ok(Err(failure)) => failure,
+        Err(payload) => Failure::error(format!("internal error (panic): {}", panic_text(&*payload))),
+    };
+    let message = format!("{function}: {}", failure.message);
+    match failure.status {
+        fmi2Status::Warning => instance.logger.log(fmi2Status::Warning, crate::logger::CATEGORY_WARNING, &message),
+        fmi2Status::Discard => instance.logger.log(fmi2Status::Discard, crate::logger::CATEGORY_WARNING, &message),
+        fmi2Status::Fatal => {
+            instance.logger.log(fmi2Status::Fatal, crate::logger::CATEGORY_ERROR, &message);
+            instance.core.state = State::Fatal;
+        }
+        _ => {
+            instance.logger.error(&message);
+            instance.core.state = State::Error;
+        }
+    }
+    failure.status
+}
+
+/// The slice behind a C array, refusing NULL with a non-zero count.
+unsafe fn slice<'a, T>(ptr: *const T, n: size_t, what: &str) -> Result<&'a [T], Failure> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if ptr.is_null() {
+        return Err(Failure::error(format!("{what} is NULL but {n} values were announced")));
+    }
+    // SAFETY: non-NULL, and the master promises `n` elements.
+    Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
+}
+
+unsafe fn slice_mut<'a, T>(ptr: *mut T, n: size_t, what: &str) -> Result<&'a mut [T], Failure> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if ptr.is_null() {
+        return Err(Failure::error(format!("{what} is NULL but {n} values were announced")));
+    }
+    // SAFETY: non-NULL, and the master promises `n` writable elements.
+    Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
+}
+
+unsafe fn text(ptr: fmi2String) -> Option<String> {
+    // SAFETY: a non-NULL fmi2String is a NUL-terminated C string.
+    (!ptr.is_null()).then(|| unsafe { CStr::from_ptr(ptr) }.to_string_lossy().into_owned())
+}
+
+pub fn get_types_platform() -> fmi2String {
+    c"default".as_ptr()
+}
+
+pub fn get_version() -> fmi2String {
+    c"2.0".as_ptr()
+}
+
+/// Turns `fmuResourceLocation` (`file:///path`, `file:/path`, `file://localhost/path`, percent-encoded)
+/// into a path.
+pub fn resource_path(uri: &str) -> Result<String, String> {
+    let rest = uri
+        .strip_prefix("file://localhost/")
+        .map(|r| format!("/{r}"))
+        .or_else(|| uri.strip_prefix("file:///").map(|r| format!("/{r}")))
+        .or_else(|| uri.strip_prefix("file:/").filter(|r| !r.starts_with('/')).map(|r| format!("/{r}")))
+        .ok_or_else(|| format!("resource location '{uri}' is not a file:/ or file:/// URI"))?;
+    let bytes = rest.as_bytes();
+    let mut decoded = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = bytes.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
+            let value = hex.and_then(|h| u8::from_str_radix(h, 16).ok());
+            match value {
+                Some(b) => {
+                    decoded.push(b);
+                    i += 3;
+                    continue;
+                }
+                None => return Err(format!("resource location '{uri}' has a bad percent escape")),
+            }
+        }
+        decoded.push(bytes[i]);
+        i += 1;
+    }
+    String::from_utf8(decoded).map_err(|_| format!("resource location '{uri}' does not decode to UTF-8"))
+}
+
+/// # Safety
+/// The pointers must be NULL or what FMI 2.0 says they point to.
+pub unsafe fn instantiate<M: Model>(
+    instance_name: fmi2String,
+    fmu_type: fmi2Type,
+    guid: fmi2String,
+    resource_location: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    logging_on: fmi2Boolean,
+) -> fmi2Component {
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        if functions.is_null() {
+            return std::ptr::null_mut();
+        }
+        // SAFETY: non-NULL; the master passes an fmi2CallbackFunctions.
+        let callbacks = unsafe { *functions };
+        if callbacks.logger.is_none() {
+            return std::ptr::null_mut();
+        }
+        let description = M::description();
+        // SAFETY: NULL or NUL-terminated strings.
+        let name = unsafe { text(instance_name) };
+        let logger = Logger::new(
+            callbacks.logger,
+            callbacks.componentEnvironment,
+            name.as_deref().unwrap_or(""),
+            logging_on != FMI2_FALSE,
+            &description.info.log_categories,
+        );
+        let refuse = |why: String| {
+            logger.error(&format!("fmi2Instantiate: {why}"));
+            std::ptr::null_mut()
+        };
+        let Some(name) = name.filter(|n| !n.is_empty()) else {
+            return refuse("the instance name is NULL or empty".into());
+        };
+        if fmu_type != FMI2_CO_SIMULATION {
+            return refuse(format!(
+                "'{name}': fmuType {fmu_type} requested, but {} supports co-simulation (fmi2CoSimulation = {FMI2_CO_SIMULATION}) only",
+                description.info.model_identifier
+            ));
+        }
+        // SAFETY: NULL or a NUL-terminated string.
+        let Some(given) = (unsafe { text(guid) }) else { return refuse("the GUID is NULL".into()) };
+        if given != description.guid() {
+            return refuse(format!(
+                "GUID '{given}' does not match this binary's '{}': the modelDescription.xml belongs to another build",
+                description.guid()
+            ));
+        }
+        // SAFETY: NULL or a NUL-terminated string.
+        let resources = match unsafe { text(resource_location) } {
+            None => None,
+            Some(uri) if uri.is_empty() => None,
+            Some(uri) => match resource_path(&uri) {
+                Ok(path) => Some(path),
+                Err(why) => return refuse(why),
+            },
+        };
+        let instance = Box::new(Instance::<M>::new(logger, resources));
+        instance.logger.event(&format!("fmi2Instantiate: '{name}' instantiated"));
+        let pointer = Box::into_raw(instance) as fmi2Component;
+        INSTANCES
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+            .insert(pointer as usize, TypeId::of::<M>());
+        pointer
+    }));
+    outcome.unwrap_or(std::ptr::null_mut())
+}
+
+/// # Safety
+/// `c` must be NULL or a component; anything else that was never instantiated is ignored.
+pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
+    let removed = {
+        let mut instances = INSTANCES.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        instances.get(&(c as usize)) == Some(&TypeId::of::<M>()) && instances.remove(&(c as usize)).is_some()
+    };
+    if removed {
+        let _ = catch_unwind(AssertUnwindSafe(|| {
+            // SAFETY: the registry held this pointer from `Box::into_raw`; it is now removed.
+            let instance = unsafe { Box::from_raw(c as *mut Instance<M>) };
+            for &pointer in &instance.fmu_states {
+                // SAFETY: every registered FMU state came from `Box::into_raw` of a `Snapshot<M>`.
+                drop(unsafe { Box::from_raw(pointer as *mut Snapshot<M>) });
+            }
+        }));
+    }
+}
+
+/// # Safety
+/// As `fmi2SetDebugLogging`.
+pub unsafe fn set_debug_logging<M: Model>(
+    c: fmi2Component,
+    logging_on: fmi2Boolean,
+    n: size_t,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    call::<M>(c, "fmi2SetDebugLogging", state::SET_DEBUG_LOGGING, |inst| {
+        // SAFETY: checked for NULL; the master promises n entries.
+        let pointers = unsafe { slice(categories, n, "categories") }?;
+        let mut names = Vec::with_capacity(n);
+        for &p in pointers {
+            // SAFETY: NULL or a NUL-terminated string.
+            names.push(unsafe { text(p) }.ok_or_else(|| Failure::error("a category name is NULL"))?);
+        }
+        inst.logger.set_debug_logging(logging_on != FMI2_FALSE, &names).map_err(Failure::error)
+    })
+}
+
+pub fn setup_experiment<M: Model>(
+    c: fmi2Component,
+    tolerance_defined: fmi2Boolean,
+    tolerance: fmi2Real,
+    start_time: fmi2Real,
+    stop_time_defined: fmi2Boolean,
+    stop_time: fmi2Real,
+) -> fmi2Status {
+    call::<M>(c, "fmi2SetupExperiment", state::SETUP_EXPERIMENT, |inst| {
+        inst.setup_experiment(
+            (tolerance_defined != FMI2_FALSE).then_some(tolerance),
+            start_time,
+            (stop_time_defined != FMI2_FALSE).then_some(stop_time),
+        )
+    })
+}
+
+pub fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    call::<M>(c, "fmi2EnterInitializationMode", state::ENTER_INITIALIZATION, |inst| inst.enter_initialization())
+}
+
+pub fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    call::<M>(c, "fmi2ExitInitializationMode", state::EXIT_INITIALIZATION, |inst| inst.exit_initialization())
+}
+
+pub fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
+    call::<M>(c, "fmi2Terminate", state::TERMINATE, |inst| inst.terminate())
+}
+
+pub fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
+    call::<M>(c, "fmi2Reset", state::RESET, |inst| inst.reset())
+}
+
+/// # Safety
+/// `vr` and `value` must be NULL or hold `nvr` elements.
+pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut fmi2Real) -> fmi2Status {
+    call::<M>(c, "fmi2GetReal", state::GET_VALUES, |inst| {
+        let (vrs, out) = unsafe { (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?) };
+        inst.get(BaseType::Real, vrs, out, |v, i| v.reals[i])
+    })
+}
+
+/// # Safety
+/// `vr` and `value` must be NULL or hold `nvr` elements.
+pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut fmi2Integer) -> fmi2Status {
+    call::<M>(c, "fmi2GetInteger", state::GET_VALUES, |inst| {
+        let (vrs, out) = unsafe { (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?) };
+        inst.get(BaseType::Integer, vrs, out, |v, i| v.integers[i])
+    })
+}
+
+/// # Safety
+/// `vr` and `value` must be NULL or hold `nvr` elements.
+pub unsafe fn get_boolean<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut fmi2Boolean) -> fmi2Status {
+    call::<M>(c, "fmi2GetBoolean", state::GET_VALUES, |inst| {
+        let (vrs, out) = unsafe { (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?) };
+        inst.get(BaseType::Boolean, vrs, out, |v, i| v.booleans[i] as fmi2Boolean)
+    })
+}
+
+/// # Safety
+/// `vr` and `value` must be NULL or hold `nvr` elements. The strings stay valid until the next call.
+pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut fmi2String) -> fmi2Status {
+    call::<M>(c, "fmi2GetString", state::GET_VALUES, |inst| {
+        let (vrs, out) = unsafe { (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?) };
+        inst.string_pointers(vrs, out)
+    })
+}
+
+/// # Safety
+/// `vr` and `value` must be NULL or hold `nvr` elements.
+pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *const fmi2Real) -> fmi2Status {
+    call::<M>(c, "fmi2SetReal", state::SET_VALUES, |inst| {
+        let (vrs, xs) = unsafe { (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?) };
+        inst.set_reals(vrs, xs)
+    })
+}
+
+/// # Safety
+/// `vr` and `value` must be NULL or hold `nvr` elements.
+pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *const fmi2Integer) -> fmi2Status {
+    call::<M>(c, "fmi2SetInteger", state::SET_VALUES, |inst| {
+        let (vrs, ks) = unsafe { (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?) };
+        inst.set_integers(vrs, ks)
+    })
+}
+
+/// # Safety
+/// `vr` and `value` must be NULL or hold `nvr` elements.
+pub unsafe fn set_boolean<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *const fmi2Boolean) -> fmi2Status {
+    call::<M>(c, "fmi2SetBoolean", state::SET_VALUES, |inst| {
+        let (vrs, bs) = unsafe { (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?) };
+        let bs: Vec<bool> = bs.iter().map(|&b| b != FMI2_FALSE).collect();
+        inst.set_booleans(vrs, &bs)
+    })
+}
+
+/// # Safety
+/// `vr` and `value` must be NULL or hold `nvr` elements; each string NULL or NUL-terminated.
+pub unsafe fn set_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *const fmi2String) -> fmi2Status {
+    call::<M>(c, "fmi2SetString", state::SET_VALUES, |inst| {
+        let (vrs, pointers) = unsafe { (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?) };
+        let mut texts = Vec::with_capacity(nvr);
+        for (&p, &r) in pointers.iter().zip(vrs) {
+            if p.is_null() {
+                return Err(Failure::error(format!("the string for value reference {r} is NULL")));
+            }
+            // SAFETY: non-NULL and NUL-terminated.
+            texts.push(CString::from(unsafe { CStr::from_ptr(p) }));
+        }
+        inst.set_strings(vrs, texts)
+    })
+}
+
+fn known_state<M: Model>(inst: &Instance<M>, state: fmi2FMUstate) -> Result<&'static mut Snapshot<M>, Failure> {
+    if state.is_null() || !inst.fmu_states.contains(&(state as usize)) {
+        return Err(Failure::error(format!("{state:p} is not an FMU state of this instance")));
+    }
+    // SAFETY: registered pointers come from `Box::into_raw` of a `Snapshot<M>` and are not yet freed.
+    Ok(unsafe { &mut *(state as *mut Snapshot<M>) })
+}
+
+fn hand_out<M: Model>(inst: &mut Instance<M>, snapshot: Snapshot<M>) -> fmi2FMUstate {
+    let pointer = Box::into_raw(Box::new(snapshot)) as fmi2FMUstate;
+    inst.fmu_states.insert(pointer as usize);
+    pointer
+}
+
+/// # Safety
+/// `state` must be NULL or point to an `fmi2FMUstate`.
+pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    call::<M>(c, "fmi2GetFMUstate", state::FMU_STATE, |inst| {
+        if state.is_null() {
+            return Err(Failure::error("FMUstate is NULL"));
+        }
+        let snapshot = inst.snapshot();
+        // SAFETY: non-NULL pointer to an fmi2FMUstate.
+        let existing = unsafe { *state };
+        if existing.is_null() {
+            unsafe { *state = hand_out(inst, snapshot) };
+        } else {
+            *known_state(inst, existing)? = snapshot;
+        }
+        Ok(())
+    })
+}
+
+pub fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+    call::<M>(c, "fmi2SetFMUstate", state::FMU_STATE, |inst| {
+        let snapshot = known_state(inst, state)?.clone();
+        inst.restore(&snapshot);
+        Ok(())
+    })
+}
+
+/// # Safety
+/// `state` must be NULL or point to an `fmi2FMUstate`.
+pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    call::<M>(c, "fmi2FreeFMUstate", state::FMU_STATE, |inst| {
+        if state.is_null() {
+            return Err(Failure::error("FMUstate is NULL"));
+        }
+        // SAFETY: non-NULL pointer to an fmi2FMUstate.
+        let pointer = unsafe { *state };
+        if pointer.is_null() {
+            return Ok(());
+        }
+        known_state(inst, pointer)?;
+        inst.fmu_states.remove(&(pointer as usize));
+        // SAFETY: it was registered, so it came from `Box::into_raw`; it is now unregistered.
+        drop(unsafe { Box::from_raw(pointer as *mut Snapshot<M>) });
+        unsafe { *state = std::ptr::null_mut() };
+        Ok(())
+    })
+}
+
+/// # Safety
+/// `size` must be NULL or point to a `size_t`.
+pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2FMUstate, size: *mut size_t) -> fmi2Status {
+    call::<M>(c, "fmi2SerializedFMUstateSize", state::FMU_STATE, |inst| {
+        if size.is_null() {
+            return Err(Failure::error("size is NULL"));
+        }
+        let bytes = Instance::serialize(known_state(inst, state)?);
+        unsafe { *size = bytes.len() };
+        Ok(())
+    })
+}
+
+/// # Safety
+/// `bytes` must be NULL or hold `size` bytes.
+pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate, bytes: *mut fmi2Byte, size: size_t) -> fmi2Status {
+    call::<M>(c, "fmi2SerializeFMUstate", state::FMU_STATE, |inst| {
+        let serialized = Instance::serialize(known_state(inst, state)?);
+        if size < serialized.len() {
+            return Err(Failure::error(format!(
+                "the buffer holds {size} bytes; the state needs {} (ask fmi2SerializedFMUstateSize)",
+                serialized.len()
+            )));
+        }
+        let out = unsafe { slice_mut(bytes as *mut u8, size, "serializedState")? };
+        out[..serialized.len()].copy_from_slice(&serialized);
+        Ok(())
+    })
+}
+
+/// # Safety
+/// `bytes` must be NULL or hold `size` bytes; `state` NULL or point to an `fmi2FMUstate`.
+pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, bytes: *const fmi2Byte, size: size_t, state: *mut fmi2FMUstate) -> fmi2Status {
+    call::<M>(c, "fmi2DeSerializeFMUstate", state::FMU_STATE, |inst| {
+        if state.is_null() {
+            return Err(Failure::error("FMUstate is NULL"));
+        }
+        let input = unsafe { slice(bytes as *const u8, size, "serializedState")? };
+        let snapshot = Instance::<M>::deserialize(input).map_err(|why| Failure::error(format!("cannot read the state: {why}")))?;
+        let existing = unsafe { *state };
+        if existing.is_null() {
+            unsafe { *state = hand_out(inst, snapshot) };
+        } else {
+            *known_state(inst, existing)? = snapshot;
+        }
+        Ok(())
+    })
+}
+
+fn unsupported<M: Model>(c: fmi2Component, function: &'static str, allowed: States, why: &'static str) -> fmi2Status {
+    call::<M>(c, function, allowed, |_| Err(Failure::error(why)))
+}
+
+pub fn get_directional_derivative<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsupported::<M>(c, "fmi2GetDirectionalDerivative", state::DIRECTIONAL_DERIVATIVE, "not provided (providesDirectionalDerivative=\"false\")")
+}
+
+pub fn set_real_input_derivatives<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsupported::<M>(c, "fmi2SetRealInputDerivatives", state::INPUT_DERIVATIVES, "inputs are held constant over a step (canInterpolateInputs=\"false\")")
+}
+
+pub fn get_real_output_derivatives<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsupported::<M>(c, "fmi2GetRealOutputDerivatives", state::OUTPUT_DERIVATIVES, "no output derivatives (maxOutputDerivativeOrder=\"0\")")
+}
+
+pub fn cancel_step<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsupported::<M>(c, "fmi2CancelStep", state::CANCEL_STEP, "steps run synchronously (canRunAsynchronuously=\"false\")")
+}
+
+pub fn do_step<M: Model>(c: fmi2Component, current: fmi2Real, step: fmi2Real, _no_set_prior: fmi2Boolean) -> fmi2Status {
+    call::<M>(c, "fmi2DoStep", state::DO_STEP, |inst| inst.do_step(current, step))
+}
+
+/// # Safety
+/// `value` must be NULL or point to an `fmi2Status`.
+pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
+    call::<M>(c, "fmi2GetStatus", state::GET_STATUS, |inst| {
+        if value.is_null() {
+            return Err(Failure::error("value is NULL"));
+        }
+        match kind {
+            FMI2_DO_STEP_STATUS => unsafe { *value = inst.core.last_step_status },
+            _ => return Err(Failure::error(format!("status kind {kind} has no fmi2Status answer (fmi2DoStepStatus = 0 has)"))),
+        }
+        Ok(())
+    })
+}
+
+/// # Safety
+/// `value` must be NULL or point to an `fmi2Real`.
+pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
+    call::<M>(c, "fmi2GetRealStatus", state::GET_STATUS, |inst| {
+        if value.is_null() {
+            return Err(Failure::error("value is NULL"));
+        }
+        match kind {
+            FMI2_LAST_SUCCESSFUL_TIME => unsafe { *value = inst.core.last_successful_time },
+            _ => return Err(Failure::error(format!("status kind {kind} has no real answer (fmi2LastSuccessfulTime = 2 has)"))),
+        }
+        Ok(())
+    })
+}
+
+pub fn get_integer_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind) -> fmi2Status {
+    call::<M>(c, "fmi2GetIntegerStatus", state::GET_STATUS, |_| {
+        Err(Failure::error(format!("status kind {kind}: FMI 2.0 defines no integer status")))
+    })
+}
+
+/// # Safety
+/// `value` must be NULL or point to an `fmi2Boolean`.
+pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
+    call::<M>(c, "fmi2GetBooleanStatus", state::GET_STATUS, |inst| {
+        if value.is_null() {
+            return Err(Failure::error("value is NULL"));
+        }
+        match kind {
+            FMI2_TERMINATED => {
+                let terminated = inst.state() == State::Terminated
+                    || inst.core.stop_time.is_some_and(|stop| inst.time() >= stop - crate::instance::time_tolerance(stop, 0.0));
+                unsafe { *value = terminated as fmi2Boolean }
+            }
+            _ => return Err(Failure::error(format!("status kind {kind} has no boolean answer (fmi2Terminated = 3 has)"))),
+        }
+        Ok(())
+    })
+}
+
+pub fn get_string_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind) -> fmi2Status {
+    call::<M>(c, "fmi2GetStringStatus", state::GET_STATUS, |_| {
+        Err(Failure::error(format!("status kind {kind}: no pending asynchronous step to describe")))
+    })
+}

@@ -1,0 +1,402 @@
+//! One FMU instance in safe Rust: the state machine, the argument checks and the FMU state, with the C
+//! pointers already turned into slices by `ffi`.
+
+use crate::logger::Logger;
+use crate::model::{Context, Failure, Model, Phase, Values};
+use crate::snapshot::{self, StateReader, StateWriter};
+use crate::state::State;
+use crate::types::fmi2Status;
+use model_description::{BaseType, Causality, Kind, Variability, Variable};
+use std::collections::HashSet;
+use std::ffi::CString;
+
+/// What the framework itself keeps of an instance besides values and model.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Core {
+    pub state: State,
+    pub start_time: f64,
+    pub stop_time: Option<f64>,
+    pub time: f64,
+    pub last_successful_time: f64,
+    pub last_step_status: fmi2Status,
+    /// An input or parameter changed since the model last computed its outputs.
+    pub stale: bool,
+}
+
+impl Core {
+    fn new() -> Self {
+        Core {
+            state: State::Instantiated,
+            start_time: 0.0,
+            stop_time: None,
+            time: 0.0,
+            last_successful_time: 0.0,
+            last_step_status: fmi2Status::OK,
+            stale: true,
+        }
+    }
+
+    fn write(&self, w: &mut StateWriter) {
+        w.u8(self.state as u8);
+        w.f64(self.start_time);
+        w.bool(self.stop_time.is_some());
+        w.f64(self.stop_time.unwrap_or(0.0));
+        w.f64(self.time);
+        w.f64(self.last_successful_time);
+        w.u8(self.last_step_status as u8);
+    }
+
+    fn read(r: &mut StateReader) -> Result<Self, String> {
+        let code = r.u8()?;
+        let state = State::from_code(code).ok_or(format!("unknown instance state code {code}"))?;
+        let start_time = r.f64()?;
+        let stop_defined = r.bool()?;
+        let stop = r.f64()?;
+        let time = r.f64()?;
+        let last_successful_time = r.f64()?;
+        let last_step_status = match r.u8()? {
+            0 => fmi2Status::OK,
+            2 => fmi2Status::Discard,
+            other => return Err(format!("step status code {other} is not one a step leaves behind")),
+        };
+        for (name, t) in [("start time", start_time), ("time", time), ("stop time", stop)] {
+            if !t.is_finite() {
+                return Err(format!("{name} {t} is not finite"));
+            }
+        }
+        Ok(Core {
+            state,
+            start_time,
+            stop_time: stop_defined.then_some(stop),
+            time,
+            last_successful_time,
+            last_step_status,
+            stale: true,
+        })
+    }
+}
+
+/// A saved FMU state, handed to the master as an opaque pointer.
+#[derive(Clone)]
+pub struct Snapshot<M: Model> {
+    core: Core,
+    values: Values,
+    model: M,
+}
+
+pub struct Instance<M: Model> {
+    pub(crate) logger: Logger,
+    pub(crate) core: Core,
+    values: Values,
+    model: M,
+    /// The FMU states this instance handed out and has not freed: a pointer not in here is refused.
+    pub(crate) fmu_states: HashSet<usize>,
+    pub resource_location: Option<String>,
+}
+
+/// How far a communication point may be from the instance's time and still be taken as the same point:
+/// masters send points such as `0.30000000000000004`.
+pub fn time_tolerance(t: f64, step: f64) -> f64 {
+    let scale = t.abs().max(1.0);
+    (1e-9 * scale).min(1e-6 * step.abs()).max(64.0 * f64::EPSILON * scale)
+}
+
+fn type_name(kind: &Kind) -> &'static str {
+    match kind {
+        Kind::Enumeration(_) => "Enumeration",
+        other => other.base_type().as_str(),
+    }
+}
+
+impl<M: Model> Instance<M> {
+    pub fn new(logger: Logger, resource_location: Option<String>) -> Self {
+        let values = Values::from_start(M::description());
+        let model = M::new(&values);
+        Instance { logger, core: Core::new(), values, model, fmu_states: HashSet::new(), resource_location }
+    }
+
+    pub fn state(&self) -> State {
+        self.core.state
+    }
+
+    pub fn time(&self) -> f64 {
+        self.core.time
+    }
+
+    pub fn values(&self) -> &Values {
+        &self.values
+    }
+
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<(), Failure> {
+        if !start.is_finite() {
+            return Err(Failure::error(format!("start time {start} is not finite")));
+        }
+        if let Some(tol) = tolerance {
+            if !(tol.is_finite() && tol > 0.0) {
+                return Err(Failure::error(format!("tolerance {tol} is not a positive finite number")));
+            }
+        }
+        if let Some(stop) = stop {
+            if !stop.is_finite() || stop < start {
+                return Err(Failure::error(format!("stop time {stop} is not a finite time at or after the start time {start}")));
+            }
+        }
+        self.core.start_time = start;
+        self.core.stop_time = stop;
+        self.core.time = start;
+        self.core.last_successful_time = start;
+        self.core.stale = true;
+        Ok(())
+    }
+
+    pub fn enter_initialization(&mut self) -> Result<(), Failure> {
+        self.core.state = State::InitializationMode;
+        self.core.stale = true;
+        Ok(())
+    }
+
+    pub fn exit_initialization(&mut self) -> Result<(), Failure> {
+        self.core.stale = true;
+        self.refresh()?;
+        self.core.state = State::StepComplete;
+        self.core.stale = true;
+        self.logger.event(&format!("initialized at t = {}", self.core.time));
+        Ok(())
+    }
+
+    pub fn terminate(&mut self) -> Result<(), Failure> {
+        self.core.state = State::Terminated;
+        Ok(())
+    }
+
+    pub fn reset(&mut self) -> Result<(), Failure> {
+        self.values = Values::from_start(M::description());
+        self.model = M::new(&self.values);
+        self.core = Core::new();
+        Ok(())
+    }
+
+    /// Lets the model compute what follows from changed knowns before anything is read.
+    fn refresh(&mut self) -> Result<(), Failure> {
+        if !self.core.stale {
+            return Ok(());
+        }
+        let phase = match self.core.state {
+            State::Instantiated | State::InitializationMode => Phase::Initialization,
+            State::StepComplete => Phase::Simulation,
+            _ => return Ok(()),
+        };
+        let mut ctx = Context { values: &mut self.values, time: self.core.time, logger: &self.logger };
+        self.model.calculate(&mut ctx, phase)?;
+        self.core.stale = false;
+        Ok(())
+    }
+
+    fn variable(&self, vr: u32, base: BaseType) -> Result<&'static Variable, Failure> {
+        let description = M::description();
+        let v = description.variable(vr).ok_or_else(|| {
+            Failure::error(format!(
+                "unknown value reference {vr} ({} has value references 0 to {})",
+                description.info.model_identifier,
+                description.variables.len() - 1
+            ))
+        })?;
+        if v.kind.base_type() != base {
+            return Err(Failure::error(format!(
+                "value reference {vr} is '{}', of type {}, not {}",
+                v.name,
+                type_name(&v.kind),
+                base.as_str()
+            )));
+        }
+        Ok(v)
+    }
+
+    /// Reads values after the model has brought its outputs up to date.
+    pub fn get<T: Copy>(&mut self, base: BaseType, vrs: &[u32], out: &mut [T], pick: impl Fn(&Values, usize) -> T) -> Result<(), Failure> {
+        for &vr in vrs {
+            self.variable(vr, base)?;
+        }
+        self.refresh()?;
+        for (slot, &vr) in out.iter_mut().zip(vrs) {
+            *slot = pick(&self.values, vr as usize);
+        }
+        Ok(())
+    }
+
+    pub fn string_pointers(&mut self, vrs: &[u32], out: &mut [*const std::ffi::c_char]) -> Result<(), Failure> {
+        self.get(BaseType::String, vrs, out, |v, i| v.strings[i].as_ptr())
+    }
+
+    fn check_settable(&self, v: &Variable) -> Result<(), Failure> {
+        let state = self.core.state;
+        let refuse = |why: &str| {
+            Err(Failure::error(format!(
+                "'{}' ({} {}) cannot be set {why}",
+                v.name,
+                v.variability.as_str(),
+                v.causality.as_str()
+            )))
+        };
+        match v.causality {
+            Causality::Input => Ok(()),
+            Causality::Parameter => match v.variability {
+                Variability::Tunable => Ok(()),
+                Variability::Fixed if matches!(state, State::Instantiated | State::InitializationMode) => Ok(()),
+                _ => refuse(&format!("in state {}: it is fixed once initialization ends", state.name())),
+            },
+            Causality::CalculatedParameter | Causality::Output | Causality::Local => {
+                refuse("at all: the FMU computes it")
+            }
+        }
+    }
+
+    fn check_bounds(v: &Variable, x: f64) -> Result<(), Failure> {
+        if v.min.is_some_and(|min| x < min) || v.max.is_some_and(|max| x > max) {
+            return Err(Failure::error(format!(
+                "{x} is outside the range [{}, {}] of '{}'",
+                v.min.map_or("-inf".into(), |m| m.to_string()),
+                v.max.map_or("inf".into(), |m| m.to_string()),
+                v.name
+            )));
+        }
+        Ok(())
+    }
+
+    /// Checks every value before any is taken, so that a refused call changes nothing.
+    pub fn set_reals(&mut self, vrs: &[u32], xs: &[f64]) -> Result<(), Failure> {
+        for (&vr, &x) in vrs.iter().zip(xs) {
+            let v = self.variable(vr, BaseType::Real)?;
+            self.check_settable(v)?;
+            if !x.is_finite() {
+                return Err(Failure::error(format!("'{}' cannot take the non-finite value {x}", v.name)));
+            }
+            Self::check_bounds(v, x)?;
+        }
+        for (&vr, &x) in vrs.iter().zip(xs) {
+            self.values.reals[vr as usize] = x;
+        }
+        self.core.stale = true;
+        Ok(())
+    }
+
+    pub fn set_integers(&mut self, vrs: &[u32], ks: &[i32]) -> Result<(), Failure> {
+        for (&vr, &k) in vrs.iter().zip(ks) {
+            let v = self.variable(vr, BaseType::Integer)?;
+            self.check_settable(v)?;
+            Self::check_bounds(v, k as f64)?;
+            if let Kind::Enumeration(t) = v.kind {
+                if !t.items.iter().any(|item| item.value == k) {
+                    let items: Vec<String> = t.items.iter().map(|i| format!("{} = {}", i.value, i.name)).collect();
+                    return Err(Failure::error(format!("{k} is no item of '{}' ({})", v.name, items.join(", "))));
+                }
+            }
+        }
+        for (&vr, &k) in vrs.iter().zip(ks) {
+            self.values.integers[vr as usize] = k;
+        }
+        self.core.stale = true;
+        Ok(())
+    }
+
+    pub fn set_booleans(&mut self, vrs: &[u32], bs: &[bool]) -> Result<(), Failure> {
+        for &vr in vrs {
+            let v = self.variable(vr, BaseType::Boolean)?;
+            self.check_settable(v)?;
+        }
+        for (&vr, &b) in vrs.iter().zip(bs) {
+            self.values.booleans[vr as usize] = b;
+        }
+        self.core.stale = true;
+        Ok(())
+    }
+
+    pub fn set_strings(&mut self, vrs: &[u32], texts: Vec<CString>) -> Result<(), Failure> {
+        for &vr in vrs {
+            let v = self.variable(vr, BaseType::String)?;
+            self.check_settable(v)?;
+        }
+        for (&vr, text) in vrs.iter().zip(texts) {
+            self.values.strings[vr as usize] = text;
+        }
+        self.core.stale = true;
+        Ok(())
+    }
+
+    pub fn do_step(&mut self, current: f64, step: f64) -> Result<(), Failure> {
+        if !current.is_finite() || !step.is_finite() || step <= 0.0 {
+            return Err(Failure::error(format!(
+                "communication point {current} and step {step}: the point must be finite and the step positive and finite"
+            )));
+        }
+        let time = self.core.time;
+        if (current - time).abs() > time_tolerance(time, step) {
+            return Err(Failure::error(format!(
+                "communication point {current} is not where the last step ended ({time})"
+            )));
+        }
+        if let Some(stop) = self.core.stop_time {
+            if current + step > stop + time_tolerance(stop, step) {
+                return Err(Failure::error(format!(
+                    "the step from {current} by {step} ends at {} past the stop time {stop}",
+                    current + step
+                )));
+            }
+        }
+        self.refresh()?;
+        let mut ctx = Context { values: &mut self.values, time: current, logger: &self.logger };
+        let outcome = self.model.do_step(&mut ctx, step);
+        self.core.stale = true;
+        match outcome {
+            Ok(()) => {
+                self.core.time = current + step;
+                self.core.last_successful_time = self.core.time;
+                self.core.last_step_status = fmi2Status::OK;
+                Ok(())
+            }
+            Err(failure) => {
+                if failure.status == fmi2Status::Discard {
+                    self.core.state = State::StepFailed;
+                    self.core.last_step_status = fmi2Status::Discard;
+                }
+                Err(failure)
+            }
+        }
+    }
+
+    pub fn snapshot(&self) -> Snapshot<M> {
+        Snapshot { core: self.core.clone(), values: self.values.clone(), model: self.model.clone() }
+    }
+
+    pub fn restore(&mut self, snapshot: &Snapshot<M>) {
+        self.core = snapshot.core.clone();
+        self.core.stale = true;
+        self.values = snapshot.values.clone();
+        self.model = snapshot.model.clone();
+    }
+
+    pub fn serialize(snapshot: &Snapshot<M>) -> Vec<u8> {
+        let description = M::description();
+        let mut w = StateWriter::new();
+        snapshot.core.write(&mut w);
+        snapshot.values.write(description, &mut w);
+        snapshot.model.write_state(&mut w);
+        snapshot::seal(description.info.model_identifier, description.guid(), &w.into_bytes())
+    }
+
+    pub fn deserialize(bytes: &[u8]) -> Result<Snapshot<M>, String> {
+        let description = M::description();
+        let payload = snapshot::unseal(description.info.model_identifier, description.guid(), bytes)?;
+        let mut r = StateReader::new(payload);
+        let core = Core::read(&mut r)?;
+        let values = Values::read(description, &mut r)?;
+        let mut model = M::new(&values);
+        model.read_state(&mut r, &values)?;
+        r.finish()?;
+        Ok(Snapshot { core, values, model })
+    }
+}

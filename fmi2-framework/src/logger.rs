@@ -1,0 +1,98 @@
+use crate::types::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
+use model_description::LogCategory;
+use std::ffi::CString;
+
+/// The master's logger callback with the instance's category switches.
+pub struct Logger {
+    callback: fmi2CallbackLogger,
+    environment: fmi2ComponentEnvironment,
+    instance_name: CString,
+    /// `loggingOn` of `fmi2Instantiate`/`fmi2SetDebugLogging`: gates the debug categories.
+    debug_logging: bool,
+    categories: Vec<(&'static str, bool)>,
+}
+
+pub const CATEGORY_ERROR: &str = "logStatusError";
+pub const CATEGORY_WARNING: &str = "logStatusWarning";
+pub const CATEGORY_EVENTS: &str = "logEvents";
+pub const CATEGORY_ALL: &str = "logAll";
+
+/// Turns text that may hold NUL bytes into a C string, with each NUL shown as `\0`.
+pub fn c_text(text: &str) -> CString {
+    CString::new(text.replace('\0', "\\0")).expect("NUL bytes were replaced")
+}
+
+impl Logger {
+    pub fn new(
+        callback: fmi2CallbackLogger,
+        environment: fmi2ComponentEnvironment,
+        instance_name: &str,
+        debug_logging: bool,
+        categories: &[LogCategory],
+    ) -> Self {
+        Logger {
+            callback,
+            environment,
+            instance_name: c_text(instance_name),
+            debug_logging,
+            categories: categories.iter().map(|c| (c.name, true)).collect(),
+        }
+    }
+
+    /// Applies `fmi2SetDebugLogging`; an unknown category changes nothing and is reported.
+    pub fn set_debug_logging(&mut self, on: bool, names: &[String]) -> Result<(), String> {
+        if let Some(unknown) = names.iter().find(|n| !self.categories.iter().any(|(c, _)| c == n)) {
+            let known: Vec<&str> = self.categories.iter().map(|(c, _)| *c).collect();
+            return Err(format!("unknown log category '{unknown}' (declared: {})", known.join(", ")));
+        }
+        self.debug_logging = on;
+        for (name, enabled) in &mut self.categories {
+            if names.is_empty() || names.iter().any(|n| n == name) {
+                *enabled = on;
+            }
+        }
+        Ok(())
+    }
+
+    fn enabled(&self, category: &str) -> bool {
+        self.categories.iter().any(|&(c, on)| c == category && on)
+    }
+
+    /// Errors and warnings always reach the master; the other categories only when switched on.
+    pub fn log(&self, status: fmi2Status, category: &'static str, message: &str) {
+        let always = matches!(category, CATEGORY_ERROR | CATEGORY_WARNING);
+        if !always && !(self.debug_logging && self.enabled(category)) {
+            return;
+        }
+        let Some(callback) = self.callback else { return };
+        let category = c_text(category);
+        let message = c_text(message);
+        // The message is the argument of a "%s" format: a '%' in it is never read as a directive.
+        unsafe {
+            callback(
+                self.environment,
+                self.instance_name.as_ptr(),
+                status,
+                category.as_ptr(),
+                c"%s".as_ptr(),
+                message.as_ptr(),
+            );
+        }
+    }
+
+    pub fn error(&self, message: &str) {
+        self.log(fmi2Status::Error, CATEGORY_ERROR, message);
+    }
+
+    pub fn event(&self, message: &str) {
+        self.log(fmi2Status::OK, CATEGORY_EVENTS, message);
+    }
+
+    pub fn trace(&self, message: &str) {
+        self.log(fmi2Status::OK, CATEGORY_ALL, message);
+    }
+
+    pub fn wants_trace(&self) -> bool {
+        self.debug_logging && self.enabled(CATEGORY_ALL)
+    }
+}

@@ -1,0 +1,157 @@
+use crate::logger::Logger;
+use crate::snapshot::{StateReader, StateWriter};
+use crate::types::fmi2Status;
+use model_description::{BaseType, ModelDescription, Start};
+use std::ffi::CString;
+
+/// The current value of every variable, indexed by value reference (one slot per variable in each
+/// array, so that the index is the value reference whatever the type).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Values {
+    pub reals: Vec<f64>,
+    pub integers: Vec<i32>,
+    pub booleans: Vec<bool>,
+    pub strings: Vec<CString>,
+}
+
+impl Values {
+    pub fn from_start(description: &ModelDescription) -> Self {
+        let n = description.variables.len();
+        let mut values = Values {
+            reals: vec![0.0; n],
+            integers: vec![0; n],
+            booleans: vec![false; n],
+            strings: vec![CString::default(); n],
+        };
+        for (i, v) in description.variables.iter().enumerate() {
+            match &v.start {
+                Some(Start::Real(x)) => values.reals[i] = *x,
+                Some(Start::Integer(k)) => values.integers[i] = *k,
+                Some(Start::Boolean(b)) => values.booleans[i] = *b,
+                Some(Start::String(s)) => {
+                    values.strings[i] = CString::new(*s).expect("start strings hold no NUL")
+                }
+                None => {}
+            }
+        }
+        values
+    }
+
+    pub fn real(&self, vr: impl Into<u32>) -> f64 {
+        self.reals[vr.into() as usize]
+    }
+
+    pub fn set_real(&mut self, vr: impl Into<u32>, x: f64) {
+        self.reals[vr.into() as usize] = x;
+    }
+
+    pub fn integer(&self, vr: impl Into<u32>) -> i32 {
+        self.integers[vr.into() as usize]
+    }
+
+    pub fn boolean(&self, vr: impl Into<u32>) -> bool {
+        self.booleans[vr.into() as usize]
+    }
+
+    pub(crate) fn write(&self, description: &ModelDescription, w: &mut StateWriter) {
+        for (i, v) in description.variables.iter().enumerate() {
+            match v.kind.base_type() {
+                BaseType::Real => w.f64(self.reals[i]),
+                BaseType::Integer => w.i32(self.integers[i]),
+                BaseType::Boolean => w.bool(self.booleans[i]),
+                BaseType::String => w.bytes(self.strings[i].as_bytes()),
+            }
+        }
+    }
+
+    pub(crate) fn read(description: &ModelDescription, r: &mut StateReader) -> Result<Self, String> {
+        let mut values = Values::from_start(description);
+        for (i, v) in description.variables.iter().enumerate() {
+            match v.kind.base_type() {
+                BaseType::Real => values.reals[i] = r.f64()?,
+                BaseType::Integer => values.integers[i] = r.i32()?,
+                BaseType::Boolean => values.booleans[i] = r.bool()?,
+                BaseType::String => {
+                    values.strings[i] = CString::new(r.bytes()?.to_vec())
+                        .map_err(|_| format!("string '{}' holds a NUL byte", v.name))?
+                }
+            }
+        }
+        Ok(values)
+    }
+}
+
+/// A failed call: the status to return and the reason, which the framework logs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Failure {
+    pub status: fmi2Status,
+    pub message: String,
+}
+
+impl Failure {
+    pub fn error(message: impl Into<String>) -> Self {
+        Failure { status: fmi2Status::Error, message: message.into() }
+    }
+
+    /// The step could not be completed; the instance stays usable for inspection (`StepFailed`).
+    pub fn discard(message: impl Into<String>) -> Self {
+        Failure { status: fmi2Status::Discard, message: message.into() }
+    }
+}
+
+impl From<String> for Failure {
+    fn from(message: String) -> Self {
+        Failure::error(message)
+    }
+}
+
+impl From<&str> for Failure {
+    fn from(message: &str) -> Self {
+        Failure::error(message)
+    }
+}
+
+/// Whether the knowns are still being set up (initialization mode) or the simulation runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    Initialization,
+    Simulation,
+}
+
+/// What a model sees of its instance during a call.
+pub struct Context<'a> {
+    pub values: &'a mut Values,
+    /// The current communication point.
+    pub time: f64,
+    pub(crate) logger: &'a Logger,
+}
+
+impl Context<'_> {
+    /// An informational message under the `logEvents` category.
+    pub fn log_event(&self, message: &str) {
+        self.logger.event(message);
+    }
+}
+
+/// The physics or control law of one FMU; the framework owns everything else.
+pub trait Model: Clone + 'static {
+    fn description() -> &'static ModelDescription;
+
+    /// The model as it is after instantiation or reset, with the start values in `values`.
+    fn new(values: &Values) -> Self;
+
+    /// Computes the calculated parameters and the outputs that follow from the current knowns. Called
+    /// before values are read when an input or parameter changed, and on leaving initialization mode.
+    /// In `Phase::Initialization` the outputs are the initial ones; in `Phase::Simulation` only outputs
+    /// with direct feedthrough need computing.
+    fn calculate(&mut self, ctx: &mut Context, phase: Phase) -> Result<(), Failure>;
+
+    /// Advances from `ctx.time` by `step`, with the inputs held at their current values.
+    fn do_step(&mut self, ctx: &mut Context, step: f64) -> Result<(), Failure>;
+
+    /// Writes the internal state that `values` does not hold (memories, integrals), in a fixed layout.
+    fn write_state(&self, out: &mut StateWriter);
+
+    /// Reads what `write_state` wrote, checking every length and value; `values` is already restored.
+    fn read_state(&mut self, input: &mut StateReader, values: &Values) -> Result<(), String>;
+}

@@ -1,0 +1,80 @@
+#![allow(non_snake_case)]
+//! The C types of `fmi2TypesPlatform.h` and `fmi2FunctionTypes.h`.
+#![allow(non_camel_case_types)]
+
+use std::ffi::{c_char, c_int, c_uint, c_void};
+
+pub type fmi2Component = *mut c_void;
+pub type fmi2ComponentEnvironment = *mut c_void;
+pub type fmi2FMUstate = *mut c_void;
+pub type fmi2ValueReference = c_uint;
+pub type fmi2Real = f64;
+pub type fmi2Integer = c_int;
+pub type fmi2Boolean = c_int;
+pub type fmi2Char = c_char;
+pub type fmi2String = *const fmi2Char;
+pub type fmi2Byte = c_char;
+pub type size_t = libc::size_t;
+
+pub const FMI2_TRUE: fmi2Boolean = 1;
+pub const FMI2_FALSE: fmi2Boolean = 0;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum fmi2Status {
+    OK = 0,
+    Warning = 1,
+    Discard = 2,
+    Error = 3,
+    Fatal = 4,
+    Pending = 5,
+}
+
+impl fmi2Status {
+    pub fn name(self) -> &'static str {
+        match self {
+            fmi2Status::OK => "fmi2OK",
+            fmi2Status::Warning => "fmi2Warning",
+            fmi2Status::Discard => "fmi2Discard",
+            fmi2Status::Error => "fmi2Error",
+            fmi2Status::Fatal => "fmi2Fatal",
+            fmi2Status::Pending => "fmi2Pending",
+        }
+    }
+}
+
+/// `fmi2Type` and `fmi2StatusKind` arrive as plain C ints: an out-of-range value must not become an
+/// invalid Rust enum, so they stay integers until checked.
+pub type fmi2Type = c_int;
+pub const FMI2_MODEL_EXCHANGE: fmi2Type = 0;
+pub const FMI2_CO_SIMULATION: fmi2Type = 1;
+
+pub type fmi2StatusKind = c_int;
+pub const FMI2_DO_STEP_STATUS: fmi2StatusKind = 0;
+pub const FMI2_PENDING_STATUS: fmi2StatusKind = 1;
+pub const FMI2_LAST_SUCCESSFUL_TIME: fmi2StatusKind = 2;
+pub const FMI2_TERMINATED: fmi2StatusKind = 3;
+
+pub type fmi2CallbackLogger = Option<
+    unsafe extern "C" fn(
+        fmi2ComponentEnvironment,
+        fmi2String,
+        fmi2Status,
+        fmi2String,
+        fmi2String,
+        ...
+    ),
+>;
+pub type fmi2CallbackAllocateMemory = Option<unsafe extern "C" fn(size_t, size_t) -> *mut c_void>;
+pub type fmi2CallbackFreeMemory = Option<unsafe extern "C" fn(*mut c_void)>;
+pub type fmi2StepFinished = Option<unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status)>;
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct fmi2CallbackFunctions {
+    pub logger: fmi2CallbackLogger,
+    pub allocateMemory: fmi2CallbackAllocateMemory,
+    pub freeMemory: fmi2CallbackFreeMemory,
+    pub stepFinished: fmi2StepFinished,
+    pub componentEnvironment: fmi2ComponentEnvironment,
+}

@@ -1,0 +1,450 @@
+//! The variable table of an FMI 2.0 co-simulation FMU and everything derived from it:
+//! `modelDescription.xml`, its GUID and the HTML documentation page.
+//!
+//! The table is the single source of truth: the binary takes its value references and start values
+//! from the same `ModelDescription` that writes the XML, so the two cannot drift apart.
+
+mod html;
+mod xml;
+
+pub use html::documentation_html;
+pub use xml::{ParsedVariable, parse_scalar_variables};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+}
+
+impl Causality {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+impl Variability {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+}
+
+impl Initial {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Initial::Exact => "exact",
+            Initial::Approx => "approx",
+            Initial::Calculated => "calculated",
+        }
+    }
+}
+
+/// One item of an enumeration type: name, value, description.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnumItem {
+    pub name: &'static str,
+    pub value: i32,
+    pub description: &'static str,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnumType {
+    pub name: &'static str,
+    pub items: &'static [EnumItem],
+}
+
+/// The FMI base type of a variable; an enumeration is read and written through the Integer API.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kind {
+    Real { unit: &'static str },
+    Integer,
+    Boolean,
+    String,
+    Enumeration(&'static EnumType),
+}
+
+impl Kind {
+    pub fn base_type(&self) -> BaseType {
+        match self {
+            Kind::Real { .. } => BaseType::Real,
+            Kind::Integer | Kind::Enumeration(_) => BaseType::Integer,
+            Kind::Boolean => BaseType::Boolean,
+            Kind::String => BaseType::String,
+        }
+    }
+}
+
+/// The four value arrays of the FMI API.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BaseType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+impl BaseType {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BaseType::Real => "Real",
+            BaseType::Integer => "Integer",
+            BaseType::Boolean => "Boolean",
+            BaseType::String => "String",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Start {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(&'static str),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variable {
+    pub name: &'static str,
+    pub value_reference: u32,
+    pub description: &'static str,
+    pub causality: Causality,
+    pub variability: Variability,
+    pub initial: Option<Initial>,
+    pub kind: Kind,
+    pub start: Option<Start>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    /// For outputs: the inputs this output depends on directly at a communication point.
+    pub output_dependencies: Vec<u32>,
+    /// For initial unknowns: the parameters and inputs its initial value is computed from.
+    pub initial_dependencies: Vec<u32>,
+}
+
+impl Variable {
+    fn new(name: &'static str, kind: Kind, causality: Causality, variability: Variability) -> Self {
+        Variable {
+            name,
+            value_reference: u32::MAX,
+            description: "",
+            causality,
+            variability,
+            initial: None,
+            kind,
+            start: None,
+            min: None,
+            max: None,
+            output_dependencies: Vec::new(),
+            initial_dependencies: Vec::new(),
+        }
+    }
+
+    /// A fixed parameter with an exact start value.
+    pub fn parameter(name: &'static str, unit: &'static str, start: f64) -> Self {
+        let mut v = Variable::new(name, Kind::Real { unit }, Causality::Parameter, Variability::Fixed);
+        v.initial = Some(Initial::Exact);
+        v.start = Some(Start::Real(start));
+        v
+    }
+
+    pub fn integer_parameter(name: &'static str, start: i32) -> Self {
+        let mut v = Variable::new(name, Kind::Integer, Causality::Parameter, Variability::Fixed);
+        v.initial = Some(Initial::Exact);
+        v.start = Some(Start::Integer(start));
+        v
+    }
+
+    pub fn enumeration_parameter(name: &'static str, ty: &'static EnumType, start: i32) -> Self {
+        let mut v = Variable::new(name, Kind::Enumeration(ty), Causality::Parameter, Variability::Fixed);
+        v.initial = Some(Initial::Exact);
+        v.start = Some(Start::Integer(start));
+        v
+    }
+
+    /// A parameter the model computes from other parameters.
+    pub fn calculated(name: &'static str, unit: &'static str) -> Self {
+        let mut v = Variable::new(
+            name,
+            Kind::Real { unit },
+            Causality::CalculatedParameter,
+            Variability::Fixed,
+        );
+        v.initial = Some(Initial::Calculated);
+        v
+    }
+
+    /// A continuous real input; inputs carry a start value and no `initial` attribute.
+    pub fn input(name: &'static str, unit: &'static str, start: f64) -> Self {
+        let mut v = Variable::new(name, Kind::Real { unit }, Causality::Input, Variability::Continuous);
+        v.start = Some(Start::Real(start));
+        v
+    }
+
+    pub fn output(name: &'static str, unit: &'static str) -> Self {
+        let mut v = Variable::new(name, Kind::Real { unit }, Causality::Output, Variability::Continuous);
+        v.initial = Some(Initial::Calculated);
+        v
+    }
+
+    pub fn described(mut self, description: &'static str) -> Self {
+        self.description = description;
+        self
+    }
+
+    pub fn tunable(mut self) -> Self {
+        self.variability = Variability::Tunable;
+        self
+    }
+
+    pub fn discrete(mut self) -> Self {
+        self.variability = Variability::Discrete;
+        self
+    }
+
+    pub fn bounded(mut self, min: Option<f64>, max: Option<f64>) -> Self {
+        self.min = min;
+        self.max = max;
+        self
+    }
+
+    pub fn depends_on_inputs(mut self, vrs: &[u32]) -> Self {
+        self.output_dependencies = vrs.to_vec();
+        self
+    }
+
+    pub fn initially_from(mut self, vrs: &[u32]) -> Self {
+        self.initial_dependencies = vrs.to_vec();
+        self
+    }
+
+    pub fn unit(&self) -> Option<&'static str> {
+        match self.kind {
+            Kind::Real { unit } if !unit.is_empty() => Some(unit),
+            _ => None,
+        }
+    }
+
+    /// Whether the variable belongs under `ModelStructure/InitialUnknowns` of a co-simulation FMU.
+    pub fn is_initial_unknown(&self) -> bool {
+        matches!(
+            (self.causality, self.initial),
+            (Causality::Output, Some(Initial::Approx | Initial::Calculated))
+                | (Causality::CalculatedParameter, _)
+        )
+    }
+}
+
+/// A unit of the `UnitDefinitions` element: exponents of the SI base units kg, m, s, rad, and a factor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unit {
+    pub name: &'static str,
+    pub kg: i32,
+    pub m: i32,
+    pub s: i32,
+    pub rad: i32,
+    pub factor: f64,
+}
+
+impl Unit {
+    pub const fn si(name: &'static str, kg: i32, m: i32, s: i32, rad: i32) -> Self {
+        Unit { name, kg, m, s, rad, factor: 1.0 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct DefaultExperiment {
+    pub start_time: f64,
+    pub stop_time: f64,
+    pub step_size: f64,
+    pub tolerance: f64,
+}
+
+/// The co-simulation capability flags; each must say what the binary really does.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Capabilities {
+    pub can_handle_variable_communication_step_size: bool,
+    pub can_get_and_set_fmu_state: bool,
+    pub can_serialize_fmu_state: bool,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogCategory {
+    pub name: &'static str,
+    pub description: &'static str,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelInfo {
+    pub model_name: &'static str,
+    pub model_identifier: &'static str,
+    pub description: &'static str,
+    pub author: &'static str,
+    pub version: &'static str,
+    pub capabilities: Capabilities,
+    pub units: Vec<Unit>,
+    pub log_categories: Vec<LogCategory>,
+    pub default_experiment: DefaultExperiment,
+    /// HTML fragment with the equations, for `documentation/index.html`.
+    pub equations_html: &'static str,
+}
+
+/// The log categories every FMU of this project declares; `fmi2SetDebugLogging` accepts only these.
+pub fn standard_log_categories() -> Vec<LogCategory> {
+    vec![
+        LogCategory { name: "logStatusError", description: "Calls that return fmi2Error or fmi2Fatal" },
+        LogCategory { name: "logStatusWarning", description: "Calls that return fmi2Warning" },
+        LogCategory { name: "logEvents", description: "Informational messages: design choices, state changes" },
+        LogCategory { name: "logAll", description: "Every call into the FMU" },
+    ]
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelDescription {
+    pub info: ModelInfo,
+    pub variables: Vec<Variable>,
+    guid: String,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableError(pub String);
+
+impl std::fmt::Display for TableError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl ModelDescription {
+    /// Checks the table for the rules of the FMI 2.0 standard that a static validator misses, and derives
+    /// the GUID from the content.
+    pub fn new(info: ModelInfo, variables: Vec<Variable>) -> Result<Self, TableError> {
+        let mut names = std::collections::HashSet::new();
+        for (index, v) in variables.iter().enumerate() {
+            let err = |what: &str| Err(TableError(format!("variable '{}': {what}", v.name)));
+            if v.value_reference as usize != index {
+                return err("value reference must equal its position in the table");
+            }
+            if !names.insert(v.name) {
+                return err("duplicate name");
+            }
+            if v.description.is_empty() {
+                return err("missing description");
+            }
+            if v.causality == Causality::Input && v.initial.is_some() {
+                return err("an input carries no initial attribute");
+            }
+            let needs_start = v.causality == Causality::Input
+                || matches!(v.initial, Some(Initial::Exact | Initial::Approx));
+            if needs_start != v.start.is_some() {
+                return err("start value present exactly when initial is exact/approx or the variable is an input");
+            }
+            if let Some(start) = &v.start {
+                let matches_type = matches!(
+                    (start, v.kind.base_type()),
+                    (Start::Real(_), BaseType::Real)
+                        | (Start::Integer(_), BaseType::Integer)
+                        | (Start::Boolean(_), BaseType::Boolean)
+                        | (Start::String(_), BaseType::String)
+                );
+                if !matches_type {
+                    return err("start value of the wrong type");
+                }
+            }
+            if let Some(unit) = v.unit() {
+                if !info.units.iter().any(|u| u.name == unit) {
+                    return err("unit not declared in UnitDefinitions");
+                }
+            }
+            for &dep in v.output_dependencies.iter().chain(&v.initial_dependencies) {
+                if dep as usize >= variables.len() {
+                    return err("dependency on an unknown value reference");
+                }
+            }
+            if !v.output_dependencies.is_empty() && v.causality != Causality::Output {
+                return err("only outputs list direct input dependencies");
+            }
+        }
+        let mut description = ModelDescription { info, variables, guid: String::new() };
+        description.guid = guid_of(&xml::write(&description, ""));
+        Ok(description)
+    }
+
+    pub fn guid(&self) -> &str {
+        &self.guid
+    }
+
+    pub fn xml(&self) -> String {
+        xml::write(self, &self.guid)
+    }
+
+    pub fn variable(&self, vr: u32) -> Option<&Variable> {
+        self.variables.get(vr as usize)
+    }
+
+    pub fn by_name(&self, name: &str) -> Option<&Variable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+
+    pub fn enum_types(&self) -> Vec<&'static EnumType> {
+        let mut types: Vec<&'static EnumType> = Vec::new();
+        for v in &self.variables {
+            if let Kind::Enumeration(t) = v.kind {
+                if !types.iter().any(|known| known.name == t.name) {
+                    types.push(t);
+                }
+            }
+        }
+        types
+    }
+}
+
+/// A GUID in the 8-4-4-4-12 form made of the first 16 bytes of the SHA-256 of the description
+/// written with an empty GUID: the same description always gets the same GUID, a changed one another.
+fn guid_of(content: &str) -> String {
+    use sha2::{Digest, Sha256};
+    let digest = Sha256::digest(content.as_bytes());
+    let hex: String = digest[..16].iter().map(|b| format!("{b:02x}")).collect();
+    format!("{{{}-{}-{}-{}-{}}}", &hex[0..8], &hex[8..12], &hex[12..16], &hex[16..20], &hex[20..32])
+}
+
+/// A float as the shortest text that reads back to the same bits.
+pub fn format_real(x: f64) -> String {
+    let magnitude = x.abs();
+    if magnitude == 0.0 || (1e-4..1e15).contains(&magnitude) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+#[cfg(test)]
+mod tests;

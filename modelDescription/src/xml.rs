@@ -1,0 +1,288 @@
+use crate::{Kind, ModelDescription, Start, Variable, format_real};
+use quick_xml::Writer;
+use quick_xml::events::{BytesDecl, BytesStart, Event};
+use std::io::Cursor;
+
+type XmlWriter = Writer<Cursor<Vec<u8>>>;
+
+fn bool_text(b: bool) -> &'static str {
+    if b { "true" } else { "false" }
+}
+
+fn empty(w: &mut XmlWriter, element: BytesStart) {
+    w.write_event(Event::Empty(element)).expect("writing to memory");
+}
+
+fn open(w: &mut XmlWriter, element: BytesStart) {
+    w.write_event(Event::Start(element)).expect("writing to memory");
+}
+
+fn close(w: &mut XmlWriter, name: &str) {
+    w.write_event(Event::End(quick_xml::events::BytesEnd::new(name)))
+        .expect("writing to memory");
+}
+
+fn element<'a>(name: &'a str, attributes: &[(&str, &str)]) -> BytesStart<'a> {
+    let mut e = BytesStart::new(name);
+    for &(key, value) in attributes {
+        e.push_attribute((key, value));
+    }
+    e
+}
+
+pub(crate) fn write(d: &ModelDescription, guid: &str) -> String {
+    let mut w = Writer::new_with_indent(Cursor::new(Vec::new()), b' ', 2);
+    w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))
+        .expect("writing to memory");
+    let info = &d.info;
+    open(
+        &mut w,
+        element(
+            "fmiModelDescription",
+            &[
+                ("fmiVersion", "2.0"),
+                ("modelName", info.model_name),
+                ("guid", guid),
+                ("description", info.description),
+                ("author", info.author),
+                ("version", info.version),
+                ("generationTool", concat!("model-description ", env!("CARGO_PKG_VERSION"))),
+                ("variableNamingConvention", "flat"),
+                ("numberOfEventIndicators", "0"),
+            ],
+        ),
+    );
+    let caps = &info.capabilities;
+    empty(
+        &mut w,
+        element(
+            "CoSimulation",
+            &[
+                ("modelIdentifier", info.model_identifier),
+                ("needsExecutionTool", "false"),
+                ("canHandleVariableCommunicationStepSize", bool_text(caps.can_handle_variable_communication_step_size)),
+                ("canInterpolateInputs", "false"),
+                ("maxOutputDerivativeOrder", "0"),
+                ("canRunAsynchronuously", "false"),
+                ("canBeInstantiatedOnlyOncePerProcess", "false"),
+                ("canNotUseMemoryManagementFunctions", "true"),
+                ("canGetAndSetFMUstate", bool_text(caps.can_get_and_set_fmu_state)),
+                ("canSerializeFMUstate", bool_text(caps.can_serialize_fmu_state)),
+                ("providesDirectionalDerivative", "false"),
+            ],
+        ),
+    );
+
+    open(&mut w, element("UnitDefinitions", &[]));
+    for unit in &info.units {
+        open(&mut w, element("Unit", &[("name", unit.name)]));
+        let exponents: Vec<(&str, String)> = [("kg", unit.kg), ("m", unit.m), ("s", unit.s), ("rad", unit.rad)]
+            .into_iter()
+            .filter(|&(_, e)| e != 0)
+            .map(|(n, e)| (n, e.to_string()))
+            .collect();
+        let mut base: Vec<(&str, &str)> = exponents.iter().map(|(n, e)| (*n, e.as_str())).collect();
+        let factor = format_real(unit.factor);
+        if unit.factor != 1.0 {
+            base.push(("factor", &factor));
+        }
+        empty(&mut w, element("BaseUnit", &base));
+        close(&mut w, "Unit");
+    }
+    close(&mut w, "UnitDefinitions");
+
+    let enum_types = d.enum_types();
+    if !enum_types.is_empty() {
+        open(&mut w, element("TypeDefinitions", &[]));
+        for t in enum_types {
+            open(&mut w, element("SimpleType", &[("name", t.name)]));
+            open(&mut w, element("Enumeration", &[]));
+            for item in t.items {
+                let value = item.value.to_string();
+                empty(
+                    &mut w,
+                    element("Item", &[("name", item.name), ("value", &value), ("description", item.description)]),
+                );
+            }
+            close(&mut w, "Enumeration");
+            close(&mut w, "SimpleType");
+        }
+        close(&mut w, "TypeDefinitions");
+    }
+
+    open(&mut w, element("LogCategories", &[]));
+    for c in &info.log_categories {
+        empty(&mut w, element("Category", &[("name", c.name), ("description", c.description)]));
+    }
+    close(&mut w, "LogCategories");
+
+    let ex = &info.default_experiment;
+    let (start, stop, step, tol) = (
+        format_real(ex.start_time),
+        format_real(ex.stop_time),
+        format_real(ex.step_size),
+        format_real(ex.tolerance),
+    );
+    empty(
+        &mut w,
+        element(
+            "DefaultExperiment",
+            &[("startTime", &start), ("stopTime", &stop), ("stepSize", &step), ("tolerance", &tol)],
+        ),
+    );
+
+    open(&mut w, element("ModelVariables", &[]));
+    for v in &d.variables {
+        write_variable(&mut w, v);
+    }
+    close(&mut w, "ModelVariables");
+
+    open(&mut w, element("ModelStructure", &[]));
+    let outputs: Vec<&Variable> = d
+        .variables
+        .iter()
+        .filter(|v| v.causality == crate::Causality::Output)
+        .collect();
+    if !outputs.is_empty() {
+        open(&mut w, element("Outputs", &[]));
+        for v in outputs {
+            write_unknown(&mut w, v, &v.output_dependencies);
+        }
+        close(&mut w, "Outputs");
+    }
+    let initial_unknowns: Vec<&Variable> = d.variables.iter().filter(|v| v.is_initial_unknown()).collect();
+    if !initial_unknowns.is_empty() {
+        open(&mut w, element("InitialUnknowns", &[]));
+        for v in initial_unknowns {
+            write_unknown(&mut w, v, &v.initial_dependencies);
+        }
+        close(&mut w, "InitialUnknowns");
+    }
+    close(&mut w, "ModelStructure");
+    close(&mut w, "fmiModelDescription");
+
+    let mut text = String::from_utf8(w.into_inner().into_inner()).expect("quick-xml writes UTF-8");
+    text.push('\n');
+    text
+}
+
+fn write_unknown(w: &mut XmlWriter, v: &Variable, dependencies: &[u32]) {
+    let index = (v.value_reference + 1).to_string();
+    let mut sorted: Vec<u32> = dependencies.iter().map(|vr| vr + 1).collect();
+    sorted.sort_unstable();
+    sorted.dedup();
+    let deps = sorted.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ");
+    empty(w, element("Unknown", &[("index", &index), ("dependencies", &deps)]));
+}
+
+fn write_variable(w: &mut XmlWriter, v: &Variable) {
+    let vr = v.value_reference.to_string();
+    let mut attributes = vec![
+        ("name", v.name),
+        ("valueReference", vr.as_str()),
+        ("description", v.description),
+        ("causality", v.causality.as_str()),
+        ("variability", v.variability.as_str()),
+    ];
+    if let Some(initial) = v.initial {
+        attributes.push(("initial", initial.as_str()));
+    }
+    open(w, element("ScalarVariable", &attributes));
+
+    let start = v.start.as_ref().map(|s| match s {
+        Start::Real(x) => format_real(*x),
+        Start::Integer(i) => i.to_string(),
+        Start::Boolean(b) => bool_text(*b).to_string(),
+        Start::String(s) => s.to_string(),
+    });
+    let (min, max) = (v.min.map(format_real), v.max.map(format_real));
+    let mut typed: Vec<(&str, &str)> = Vec::new();
+    let type_name = match v.kind {
+        Kind::Real { unit } => {
+            if !unit.is_empty() {
+                typed.push(("unit", unit));
+            }
+            "Real"
+        }
+        Kind::Enumeration(t) => {
+            typed.push(("declaredType", t.name));
+            "Enumeration"
+        }
+        _ => v.kind.base_type().as_str(),
+    };
+    if let Some(start) = &start {
+        typed.push(("start", start));
+    }
+    if let Some(min) = &min {
+        typed.push(("min", min));
+    }
+    if let Some(max) = &max {
+        typed.push(("max", max));
+    }
+    empty(w, element(type_name, &typed));
+    close(w, "ScalarVariable");
+}
+
+/// A `ScalarVariable` as read back from the XML text, for tests and tools that check the file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParsedVariable {
+    pub name: String,
+    pub value_reference: u32,
+    pub causality: String,
+    pub variability: String,
+    pub initial: Option<String>,
+    pub type_name: String,
+    pub start: Option<String>,
+}
+
+/// Reads the `guid` attribute and every `ScalarVariable` of a model description.
+pub fn parse_scalar_variables(xml: &str) -> Result<(String, Vec<ParsedVariable>), String> {
+    use quick_xml::Reader;
+    let mut reader = Reader::from_str(xml);
+    let mut guid = None;
+    let mut variables = Vec::new();
+    let mut current: Option<ParsedVariable> = None;
+    let attr = |e: &BytesStart, key: &str| -> Result<Option<String>, String> {
+        match e.try_get_attribute(key).map_err(|e| e.to_string())? {
+            Some(a) => Ok(Some(a.unescape_value().map_err(|e| e.to_string())?.into_owned())),
+            None => Ok(None),
+        }
+    };
+    loop {
+        match reader.read_event().map_err(|e| e.to_string())? {
+            Event::Start(e) | Event::Empty(e) => {
+                let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                match name.as_str() {
+                    "fmiModelDescription" => guid = attr(&e, "guid")?,
+                    "ScalarVariable" => {
+                        current = Some(ParsedVariable {
+                            name: attr(&e, "name")?.ok_or("ScalarVariable without name")?,
+                            value_reference: attr(&e, "valueReference")?
+                                .ok_or("ScalarVariable without valueReference")?
+                                .parse()
+                                .map_err(|_| "bad valueReference")?,
+                            causality: attr(&e, "causality")?.unwrap_or_else(|| "local".into()),
+                            variability: attr(&e, "variability")?.unwrap_or_else(|| "continuous".into()),
+                            initial: attr(&e, "initial")?,
+                            type_name: String::new(),
+                            start: None,
+                        })
+                    }
+                    "Real" | "Integer" | "Boolean" | "String" | "Enumeration" => {
+                        if let Some(v) = current.as_mut() {
+                            v.type_name = name;
+                            v.start = attr(&e, "start")?;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Event::End(e) if e.name().as_ref() == b"ScalarVariable" => {
+                variables.push(current.take().ok_or("unbalanced ScalarVariable")?);
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    Ok((guid.ok_or("no guid attribute")?, variables))
+}
