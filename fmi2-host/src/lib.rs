@@ -1,6 +1,8 @@
 //! A host for FMI 2.0 co-simulation binaries: loads the shared library, resolves all 34 functions and
 //! wraps an instance. It records what the FMU logs.
 
+pub mod conformance;
+
 use fmi2_framework::types::*;
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::path::Path;
@@ -293,4 +295,11 @@ impl Drop for Slave {
     fn drop(&mut self) {
         unsafe { (self.f().free_instance)(self.component) }
     }
+}
+
+/// The cdylib cargo built next to the running test executable (`target/<profile>/lib<name>.so`).
+pub fn built_library(package: &str) -> std::path::PathBuf {
+    let exe = std::env::current_exe().expect("the test executable has a path");
+    let profile_dir = exe.parent().and_then(|deps| deps.parent()).expect("tests run from target/<profile>/deps");
+    profile_dir.join(format!("lib{}.so", package.replace('-', "_")))
 }

@@ -1,0 +1,96 @@
+//! The built `GyroscopePlant` binary driven through its C ABI, as a simulator drives it.
+
+use fmi2_host::conformance::{self, Reached, Subject};
+use fmi2_host::{Binary, FUNCTION_NAMES, built_library};
+use gyroscope_plant::{Var, description};
+
+fn subject() -> Subject {
+    Subject {
+        binary: Binary::load(&built_library("fmu-plant")).expect("the plant cdylib is built with the tests"),
+        guid: description().guid().to_string(),
+        input: (Var::Ux.into(), 2.0),
+        output: Var::X.into(),
+        fixed_parameter: (Var::Kxx.into(), 60.0),
+        calculated: Var::OmegaX2.into(),
+        integer: None,
+        boolean: None,
+        unknown: Var::ALL.len() as u32,
+        step: 1e-3,
+    }
+}
+
+#[test]
+fn exports_all_34_functions() {
+    assert_eq!(FUNCTION_NAMES.len(), 34);
+    subject(); // Binary::load resolves every name or fails.
+}
+
+#[test]
+fn state_machine() {
+    conformance::state_machine(&subject());
+}
+
+#[test]
+fn instantiation() {
+    conformance::instantiation(&subject());
+}
+
+#[test]
+fn bad_arguments() {
+    conformance::bad_arguments(&subject());
+}
+
+#[test]
+fn stepping() {
+    conformance::stepping(&subject());
+}
+
+#[test]
+fn reset() {
+    conformance::reset_reproduces_a_fresh_instance(&subject(), 200);
+}
+
+#[test]
+fn fmu_state() {
+    conformance::fmu_state(&subject(), 100);
+}
+
+/// A state that overflows makes the step fail (fmi2Discard, StepFailed): still readable and terminable.
+#[test]
+fn overflow_fails_the_step_without_crashing() {
+    use fmi2_framework::types::fmi2Status;
+    let s = subject().slave();
+    // A negative stiffness makes the x axis unstable: x grows like exp(18.8 t) until it overflows.
+    s.initialize(0.0, None, &[(Var::Kxx.into(), -63.955)]).unwrap();
+    let mut t = 0.0;
+    let status = loop {
+        let status = s.do_step(t, 1.0);
+        t += 1.0;
+        if status != fmi2Status::OK || t > 1e3 {
+            break status;
+        }
+    };
+    assert_eq!(status, fmi2Status::Discard, "{}", s.last_message());
+    assert!(s.last_message().contains("finite"));
+    assert_eq!(s.do_step(t, 1.0), fmi2Status::Error, "no step after a failed one");
+    assert_eq!(s.get_real(&[Var::X.into()], &mut [0.0]), fmi2Status::OK);
+}
+
+/// The same free response through the C ABI as the matrix exponential gives directly.
+#[test]
+fn outputs_follow_the_discretized_model() {
+    use gyroscope_plant::dynamics::{Discretization, PhysicalParameters};
+    let s = subject().slave();
+    s.initialize(0.0, None, &[(Var::X0.into(), 0.2), (Var::Vy0.into(), -1.0)]).unwrap();
+    let d = Discretization::new(PhysicalParameters::PAPER.nondimensional(), 0.1, 0.01);
+    let mut z = nalgebra::Vector4::new(0.2, 0.5, 0.0, -1.0);
+    for k in 0..100 {
+        assert_eq!(s.do_step(k as f64 * 0.01, 0.01), fmi2_framework::types::fmi2Status::OK);
+        z = d.advance(&z, &nalgebra::Vector2::zeros());
+    }
+    let mut out = [0.0; 4];
+    s.get_real(&[Var::X.into(), Var::Y.into(), Var::Vx.into(), Var::Vy.into()], &mut out);
+    for (got, expected) in out.iter().zip(z.iter()) {
+        assert!((got - expected).abs() <= 1e-12 * expected.abs().max(1.0), "{got} vs {expected}");
+    }
+}
