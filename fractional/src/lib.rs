@@ -1,0 +1,55 @@
+//! Grunwald-Letnikov (GL) operators on sampled signals.
+//!
+//! D^q x(t_k) ~ h^-q sum_{j=0..k} g_j x_{k-j}, with g_0 = 1 and g_j = g_{j-1} (1 - (q + 1) / j).
+//! An order above 1 is applied in split form: the order-(q - m) kernel on the m-th difference or on a
+//! measured derivative, never the direct sum of order-q weights, which loses about 1e-4 to rounding at
+//! q = 2.5 (the weights grow like j^(-q-1) with alternating large early terms).
+
+mod full;
+
+pub use full::FullGl;
+
+/// The first `n` GL weights of order `q`.
+pub fn gl_weights(q: f64, n: usize) -> Vec<f64> {
+    let mut w = Vec::with_capacity(n);
+    extend_weights(&mut w, q, n);
+    w
+}
+
+/// Grows `w` to `n` GL weights of order `q`.
+pub fn extend_weights(w: &mut Vec<f64>, q: f64, n: usize) {
+    if w.is_empty() && n > 0 {
+        w.push(1.0);
+    }
+    while w.len() < n {
+        let j = w.len() as f64;
+        let next = w[w.len() - 1] * (1.0 - (q + 1.0) / j);
+        w.push(next);
+    }
+}
+
+/// The memory of one GL operator: the past samples x_0 .. x_{k-1} of a signal, to be combined with the
+/// sample at t_k, whose weight is g_0 = 1.
+pub trait Memory {
+    /// sum_{j>=1} g_j x_{k-j}: what the past contributes to the GL sum at the next sample.
+    fn lagged_sum(&self) -> f64;
+
+    /// The same sum one sample later, as if `newest` had been pushed first, without pushing it.
+    fn lagged_sum_after(&self, newest: f64) -> f64;
+
+    fn push(&mut self, x: f64);
+
+    fn len(&self) -> usize;
+
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The GL approximation of D^q at the next sample, `current` being the value there.
+    fn derivative(&self, current: f64, step: f64, order: f64) -> f64 {
+        step.powf(-order) * (current + self.lagged_sum())
+    }
+}
+
+#[cfg(test)]
+mod tests;
