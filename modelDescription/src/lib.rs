@@ -183,6 +183,13 @@ impl Variable {
         v
     }
 
+    pub fn boolean_parameter(name: &'static str, start: bool) -> Self {
+        let mut v = Variable::new(name, Kind::Boolean, Causality::Parameter, Variability::Fixed);
+        v.initial = Some(Initial::Exact);
+        v.start = Some(Start::Boolean(start));
+        v
+    }
+
     pub fn enumeration_parameter(name: &'static str, ty: &'static EnumType, start: i32) -> Self {
         let mut v = Variable::new(name, Kind::Enumeration(ty), Causality::Parameter, Variability::Fixed);
         v.initial = Some(Initial::Exact);

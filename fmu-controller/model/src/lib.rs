@@ -1,0 +1,281 @@
+//! The `FosmcStcController` FMU model: the sampled-data FOSMC / FOSMC+STC law of the paper, sections III-V.
+
+pub mod law;
+
+use fmi2_framework::model_description::{
+    Capabilities, DefaultExperiment, EnumItem, EnumType, ModelDescription, ModelInfo, Unit, Variable,
+    standard_log_categories,
+};
+use fmi2_framework::{Context, Failure, Model, Phase, StateReader, StateWriter, Values, variable_table};
+use gyroscope_plant::dynamics::{Coefficients, PhysicalParameters};
+use law::{Gains, Law, Measurement, Mode, Reference, Sample, Settings};
+use nalgebra::Vector2;
+use std::sync::OnceLock;
+
+pub const MODEL_IDENTIFIER: &str = "FosmcStcController";
+
+pub static CONTROL_LAW: EnumType = EnumType {
+    name: "ControlLaw",
+    items: &[
+        EnumItem { name: "FOSMC", value: 1, description: "Fractional-order sliding mode control, eq. (15)" },
+        EnumItem { name: "FOSMC_STC", value: 2, description: "FOSMC plus super-twisting control, eqs. (22)-(23)" },
+    ],
+};
+
+const G: Gains = Gains::PAPER;
+const R: Reference = Reference::PAPER;
+
+fn nominal_plant() -> Coefficients {
+    PhysicalParameters::PAPER.nondimensional()
+}
+
+variable_table! {
+    pub enum Var {
+        ControlMode => Variable::enumeration_parameter("mode", &CONTROL_LAW, Mode::FosmcStc as i32)
+            .described("Control law: 1 = FOSMC (eq. 15), 2 = FOSMC+STC (eq. 22)"),
+        Alpha => Variable::parameter("alpha", "1", G.alpha).described("Sliding-surface gain of D^(mu-1) e, eq. (11)").bounded(Some(0.0), None),
+        Beta => Variable::parameter("beta", "1", G.beta).described("Sliding-surface gain of D^(mu-2) e, eq. (11)").bounded(Some(0.0), None),
+        Gamma => Variable::parameter("gamma", "1", G.gamma).described("Sliding-surface gain of the integral of sig(e)^(r/m), eq. (11)").bounded(Some(0.0), None),
+        Ks => Variable::parameter("K_s", "1", G.k_s).described("Reaching-law gain, eq. (16)").bounded(Some(0.0), None),
+        Mu => Variable::parameter("mu", "1", G.mu).described("Fractional order of the surface, 2 < mu < 3").bounded(Some(2.0), Some(3.0)),
+        ExponentR => Variable::parameter("r", "1", G.r).described("Numerator of the exponent r/m of sig(e)^(r/m)").bounded(Some(0.0), None),
+        ExponentM => Variable::parameter("m", "1", G.m).described("Denominator of the exponent r/m of sig(e)^(r/m)").bounded(Some(0.0), None),
+        K1 => Variable::parameter("k_1", "1", G.k_1).described("Super-twisting proportional gain, eq. (23)").bounded(Some(0.0), None),
+        K2 => Variable::parameter("k_2", "1", G.k_2).described("Super-twisting integral gain, eq. (23)").bounded(Some(0.0), None),
+        XdAmplitude => Variable::parameter("x_d_amplitude", "1", R.x_amplitude).described("Amplitude of x_d = A sin(w t)"),
+        XdFrequency => Variable::parameter("x_d_frequency", "1", R.x_frequency).described("Angular frequency of x_d (per unit of model time)"),
+        YdAmplitude => Variable::parameter("y_d_amplitude", "1", R.y_amplitude).described("Amplitude of y_d = A sin(w t)"),
+        YdFrequency => Variable::parameter("y_d_frequency", "1", R.y_frequency).described("Angular frequency of y_d (per unit of model time)"),
+        NominalOmegaX2 => Variable::parameter("nominal_omega_x2", "1", nominal_plant().omega_x2).described("Nominal plant: omega_x^2 used by u_eq and the prediction"),
+        NominalOmegaY2 => Variable::parameter("nominal_omega_y2", "1", nominal_plant().omega_y2).described("Nominal plant: omega_y^2"),
+        NominalOmegaXy => Variable::parameter("nominal_omega_xy", "1", nominal_plant().omega_xy).described("Nominal plant: omega_xy"),
+        NominalDxx => Variable::parameter("nominal_d_xx", "1", nominal_plant().d_xx).described("Nominal plant: nondimensional d_xx"),
+        NominalDyy => Variable::parameter("nominal_d_yy", "1", nominal_plant().d_yy).described("Nominal plant: nondimensional d_yy"),
+        NominalDxy => Variable::parameter("nominal_d_xy", "1", nominal_plant().d_xy).described("Nominal plant: nondimensional d_xy"),
+        NominalOmegaZ => Variable::parameter("nominal_Omega_z", "1", 0.1).described("Nominal nondimensional angular rate in M = D + 2 Omega"),
+        SamplePeriod => Variable::parameter("sample_period", "1", 1e-4).described("Sample period of the law; every fmi2DoStep must use it").bounded(Some(0.0), None),
+        Implicit => Variable::boolean_parameter("implicit_top_order", true)
+            .described("Solve the top-order term D^mu e implicitly with the nominal model (true), or from past samples only (false: diverges)"),
+        Qx => Variable::input("x", "1", 0.5).described("Measured x position of the plant"),
+        Qy => Variable::input("y", "1", 0.5).described("Measured y position of the plant"),
+        Vx => Variable::input("v_x", "1", 0.0).described("Measured x velocity of the plant"),
+        Vy => Variable::input("v_y", "1", 0.0).described("Measured y velocity of the plant"),
+        EHatX => Variable::input("E_hat_x", "1", 0.0).described("Disturbance estimate for the -E term of u_eq along x (0: E unknown)"),
+        EHatY => Variable::input("E_hat_y", "1", 0.0).described("Disturbance estimate for the -E term of u_eq along y (0: E unknown)"),
+        Ux => Variable::output("u_x", "1").described("Control force along x (nondimensional)")
+            .depends_on_inputs(&[Qx.into(), Qy.into(), Vx.into(), Vy.into(), EHatX.into(), EHatY.into()])
+            .initially_from(&[Qx.into(), Qy.into(), Vx.into(), Vy.into(), EHatX.into(), EHatY.into()]),
+        Uy => Variable::output("u_y", "1").described("Control force along y (nondimensional)")
+            .depends_on_inputs(&[Qx.into(), Qy.into(), Vx.into(), Vy.into(), EHatX.into(), EHatY.into()])
+            .initially_from(&[Qx.into(), Qy.into(), Vx.into(), Vy.into(), EHatX.into(), EHatY.into()]),
+        Xd => Variable::output("x_d", "1").described("Desired x position").depends_on_inputs(&[]).initially_from(&[XdAmplitude.into(), XdFrequency.into()]),
+        Yd => Variable::output("y_d", "1").described("Desired y position").depends_on_inputs(&[]).initially_from(&[YdAmplitude.into(), YdFrequency.into()]),
+        Ex => Variable::output("e_x", "1").described("Tracking error x - x_d, eq. (12)").depends_on_inputs(&[Qx.into()]).initially_from(&[Qx.into(), XdAmplitude.into(), XdFrequency.into()]),
+        Ey => Variable::output("e_y", "1").described("Tracking error y - y_d, eq. (12)").depends_on_inputs(&[Qy.into()]).initially_from(&[Qy.into(), YdAmplitude.into(), YdFrequency.into()]),
+        Sx => Variable::output("s_x", "1").described("Sliding variable along x, eq. (11)").depends_on_inputs(&[Qx.into(), Vx.into()]).initially_from(&[Vx.into(), XdAmplitude.into(), XdFrequency.into()]),
+        Sy => Variable::output("s_y", "1").described("Sliding variable along y, eq. (11)").depends_on_inputs(&[Qy.into(), Vy.into()]).initially_from(&[Vy.into(), YdAmplitude.into(), YdFrequency.into()]),
+    }
+}
+
+const EQUATIONS: &str = r#"<p>The compound law of Rahmani (eqs. 11-23), with e = q - q_d and w = de/dt:</p>
+<pre>s = w + alpha D^(mu-1) e + beta D^(mu-2) e + gamma &int; sig(e)^(r/m) dt                      (11)
+u_FOSMC = M q' + N q - E_hat + q_d'' - alpha D^mu e - beta D^(mu-1) e - gamma sig(e)^(r/m) - K_s s   (15)
+u_STC = -k_1 |e|^(r/(2m)) sign(e) - k_2 &int; sign(e) dt                                   (23)
+u = u_FOSMC (mode 1) or u_FOSMC + u_STC (mode 2)                                         (22)</pre>
+<p>Sampled-data evaluation at t_k = t_0 + k h, h = sample_period: Gr&uuml;nwald-Letnikov sums of order
+mu - 2 over e - e(0), w - w(0) and the acceleration error (a Caputo-type start), full memory. D^mu e contains
+the current acceleration, which depends on u: it is predicted with the nominal plant over one sample period
+(exact zero-order hold), corrected by the last observed one-step prediction error, and the 2x2 system is
+solved for u. u therefore depends directly on the inputs at t_k (direct feedthrough); fmi2DoStep commits the
+sample. Integrals use the trapezoid rule. sig(e)^p = sign(e)|e|^p.</p>"#;
+
+pub fn description() -> &'static ModelDescription {
+    static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
+    DESCRIPTION.get_or_init(|| {
+        let info = ModelInfo {
+            model_name: MODEL_IDENTIFIER,
+            model_identifier: MODEL_IDENTIFIER,
+            description: "Fractional-order sliding mode (FOSMC) and FOSMC + super-twisting controller of a MEMS gyroscope (Rahmani, eqs. 11-23), sampled data",
+            author: "gyroscope FMU project",
+            version: env!("CARGO_PKG_VERSION"),
+            capabilities: Capabilities {
+                can_handle_variable_communication_step_size: false,
+                can_get_and_set_fmu_state: true,
+                can_serialize_fmu_state: true,
+            },
+            units: vec![Unit::si("1", 0, 0, 0, 0)],
+            log_categories: standard_log_categories(),
+            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-4, tolerance: 1e-9 },
+            equations_html: EQUATIONS,
+        };
+        ModelDescription::new(info, Var::table()).expect("the controller's variable table follows the FMI rules")
+    })
+}
+
+pub fn settings(v: &Values) -> Result<Settings, String> {
+    let mode = match v.integer(Var::ControlMode) {
+        1 => Mode::Fosmc,
+        2 => Mode::FosmcStc,
+        other => return Err(format!("mode {other} is neither 1 (FOSMC) nor 2 (FOSMC+STC)")),
+    };
+    Ok(Settings {
+        mode,
+        gains: Gains {
+            alpha: v.real(Var::Alpha),
+            beta: v.real(Var::Beta),
+            gamma: v.real(Var::Gamma),
+            k_s: v.real(Var::Ks),
+            mu: v.real(Var::Mu),
+            r: v.real(Var::ExponentR),
+            m: v.real(Var::ExponentM),
+            k_1: v.real(Var::K1),
+            k_2: v.real(Var::K2),
+        },
+        reference: Reference {
+            x_amplitude: v.real(Var::XdAmplitude),
+            x_frequency: v.real(Var::XdFrequency),
+            y_amplitude: v.real(Var::YdAmplitude),
+            y_frequency: v.real(Var::YdFrequency),
+        },
+        nominal: Coefficients {
+            omega_x2: v.real(Var::NominalOmegaX2),
+            omega_y2: v.real(Var::NominalOmegaY2),
+            omega_xy: v.real(Var::NominalOmegaXy),
+            d_xx: v.real(Var::NominalDxx),
+            d_yy: v.real(Var::NominalDyy),
+            d_xy: v.real(Var::NominalDxy),
+        },
+        nominal_omega_z: v.real(Var::NominalOmegaZ),
+        sample_period: v.real(Var::SamplePeriod),
+        implicit: v.boolean(Var::Implicit),
+    })
+}
+
+fn measurement(v: &Values) -> Measurement {
+    Measurement {
+        q: Vector2::new(v.real(Var::Qx), v.real(Var::Qy)),
+        v: Vector2::new(v.real(Var::Vx), v.real(Var::Vy)),
+        disturbance: Vector2::new(v.real(Var::EHatX), v.real(Var::EHatY)),
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct FosmcStcController {
+    law: Option<Law>,
+    /// The sample evaluated for the current inputs and time, committed by the next fmi2DoStep.
+    pending: Option<(f64, Sample)>,
+}
+
+impl FosmcStcController {
+    fn law(&mut self, v: &Values) -> Result<&mut Law, Failure> {
+        let wanted = settings(v)?;
+        if self.law.as_ref().is_none_or(|law| law.settings != wanted) {
+            self.law = Some(Law::new(wanted, 0)?);
+        }
+        Ok(self.law.as_mut().expect("just set"))
+    }
+
+    fn write_outputs(v: &mut Values, sample: &Sample) {
+        for (var, x) in [
+            (Var::Ux, sample.u[0]),
+            (Var::Uy, sample.u[1]),
+            (Var::Xd, sample.q_d[0]),
+            (Var::Yd, sample.q_d[1]),
+            (Var::Ex, sample.e[0]),
+            (Var::Ey, sample.e[1]),
+            (Var::Sx, sample.s[0]),
+            (Var::Sy, sample.s[1]),
+        ] {
+            v.set_real(var, x);
+        }
+    }
+
+    pub fn committed_samples(&self) -> u64 {
+        self.law.as_ref().map_or(0, Law::samples)
+    }
+}
+
+impl Model for FosmcStcController {
+    fn description() -> &'static ModelDescription {
+        description()
+    }
+
+    fn new(_values: &Values) -> Self {
+        FosmcStcController { law: None, pending: None }
+    }
+
+    fn calculate(&mut self, ctx: &mut Context, phase: Phase) -> Result<(), Failure> {
+        let time = ctx.time;
+        let v = &mut *ctx.values;
+        if phase == Phase::Initialization {
+            // The settings are final only at the end of initialization: start from an empty memory.
+            self.law = None;
+        }
+        let m = measurement(v);
+        let law = self.law(v)?;
+        let sample = law.evaluate(time, &m);
+        if !sample.u.iter().all(|x| x.is_finite()) {
+            return Err(Failure::error(format!("u left the finite numbers at t = {time}")));
+        }
+        Self::write_outputs(v, &sample);
+        self.pending = Some((time, sample));
+        Ok(())
+    }
+
+    fn do_step(&mut self, ctx: &mut Context, step: f64) -> Result<(), Failure> {
+        let period = ctx.values.real(Var::SamplePeriod);
+        if (step - period).abs() > 1e-9 * period {
+            return Err(Failure::error(format!(
+                "communication step {step} differs from sample_period = {period}: the law is a sampled-data law of that period"
+            )));
+        }
+        let sample = match self.pending.take() {
+            Some((t, sample)) if t == ctx.time => sample,
+            _ => {
+                let m = measurement(ctx.values);
+                self.law(ctx.values)?.evaluate(ctx.time, &m)
+            }
+        };
+        let law = self.law(ctx.values)?;
+        law.commit(&sample);
+        if law.samples() == 1 {
+            ctx.log_event(&format!(
+                "first sample committed at t = {}: full-memory Grunwald-Letnikov of order {}",
+                ctx.time,
+                law.settings.gains.mu - 2.0
+            ));
+        }
+        Ok(())
+    }
+
+    fn write_state(&self, out: &mut StateWriter) {
+        match &self.law {
+            None => out.bool(false),
+            Some(law) => {
+                out.bool(true);
+                let (scalars, histories) = law.to_numbers();
+                out.f64s(&scalars);
+                for h in &histories {
+                    out.f64s(h);
+                }
+            }
+        }
+    }
+
+    fn read_state(&mut self, input: &mut StateReader, values: &Values) -> Result<(), String> {
+        self.pending = None;
+        if !input.bool()? {
+            self.law = None;
+            return Ok(());
+        }
+        let scalars = input.f64s()?;
+        let histories = [input.f64s()?, input.f64s()?, input.f64s()?, input.f64s()?, input.f64s()?, input.f64s()?];
+        let mut law = Law::new(settings(values)?, 0)?;
+        law.restore(&scalars, histories)?;
+        self.law = Some(law);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests;
