@@ -3,6 +3,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash packaging/bootstrap.sh
-cargo test --workspace --release
+cargo build --release --workspace
+cargo test --release --workspace
 cargo run --release -q -p packaging -- --out dist
 .venv/bin/python -m pytest tests -q

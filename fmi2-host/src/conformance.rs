@@ -16,8 +16,8 @@ pub struct Subject {
     pub output: u32,
     /// A fixed Real parameter and a valid value.
     pub fixed_parameter: (u32, f64),
-    /// A calculated parameter.
-    pub calculated: u32,
+    /// A calculated parameter, if the FMU has one.
+    pub calculated: Option<u32>,
     /// An Integer (or Enumeration) variable, if the FMU has one.
     pub integer: Option<u32>,
     /// A Boolean variable, if the FMU has one.
@@ -222,8 +222,10 @@ pub fn bad_arguments(subject: &Subject) {
 
     let s = fresh();
     assert_eq!(s.set_real(&[subject.output], &[1.0]), ERROR, "outputs cannot be set");
-    let s = fresh();
-    assert_eq!(s.set_real(&[subject.calculated], &[1.0]), ERROR, "calculated parameters cannot be set");
+    if let Some(calculated) = subject.calculated {
+        let s = fresh();
+        assert_eq!(s.set_real(&[calculated], &[1.0]), ERROR, "calculated parameters cannot be set");
+    }
     let s = fresh();
     assert_eq!(s.set_real(&[subject.fixed_parameter.0], &[subject.fixed_parameter.1]), ERROR, "fixed after initialization");
     assert!(s.last_message().contains("fixed"), "{}", s.last_message());

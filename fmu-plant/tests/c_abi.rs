@@ -11,7 +11,7 @@ fn subject() -> Subject {
         input: (Var::Ux.into(), 2.0),
         output: Var::X.into(),
         fixed_parameter: (Var::Kxx.into(), 60.0),
-        calculated: Var::OmegaX2.into(),
+        calculated: Some(Var::OmegaX2.into()),
         integer: None,
         boolean: None,
         unknown: Var::ALL.len() as u32,

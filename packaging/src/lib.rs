@@ -86,4 +86,6 @@ pub fn write_archive(spec: &FmuSpec, binary: &Path, out_dir: &Path) -> Result<Pa
 
 pub const PLANT: FmuSpec = FmuSpec { package: "fmu-plant", description: gyroscope_plant::description };
 
-pub const ALL: [&FmuSpec; 1] = [&PLANT];
+pub const CONTROLLER: FmuSpec = FmuSpec { package: "fmu-controller", description: fosmc_controller::description };
+
+pub const ALL: [&FmuSpec; 2] = [&PLANT, &CONTROLLER];

@@ -1,0 +1,96 @@
+//! The built `FosmcStcController` binary driven through its C ABI: the framework's rules, and what is
+//! particular to a sampled-data law with direct feedthrough.
+
+use fmi2_framework::types::fmi2Status::{Error as ERROR, OK};
+use fmi2_host::conformance::{self, Reached, Subject};
+use fmi2_host::{Binary, built_library};
+use fosmc_controller::{Var, description};
+
+fn subject() -> Subject {
+    Subject {
+        binary: Binary::load(&built_library("fmu-controller")).expect("the controller cdylib is built with the tests"),
+        guid: description().guid().to_string(),
+        input: (Var::Qx.into(), 0.6),
+        output: Var::Ux.into(),
+        fixed_parameter: (Var::Alpha.into(), 30.0),
+        calculated: None,
+        integer: Some(Var::ControlMode.into()),
+        boolean: Some(Var::Implicit.into()),
+        unknown: Var::ALL.len() as u32,
+        step: 1e-4,
+    }
+}
+
+#[test]
+fn state_machine() {
+    conformance::state_machine(&subject());
+}
+
+#[test]
+fn instantiation() {
+    conformance::instantiation(&subject());
+}
+
+#[test]
+fn bad_arguments() {
+    conformance::bad_arguments(&subject());
+}
+
+#[test]
+fn stepping() {
+    conformance::stepping(&subject());
+}
+
+#[test]
+fn reset() {
+    conformance::reset_reproduces_a_fresh_instance(&subject(), 300);
+}
+
+#[test]
+fn fmu_state() {
+    conformance::fmu_state(&subject(), 200);
+}
+
+#[test]
+fn a_step_other_than_the_sample_period_is_refused() {
+    let s = subject().slave_in(Reached::StepComplete);
+    assert_eq!(s.do_step(0.0, 2e-4), ERROR);
+    assert!(s.last_message().contains("sample_period"), "{}", s.last_message());
+    let s = subject().slave_in(Reached::StepComplete);
+    assert_eq!(s.do_step(0.0, 1e-4 * (1.0 + 1e-12)), OK, "rounding of the step is tolerated");
+}
+
+#[test]
+fn mode_must_be_an_item_of_the_enumeration() {
+    let s = subject().slave_in(Reached::InitializationMode);
+    assert_eq!(s.set_integer(&[Var::ControlMode.into()], &[3]), ERROR);
+    assert!(s.last_message().contains("FOSMC"), "{}", s.last_message());
+    let s = subject().slave_in(Reached::InitializationMode);
+    assert_eq!(s.set_integer(&[Var::ControlMode.into()], &[1]), OK);
+    assert_eq!(s.exit_initialization_mode(), OK);
+}
+
+/// u at a communication point follows the inputs set there, without a step: direct feedthrough.
+#[test]
+fn u_follows_the_inputs_at_the_same_communication_point() {
+    let s = subject().slave_in(Reached::StepComplete);
+    let u = [Var::Ux.into(), Var::Uy.into()];
+    let mut before = [0.0; 2];
+    assert_eq!(s.get_real(&u, &mut before), OK);
+    assert_eq!(s.set_real(&[Var::Qx.into()], &[0.7]), OK);
+    let mut after = [0.0; 2];
+    assert_eq!(s.get_real(&u, &mut after), OK);
+    assert_ne!(before[0], after[0], "u_x must respond to x at once");
+    assert_eq!(s.set_real(&[Var::Qx.into()], &[0.5]), OK);
+    let mut again = [0.0; 2];
+    assert_eq!(s.get_real(&u, &mut again), OK);
+    assert_eq!(again.map(f64::to_bits), before.map(f64::to_bits), "reading does not commit a sample");
+}
+
+#[test]
+fn invalid_law_settings_are_refused_at_initialization() {
+    let s = subject().slave_in(Reached::InitializationMode);
+    assert_eq!(s.set_real(&[Var::Mu.into()], &[2.0]), OK, "2 is the bound itself");
+    assert_eq!(s.exit_initialization_mode(), ERROR);
+    assert!(s.last_message().contains("mu"), "{}", s.last_message());
+}

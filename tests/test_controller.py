@@ -1,0 +1,125 @@
+"""FosmcStcController.fmu alone and in closed loop: validation, direct feedthrough, agreement with the
+pure-Rust loop, long runs, and the surface dynamics against an independent reference."""
+
+import pathlib
+import subprocess
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+import surface_reference
+from conftest import ROOT
+from cosim import closed_loop, gains
+from cosim.closed_loop import FOSMC, FOSMC_STC, Scenario
+from test_plant import open_slave, vrs
+
+RUST_LOOP = ROOT / "target" / "release" / "closed-loop"
+
+
+def test_fmpy_validation_reports_no_problem(controller_fmu):
+    assert validate_fmu(controller_fmu) == []
+
+
+def test_direct_feedthrough_is_declared(controller_fmu):
+    md = read_model_description(controller_fmu)
+    outputs = {u.variable.name: u for u in md.outputs}
+    for name in ["u_x", "u_y"]:
+        deps = {v.name for v in outputs[name].dependencies}
+        assert {"x", "y", "v_x", "v_y"} <= deps, deps
+    assert [v.name for v in outputs["x_d"].dependencies] == []
+    variables = {v.name: v for v in md.modelVariables}
+    assert variables["mode"].type == "Enumeration" and variables["mode"].start == "2"
+    assert not md.coSimulation.canHandleVariableCommunicationStepSize
+
+
+def test_u_follows_inputs_set_at_the_same_point(controller_fmu):
+    md, slave = open_slave(controller_fmu, "controller")
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    u = vrs(md, ["u_x", "u_y"])
+    x = vrs(md, ["x"])
+    before = slave.getReal(u)
+    slave.setReal(x, [0.8])
+    after = slave.getReal(u)
+    assert after[0] != before[0]
+    slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-4)
+    with pytest.raises(Exception):
+        slave.doStep(currentCommunicationPoint=1e-4, communicationStepSize=1e-3)
+    slave.freeInstance()
+
+
+def read_csv(path):
+    data = np.genfromtxt(path, delimiter=",", names=True)
+    return {n: data[n] for n in data.dtype.names}
+
+
+@pytest.mark.parametrize("mode,extra", [(FOSMC, []), (FOSMC_STC, []), (FOSMC_STC, ["--disturbance", "0.5"]),
+                                        (FOSMC_STC, ["--stiffness-scale", "1.1", "--damping-scale", "0.9"])])
+def test_fmpy_cosimulation_agrees_with_the_pure_rust_loop(tmp_path, controller_fmu, plant_fmu, mode, extra):
+    assert RUST_LOOP.exists(), "cargo build --release -p closed-loop first (tests/run_all.sh does)"
+    rust_csv = tmp_path / "rust.csv"
+    subprocess.run([str(RUST_LOOP), "--mode", str(mode), "--step", "1e-4", "--stop", "1", "--out", str(rust_csv)]
+                   + extra, check=True)
+    rust = read_csv(rust_csv)
+    args = dict(zip(extra[::2], extra[1::2]))
+    scenario = Scenario("check", mode, 1e-4, 1.0,
+                        disturbance_amplitude=float(args.get("--disturbance", 0.0)),
+                        stiffness_scale=float(args.get("--stiffness-scale", 1.0)),
+                        damping_scale=float(args.get("--damping-scale", 1.0)))
+    fmpy_run = closed_loop.run(scenario)
+    assert fmpy_run["time"].size == rust["time"].size == 10001
+    for column in closed_loop.COLUMNS:
+        scale = max(1.0, np.max(np.abs(rust[column])))
+        assert np.max(np.abs(fmpy_run[column] - rust[column])) <= 1e-10 * scale, column
+
+
+@pytest.mark.parametrize("mode", [FOSMC, FOSMC_STC])
+@pytest.mark.parametrize("step", [1e-4, 1e-3])
+def test_both_laws_run_ten_time_units_without_blowing_up(mode, step):
+    result = closed_loop.run(Scenario("long", mode, step, 10.0))
+    assert abs(result["time"][-1] - 10.0) < 1e-9
+    for column in closed_loop.COLUMNS:
+        assert np.all(np.isfinite(result[column]))
+    # Bounded: the control stays within a few times its initial transient, the error within the
+    # surface mode's amplitude (see docs/REPRODUCTION.md).
+    assert np.max(np.abs(result["u_x"])) < 1e4 and np.max(np.abs(result["e_y"])) < 20.0
+
+
+def test_surface_error_matches_the_independent_volterra_reference():
+    """FOSMC with the exact nominal model: the closed loop's error is the solution of eq. (11) with
+    s = s(0) exp(-K_s t). The large error of the paper's gains is the law's, not the implementation's."""
+    result = closed_loop.run(Scenario("surface", FOSMC, 1e-4, 5.0))
+    for axis, amplitude, frequency in (("x", 1.0, 4.17), ("y", 1.2, 5.11)):
+        w0 = -amplitude * frequency
+        t, e = surface_reference.solve(0.5, w0, 40.0, 50.0, 60.0, 10.0, 2.5, 1.2, 5.0, 1e-3)
+        closed = np.interp(t, result["time"], result[f"e_{axis}"])
+        assert np.max(np.abs(e)) > 4.0, "the paper's gains let the error grow to several units"
+        assert np.max(np.abs(closed - e)) < 2e-3 * np.max(np.abs(e)), axis
+
+
+def test_matignon_verdicts_agree_with_time_domain_solutions():
+    """The gain analysis against the reference solver with r/m = 1 (the linearised surface)."""
+    stable = (40.0, 50.0, 60.0)
+    unstable = (40.0, 1.0, 60.0)
+    assert gains.analyse(*stable, 2.5).stable
+    assert not gains.analyse(*unstable, 2.5).stable
+    for gain_set, verdict in ((stable, True), (unstable, False)):
+        t, e = surface_reference.solve(0.5, -4.17, *gain_set, 10.0, 2.5, 1.0, 30.0, 5e-3)
+        early = np.max(np.abs(e[(t > 5) & (t < 10)]))
+        late = np.max(np.abs(e[t > 25]))
+        assert (late < early) == verdict, (gain_set, early, late)
+
+
+def test_gain_analysis_of_the_papers_gains():
+    a = gains.analyse(40.0, 50.0, 60.0, 2.5)
+    assert a.q == 0.5
+    assert a.coefficients == [40.0, 1.0, 50.0, 0.0, 0.0, 60.0]
+    for r in a.roots:
+        assert abs(np.polyval(a.coefficients, r)) < 1e-9 * max(1.0, abs(r) ** 5)
+    # The slow, lightly damped mode that the closed-loop errors show.
+    slow = max(a.modes, key=lambda m: m.real)
+    assert -0.07 < slow.real < -0.05 and 0.9 < abs(slow.imag) < 1.05
+    assert 0 < a.margin_degrees() < 3
