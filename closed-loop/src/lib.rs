@@ -30,6 +30,10 @@ pub struct Scenario {
     /// Further controller parameters by name.
     pub controller_reals: Vec<(String, f64)>,
     pub implicit: bool,
+    /// The controller's `memory` (1 FullGl, 2 SoeGl, 3 ShortMemory); None keeps its default.
+    pub memory: Option<i32>,
+    /// The window of ShortMemory in samples; None keeps the default.
+    pub memory_length: Option<i32>,
 }
 
 impl Scenario {
@@ -44,6 +48,8 @@ impl Scenario {
             coupling: Coupling::GaussSeidel,
             controller_reals: Vec::new(),
             implicit: true,
+            memory: None,
+            memory_length: None,
         }
     }
 }
@@ -111,6 +117,11 @@ pub fn run(s: &Scenario) -> Result<Trace, String> {
         .map_err(fail)?;
     controller.set_integers(&[C::ControlMode.into()], &[s.mode]).map_err(fail)?;
     controller.set_booleans(&[C::Implicit.into()], &[s.implicit]).map_err(fail)?;
+    for (var, value) in [(C::MemoryMode, s.memory), (C::MemoryLength, s.memory_length)] {
+        if let Some(value) = value {
+            controller.set_integers(&[var.into()], &[value]).map_err(fail)?;
+        }
+    }
     let mut vrs = vec![C::SamplePeriod.into()];
     let mut xs = vec![s.step];
     for (name, x) in &s.controller_reals {

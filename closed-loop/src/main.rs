@@ -24,6 +24,12 @@ struct Arguments {
     /// Evaluate D^mu e from past samples only.
     #[arg(long)]
     explicit: bool,
+    /// Memory of the fractional operators: 1 FullGl, 2 SoeGl, 3 ShortMemory (default: the FMU's, SoeGl).
+    #[arg(long)]
+    memory: Option<i32>,
+    /// Window of ShortMemory in samples.
+    #[arg(long)]
+    memory_length: Option<i32>,
     /// Controller parameter, as name=value; repeatable.
     #[arg(long = "set", value_parser = parse_pair)]
     sets: Vec<(String, f64)>,
@@ -49,6 +55,8 @@ fn main() {
         coupling: if a.jacobi { Coupling::Jacobi } else { Coupling::GaussSeidel },
         controller_reals: a.sets,
         implicit: !a.explicit,
+        memory: a.memory,
+        memory_length: a.memory_length,
     };
     if std::env::var_os("CLOSED_LOOP_DEBUG").is_some() {
         eprintln!("{scenario:?}");

@@ -190,7 +190,7 @@ impl<M: Model> Instance<M> {
             State::StepComplete => Phase::Simulation,
             _ => return Ok(()),
         };
-        let mut ctx = Context { values: &mut self.values, time: self.core.time, logger: &self.logger };
+        let mut ctx = Context { values: &mut self.values, time: self.core.time, start_time: self.core.start_time, stop_time: self.core.stop_time, logger: &self.logger };
         self.model.calculate(&mut ctx, phase)?;
         self.core.stale = false;
         Ok(())
@@ -348,7 +348,7 @@ impl<M: Model> Instance<M> {
             }
         }
         self.refresh()?;
-        let mut ctx = Context { values: &mut self.values, time: current, logger: &self.logger };
+        let mut ctx = Context { values: &mut self.values, time: current, start_time: self.core.start_time, stop_time: self.core.stop_time, logger: &self.logger };
         let outcome = self.model.do_step(&mut ctx, step);
         self.core.stale = true;
         match outcome {
@@ -395,7 +395,7 @@ impl<M: Model> Instance<M> {
         let core = Core::read(&mut r)?;
         let values = Values::read(description, &mut r)?;
         let mut model = M::new(&values);
-        model.read_state(&mut r, &values)?;
+        model.read_state(&mut r, &values, core.start_time, core.stop_time)?;
         r.finish()?;
         Ok(Snapshot { core, values, model })
     }

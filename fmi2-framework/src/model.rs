@@ -45,6 +45,10 @@ impl Values {
         self.reals[vr.into() as usize] = x;
     }
 
+    pub fn set_integer(&mut self, vr: impl Into<u32>, k: i32) {
+        self.integers[vr.into() as usize] = k;
+    }
+
     pub fn integer(&self, vr: impl Into<u32>) -> i32 {
         self.integers[vr.into() as usize]
     }
@@ -123,6 +127,9 @@ pub struct Context<'a> {
     pub values: &'a mut Values,
     /// The current communication point.
     pub time: f64,
+    /// The start and (if defined) stop time of fmi2SetupExperiment.
+    pub start_time: f64,
+    pub stop_time: Option<f64>,
     pub(crate) logger: &'a Logger,
 }
 
@@ -152,6 +159,7 @@ pub trait Model: Clone + 'static {
     /// Writes the internal state that `values` does not hold (memories, integrals), in a fixed layout.
     fn write_state(&self, out: &mut StateWriter);
 
-    /// Reads what `write_state` wrote, checking every length and value; `values` is already restored.
-    fn read_state(&mut self, input: &mut StateReader, values: &Values) -> Result<(), String>;
+    /// Reads what `write_state` wrote, checking every length and value; `values` and the experiment's
+    /// start and stop time are already restored.
+    fn read_state(&mut self, input: &mut StateReader, values: &Values, start: f64, stop: Option<f64>) -> Result<(), String>;
 }

@@ -11,7 +11,7 @@ pub struct FullGl {
 
 impl FullGl {
     pub fn new(order: f64) -> Self {
-        FullGl { order, weights: vec![1.0], history: Vec::new() }
+        FullGl { order, weights: crate::gl_weights(order, 2), history: Vec::new() }
     }
 
     /// Reserves room for `n` samples so that stepping does not allocate.

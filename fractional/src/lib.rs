@@ -5,9 +5,15 @@
 //! measured derivative, never the direct sum of order-q weights, which loses about 1e-4 to rounding at
 //! q = 2.5 (the weights grow like j^(-q-1) with alternating large early terms).
 
+mod choice;
 mod full;
+mod short;
+mod soe;
 
+pub use choice::{GlMemory, MemoryChoice, MemoryFactory};
 pub use full::FullGl;
+pub use short::ShortMemory;
+pub use soe::{SoeDesign, SoeGl, WINDOW};
 
 /// The first `n` GL weights of order `q`.
 pub fn gl_weights(q: f64, n: usize) -> Vec<f64> {

@@ -209,6 +209,13 @@ impl Variable {
         v
     }
 
+    /// An Integer the model computes from other parameters.
+    pub fn calculated_integer(name: &'static str) -> Self {
+        let mut v = Variable::new(name, Kind::Integer, Causality::CalculatedParameter, Variability::Fixed);
+        v.initial = Some(Initial::Calculated);
+        v
+    }
+
     /// A continuous real input; inputs carry a start value and no `initial` attribute.
     pub fn input(name: &'static str, unit: &'static str, start: f64) -> Self {
         let mut v = Variable::new(name, Kind::Real { unit }, Causality::Input, Variability::Continuous);

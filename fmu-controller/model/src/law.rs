@@ -17,7 +17,7 @@
 //!   linear system that results is solved for u.
 //! - The integrals of sig(e)^(r/m) and sign(e) use the trapezoid rule over the samples.
 
-use fractional::{FullGl, Memory};
+use fractional::{GlMemory, Memory, MemoryChoice, MemoryFactory};
 use gyroscope_plant::dynamics::{Coefficients, Discretization};
 use nalgebra::{Matrix2, Matrix2x4, Vector2, Vector4};
 
@@ -98,6 +98,7 @@ pub struct Settings {
     pub sample_period: f64,
     /// Solve the top-order term implicitly (true) or take it from past samples only (false, diverges).
     pub implicit: bool,
+    pub memory: MemoryChoice,
 }
 
 /// What the controller measures at a sample.
@@ -154,9 +155,10 @@ pub struct Law {
     solve: Matrix2<f64>,
     scale: f64,
     /// Per axis: GL memories of e - e(0), of w - w(0) and of the acceleration error.
-    position: [FullGl; 2],
-    velocity: [FullGl; 2],
-    acceleration: [FullGl; 2],
+    factory: MemoryFactory,
+    position: [GlMemory; 2],
+    velocity: [GlMemory; 2],
+    acceleration: [GlMemory; 2],
     /// e(t0), w(t0) and t0 of the first committed sample.
     start: Option<(Vector2<f64>, Vector2<f64>, f64)>,
     previous: Option<Previous>,
@@ -164,7 +166,14 @@ pub struct Law {
 }
 
 impl Law {
-    pub fn new(settings: Settings, capacity: usize) -> Result<Law, String> {
+    /// The memory factory for the settings: a sum-of-exponentials design costs some milliseconds, so
+    /// callers keep it while the settings stay the same.
+    pub fn factory(settings: &Settings) -> Result<MemoryFactory, String> {
+        settings.gains.check()?;
+        MemoryFactory::new(settings.gains.mu - 2.0, settings.memory)
+    }
+
+    pub fn new(settings: Settings, factory: MemoryFactory, capacity: usize) -> Result<Law, String> {
         settings.gains.check()?;
         let h = settings.sample_period;
         if !(h > 0.0 && h.is_finite()) {
@@ -178,12 +187,16 @@ impl Law {
         let solve = system
             .try_inverse()
             .ok_or_else(|| "the implicit solve I + alpha h^-q Gamma_v/h is singular for these gains".to_string())?;
-        let memory = || [FullGl::with_capacity(q, capacity), FullGl::with_capacity(q, capacity)];
+        if factory.order != q || factory.choice != settings.memory {
+            return Err("the memory factory was made for other settings".into());
+        }
+        let memory = || [factory.empty(capacity), factory.empty(capacity)];
         Ok(Law {
             settings,
             velocity_map,
             solve,
             scale,
+            factory: factory.clone(),
             position: memory(),
             velocity: memory(),
             acceleration: memory(),
@@ -278,6 +291,10 @@ impl Law {
     }
 
     /// The memory as plain numbers, for the serialized FMU state.
+    pub fn memory(&self) -> &MemoryFactory {
+        &self.factory
+    }
+
     pub fn to_numbers(&self) -> (Vec<f64>, [Vec<f64>; 6]) {
         let mut scalars = vec![self.samples as f64];
         if let Some((e0, w0, t0)) = self.start {
@@ -289,12 +306,12 @@ impl Law {
             }
         }
         let histories = [
-            self.position[0].history().to_vec(),
-            self.position[1].history().to_vec(),
-            self.velocity[0].history().to_vec(),
-            self.velocity[1].history().to_vec(),
-            self.acceleration[0].history().to_vec(),
-            self.acceleration[1].history().to_vec(),
+            self.position[0].to_numbers(),
+            self.position[1].to_numbers(),
+            self.velocity[0].to_numbers(),
+            self.velocity[1].to_numbers(),
+            self.acceleration[0].to_numbers(),
+            self.acceleration[1].to_numbers(),
         ];
         (scalars, histories)
     }
@@ -310,14 +327,18 @@ impl Law {
         if scalars.len() != expected_scalars {
             return Err(format!("{} scalars for {k} samples; expected {expected_scalars}", scalars.len()));
         }
-        let lengths = [k, k, k, k, k.saturating_sub(1), k.saturating_sub(1)];
-        for (h, &n) in histories.iter().zip(&lengths) {
-            if h.len() != n {
-                return Err(format!("a memory holds {} samples; {k} committed samples need {n}", h.len()));
-            }
-        }
-        if scalars.iter().chain(histories.iter().flatten()).any(|x| !x.is_finite()) {
+        if scalars.iter().any(|x| !x.is_finite()) {
             return Err("the controller memory holds a non-finite number".into());
+        }
+        let mut memories = Vec::with_capacity(6);
+        for h in &histories {
+            memories.push(self.factory.restore(h)?);
+        }
+        let lengths = [k, k, k, k, k.saturating_sub(1), k.saturating_sub(1)];
+        for (m, &n) in memories.iter().zip(&lengths) {
+            if m.len() != n {
+                return Err(format!("a memory holds {} samples; {k} committed samples need {n}", m.len()));
+            }
         }
         let v = |i: usize| Vector2::new(scalars[i], scalars[i + 1]);
         self.samples = k as u64;
@@ -329,11 +350,11 @@ impl Law {
             integral_sig: v(12),
             integral_sign: v(14),
         });
-        let q = self.settings.gains.mu - 2.0;
-        let [p0, p1, v0, v1, a0, a1] = histories;
-        self.position = [FullGl::from_history(q, p0), FullGl::from_history(q, p1)];
-        self.velocity = [FullGl::from_history(q, v0), FullGl::from_history(q, v1)];
-        self.acceleration = [FullGl::from_history(q, a0), FullGl::from_history(q, a1)];
+        let mut it = memories.into_iter();
+        let mut next = || it.next().expect("six memories");
+        self.position = [next(), next()];
+        self.velocity = [next(), next()];
+        self.acceleration = [next(), next()];
         Ok(())
     }
 }

@@ -8,6 +8,7 @@ use fmi2_framework::model_description::{
 };
 use fmi2_framework::{Context, Failure, Model, Phase, StateReader, StateWriter, Values, variable_table};
 use gyroscope_plant::dynamics::{Coefficients, PhysicalParameters};
+use fractional::{MemoryChoice, MemoryFactory};
 use law::{Gains, Law, Measurement, Mode, Reference, Sample, Settings};
 use nalgebra::Vector2;
 use std::sync::OnceLock;
@@ -19,6 +20,15 @@ pub static CONTROL_LAW: EnumType = EnumType {
     items: &[
         EnumItem { name: "FOSMC", value: 1, description: "Fractional-order sliding mode control, eq. (15)" },
         EnumItem { name: "FOSMC_STC", value: 2, description: "FOSMC plus super-twisting control, eqs. (22)-(23)" },
+    ],
+};
+
+pub static MEMORY_KIND: EnumType = EnumType {
+    name: "FractionalMemory",
+    items: &[
+        EnumItem { name: "FullGl", value: 1, description: "Full-memory Grunwald-Letnikov: the definition, O(n) per step" },
+        EnumItem { name: "SoeGl", value: 2, description: "Exact recent lags + sum of exponentials within memory_tolerance: O(1) per step" },
+        EnumItem { name: "ShortMemory", value: 3, description: "Podlubny's window of memory_length samples: a different law" },
     ],
 };
 
@@ -56,6 +66,20 @@ variable_table! {
         SamplePeriod => Variable::parameter("sample_period", "1", 1e-4).described("Sample period of the law; every fmi2DoStep must use it").bounded(Some(0.0), None),
         Implicit => Variable::boolean_parameter("implicit_top_order", true)
             .described("Solve the top-order term D^mu e implicitly with the nominal model (true), or from past samples only (false: diverges)"),
+        MemoryMode => Variable::enumeration_parameter("memory", &MEMORY_KIND, 2)
+            .described("Memory of the fractional operators: 1 = FullGl, 2 = SoeGl (default), 3 = ShortMemory"),
+        MemoryTolerance => Variable::parameter("memory_tolerance", "1", 1e-9).bounded(Some(1e-15), Some(1e-2))
+            .described("SoeGl: l1 error of the GL weights over the horizon, which bounds |D - D_full| by h^-alpha tolerance max|input|"),
+        MemoryHorizon => Variable::integer_parameter("memory_horizon", 1_000_000).bounded(Some(1.0), Some(1e9))
+            .described("SoeGl: samples the design covers when fmi2SetupExperiment defines no stop time"),
+        MemoryLength => Variable::integer_parameter("memory_length", 10_000).bounded(Some(1.0), Some(1e9))
+            .described("ShortMemory: window in samples"),
+        MemoryModes => Variable::calculated_integer("memory_modes")
+            .described("SoeGl: number K of exponential modes of the design (0 for the other memories)")
+            .initially_from(&[Mu.into(), SamplePeriod.into(), MemoryMode.into(), MemoryTolerance.into(), MemoryHorizon.into()]),
+        MemoryWeightError => Variable::calculated("memory_weight_error", "1")
+            .described("SoeGl: measured l1 error of the GL weights over the horizon (0 for the other memories)")
+            .initially_from(&[Mu.into(), SamplePeriod.into(), MemoryMode.into(), MemoryTolerance.into(), MemoryHorizon.into()]),
         Qx => Variable::input("x", "1", 0.5).described("Measured x position of the plant"),
         Qy => Variable::input("y", "1", 0.5).described("Measured y position of the plant"),
         Vx => Variable::input("v_x", "1", 0.0).described("Measured x velocity of the plant"),
@@ -112,7 +136,24 @@ pub fn description() -> &'static ModelDescription {
     })
 }
 
-pub fn settings(v: &Values) -> Result<Settings, String> {
+/// The memory for the settings; the SoeGl horizon is the experiment's length when a stop time is defined.
+pub fn memory_choice(v: &Values, start: f64, stop: Option<f64>) -> Result<MemoryChoice, String> {
+    let h = v.real(Var::SamplePeriod);
+    match v.integer(Var::MemoryMode) {
+        1 => Ok(MemoryChoice::Full),
+        2 => {
+            let horizon = match stop {
+                Some(stop) if h > 0.0 => ((stop - start) / h).ceil() as usize + 2,
+                _ => v.integer(Var::MemoryHorizon) as usize,
+            };
+            Ok(MemoryChoice::SumOfExponentials { tolerance: v.real(Var::MemoryTolerance), horizon })
+        }
+        3 => Ok(MemoryChoice::Short { length: v.integer(Var::MemoryLength) as usize }),
+        other => Err(format!("memory {other} is not 1 (FullGl), 2 (SoeGl) or 3 (ShortMemory)")),
+    }
+}
+
+pub fn settings(v: &Values, start: f64, stop: Option<f64>) -> Result<Settings, String> {
     let mode = match v.integer(Var::ControlMode) {
         1 => Mode::Fosmc,
         2 => Mode::FosmcStc,
@@ -148,6 +189,7 @@ pub fn settings(v: &Values) -> Result<Settings, String> {
         nominal_omega_z: v.real(Var::NominalOmegaZ),
         sample_period: v.real(Var::SamplePeriod),
         implicit: v.boolean(Var::Implicit),
+        memory: memory_choice(v, start, stop)?,
     })
 }
 
@@ -162,15 +204,31 @@ fn measurement(v: &Values) -> Measurement {
 #[derive(Clone, Debug)]
 pub struct FosmcStcController {
     law: Option<Law>,
+    /// The memory factory of the last settings, kept so that a new law does not redesign its memory.
+    factory: Option<MemoryFactory>,
     /// The sample evaluated for the current inputs and time, committed by the next fmi2DoStep.
     pending: Option<(f64, Sample)>,
 }
 
 impl FosmcStcController {
-    fn law(&mut self, v: &Values) -> Result<&mut Law, Failure> {
-        let wanted = settings(v)?;
+    fn law(&mut self, ctx: &Context) -> Result<&mut Law, Failure> {
+        let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
         if self.law.as_ref().is_none_or(|law| law.settings != wanted) {
-            self.law = Some(Law::new(wanted, 0)?);
+            let order = wanted.gains.mu - 2.0;
+            let factory = match self.factory.take() {
+                Some(f) if f.order == order && f.choice == wanted.memory => f,
+                _ => {
+                    let f = Law::factory(&wanted)?;
+                    ctx.log_event(&f.describe(wanted.sample_period));
+                    f
+                }
+            };
+            let capacity = match (wanted.memory, ctx.stop_time) {
+                (MemoryChoice::Full, Some(stop)) => ((stop - ctx.start_time) / wanted.sample_period).ceil() as usize + 2,
+                _ => 0,
+            };
+            self.factory = Some(factory.clone());
+            self.law = Some(Law::new(wanted, factory, capacity)?);
         }
         Ok(self.law.as_mut().expect("just set"))
     }
@@ -201,23 +259,26 @@ impl Model for FosmcStcController {
     }
 
     fn new(_values: &Values) -> Self {
-        FosmcStcController { law: None, pending: None }
+        FosmcStcController { law: None, factory: None, pending: None }
     }
 
     fn calculate(&mut self, ctx: &mut Context, phase: Phase) -> Result<(), Failure> {
         let time = ctx.time;
-        let v = &mut *ctx.values;
         if phase == Phase::Initialization {
             // The settings are final only at the end of initialization: start from an empty memory.
             self.law = None;
         }
-        let m = measurement(v);
-        let law = self.law(v)?;
+        let m = measurement(ctx.values);
+        let law = self.law(ctx)?;
         let sample = law.evaluate(time, &m);
+        let (modes, weight_error) = (law.memory().modes(), law.memory().weight_error());
         if !sample.u.iter().all(|x| x.is_finite()) {
             return Err(Failure::error(format!("u left the finite numbers at t = {time}")));
         }
+        let v = &mut *ctx.values;
         Self::write_outputs(v, &sample);
+        v.set_integer(Var::MemoryModes, modes as i32);
+        v.set_real(Var::MemoryWeightError, weight_error);
         self.pending = Some((time, sample));
         Ok(())
     }
@@ -233,18 +294,11 @@ impl Model for FosmcStcController {
             Some((t, sample)) if t == ctx.time => sample,
             _ => {
                 let m = measurement(ctx.values);
-                self.law(ctx.values)?.evaluate(ctx.time, &m)
+                let time = ctx.time;
+                self.law(ctx)?.evaluate(time, &m)
             }
         };
-        let law = self.law(ctx.values)?;
-        law.commit(&sample);
-        if law.samples() == 1 {
-            ctx.log_event(&format!(
-                "first sample committed at t = {}: full-memory Grunwald-Letnikov of order {}",
-                ctx.time,
-                law.settings.gains.mu - 2.0
-            ));
-        }
+        self.law(ctx)?.commit(&sample);
         Ok(())
     }
 
@@ -262,7 +316,7 @@ impl Model for FosmcStcController {
         }
     }
 
-    fn read_state(&mut self, input: &mut StateReader, values: &Values) -> Result<(), String> {
+    fn read_state(&mut self, input: &mut StateReader, values: &Values, start: f64, stop: Option<f64>) -> Result<(), String> {
         self.pending = None;
         if !input.bool()? {
             self.law = None;
@@ -270,7 +324,13 @@ impl Model for FosmcStcController {
         }
         let scalars = input.f64s()?;
         let histories = [input.f64s()?, input.f64s()?, input.f64s()?, input.f64s()?, input.f64s()?, input.f64s()?];
-        let mut law = Law::new(settings(values)?, 0)?;
+        let wanted = settings(values, start, stop)?;
+        let factory = match self.factory.take() {
+            Some(f) if f.order == wanted.gains.mu - 2.0 && f.choice == wanted.memory => f,
+            _ => Law::factory(&wanted)?,
+        };
+        self.factory = Some(factory.clone());
+        let mut law = Law::new(wanted, factory, 0)?;
         law.restore(&scalars, histories)?;
         self.law = Some(law);
         Ok(())

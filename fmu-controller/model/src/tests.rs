@@ -11,7 +11,12 @@ fn settings(mode: Mode, h: f64) -> Settings {
         nominal_omega_z: 0.1,
         sample_period: h,
         implicit: true,
+        memory: fractional::MemoryChoice::Full,
     }
+}
+
+fn law(settings: Settings, capacity: usize) -> Result<Law, String> {
+    Law::new(settings, Law::factory(&settings)?, capacity)
 }
 
 struct Run {
@@ -25,7 +30,7 @@ struct Run {
 fn simulate(settings: Settings, stop: f64) -> Run {
     let h = settings.sample_period;
     let plant = Discretization::new(PhysicalParameters::PAPER.nondimensional(), 0.1, h);
-    let mut law = Law::new(settings, (stop / h) as usize + 1).unwrap();
+    let mut law = law(settings, (stop / h) as usize + 1).unwrap();
     let mut z = Vector4::new(0.5, 0.5, 0.0, 0.0);
     let mut run = Run { t: vec![], e: vec![], s: vec![], u: vec![] };
     let n = (stop / h).round() as usize;
@@ -50,7 +55,7 @@ fn simulate(settings: Settings, stop: f64) -> Run {
 fn sig_keeps_the_sign() {
     let s = Reference::PAPER.at(0.0);
     assert_eq!(s[0], Vector2::zeros());
-    let law = Law::new(settings(Mode::Fosmc, 1e-3), 0).unwrap();
+    let law = law(settings(Mode::Fosmc, 1e-3), 0).unwrap();
     // e = q - q_d at t = 0 with q = (-0.5, 0.5): the integral term starts at zero and the first sample's
     // s is the velocity error alone.
     let m = Measurement { q: Vector2::new(-0.5, 0.5), v: Vector2::zeros(), disturbance: Vector2::zeros() };
@@ -118,5 +123,5 @@ fn the_paper_gains_are_checked() {
     assert!(g.check().is_err());
     let mut s = settings(Mode::Fosmc, 1e-4);
     s.sample_period = 0.0;
-    assert!(Law::new(s, 0).is_err());
+    assert!(law(s, 0).is_err());
 }

@@ -196,7 +196,7 @@ impl Model for GyroscopePlant {
 
     fn write_state(&self, _out: &mut StateWriter) {}
 
-    fn read_state(&mut self, _input: &mut StateReader, _values: &Values) -> Result<(), String> {
+    fn read_state(&mut self, _input: &mut StateReader, _values: &Values, _start: f64, _stop: Option<f64>) -> Result<(), String> {
         Ok(())
     }
 }

@@ -1,0 +1,136 @@
+use crate::{FullGl, Memory, ShortMemory, SoeDesign, SoeGl};
+use std::sync::Arc;
+
+/// Which memory a GL operator keeps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MemoryChoice {
+    /// Every past sample: the definition, O(n) per step.
+    Full,
+    /// Exact recent lags plus a sum of exponentials, designed for a tolerance and a horizon in samples.
+    SumOfExponentials { tolerance: f64, horizon: usize },
+    /// Podlubny's window of the last `length` samples: a different law.
+    Short { length: usize },
+}
+
+/// One GL memory of any kind, cloneable and restorable from plain numbers.
+#[derive(Clone, Debug, PartialEq)]
+pub enum GlMemory {
+    Full(FullGl),
+    Soe(SoeGl),
+    Short(ShortMemory),
+}
+
+/// Builds memories of one order; a sum-of-exponentials design is made once and shared.
+#[derive(Clone, Debug)]
+pub struct MemoryFactory {
+    pub order: f64,
+    pub choice: MemoryChoice,
+    pub design: Option<Arc<SoeDesign>>,
+}
+
+impl MemoryFactory {
+    pub fn new(order: f64, choice: MemoryChoice) -> Result<Self, String> {
+        let design = match &choice {
+            MemoryChoice::SumOfExponentials { tolerance, horizon } => Some(Arc::new(SoeDesign::new(order, *tolerance, *horizon)?)),
+            _ => None,
+        };
+        Ok(MemoryFactory { order, choice, design })
+    }
+
+    pub fn empty(&self, capacity: usize) -> GlMemory {
+        match (&self.choice, &self.design) {
+            (MemoryChoice::SumOfExponentials { .. }, Some(design)) => GlMemory::Soe(SoeGl::new(design.clone())),
+            (MemoryChoice::Short { length }, _) => GlMemory::Short(ShortMemory::new(self.order, *length)),
+            _ => GlMemory::Full(FullGl::with_capacity(self.order, capacity)),
+        }
+    }
+
+    pub fn restore(&self, numbers: &[f64]) -> Result<GlMemory, String> {
+        if numbers.iter().any(|x| !x.is_finite()) {
+            return Err("a memory holds a non-finite number".into());
+        }
+        match (&self.choice, &self.design) {
+            (MemoryChoice::SumOfExponentials { .. }, Some(design)) => Ok(GlMemory::Soe(SoeGl::from_numbers(design.clone(), numbers)?)),
+            (MemoryChoice::Short { length }, _) => Ok(GlMemory::Short(ShortMemory::from_numbers(self.order, *length, numbers)?)),
+            _ => Ok(GlMemory::Full(FullGl::from_history(self.order, numbers.to_vec()))),
+        }
+    }
+
+    /// A line for the log: the memory and what it costs and guarantees.
+    pub fn describe(&self, step: f64) -> String {
+        match (&self.choice, &self.design) {
+            (MemoryChoice::SumOfExponentials { tolerance, horizon }, Some(d)) => format!(
+                "memory SoeGl: order {}, {} exact lags + K = {} exponential modes, designed for tolerance {tolerance:e} over {horizon} samples; \
+                 l1 weight error {:.3e}, so |D - D_full| <= h^-alpha * {:.3e} * max|input| (h^-q * that = {:.3e} * max|input| for the order-q kernel)",
+                self.order,
+                crate::WINDOW,
+                d.modes.len(),
+                d.weight_error,
+                d.weight_error,
+                d.bound(step, self.order, 1.0)
+            ),
+            (MemoryChoice::Short { length }, _) => {
+                let bound = ShortMemory::new(self.order, *length).bound(step, self.order, 1.0);
+                format!(
+                    "memory ShortMemory (a different law from full-memory GL): order {}, window of {length} samples = {} time units; \
+                     Podlubny's bound |D - D_full| <= {bound:.3e} * max|input| for the order-q kernel",
+                    self.order,
+                    *length as f64 * step
+                )
+            }
+            _ => format!("memory FullGl: order {}, every past sample (O(n) per step)", self.order),
+        }
+    }
+
+    pub fn modes(&self) -> usize {
+        self.design.as_ref().map_or(0, |d| d.modes.len())
+    }
+
+    pub fn weight_error(&self) -> f64 {
+        self.design.as_ref().map_or(0.0, |d| d.weight_error)
+    }
+}
+
+impl GlMemory {
+    pub fn to_numbers(&self) -> Vec<f64> {
+        match self {
+            GlMemory::Full(m) => m.history().to_vec(),
+            GlMemory::Soe(m) => m.to_numbers(),
+            GlMemory::Short(m) => m.to_numbers(),
+        }
+    }
+}
+
+impl Memory for GlMemory {
+    fn lagged_sum(&self) -> f64 {
+        match self {
+            GlMemory::Full(m) => m.lagged_sum(),
+            GlMemory::Soe(m) => m.lagged_sum(),
+            GlMemory::Short(m) => m.lagged_sum(),
+        }
+    }
+
+    fn lagged_sum_after(&self, newest: f64) -> f64 {
+        match self {
+            GlMemory::Full(m) => m.lagged_sum_after(newest),
+            GlMemory::Soe(m) => m.lagged_sum_after(newest),
+            GlMemory::Short(m) => m.lagged_sum_after(newest),
+        }
+    }
+
+    fn push(&mut self, x: f64) {
+        match self {
+            GlMemory::Full(m) => m.push(x),
+            GlMemory::Soe(m) => m.push(x),
+            GlMemory::Short(m) => m.push(x),
+        }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            GlMemory::Full(m) => m.len(),
+            GlMemory::Soe(m) => m.len(),
+            GlMemory::Short(m) => m.len(),
+        }
+    }
+}
