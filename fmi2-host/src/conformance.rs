@@ -452,3 +452,39 @@ pub fn fmu_state(subject: &Subject, steps: usize) {
     }
     assert_eq!(s.free_fmu_state(&mut saved), OK);
 }
+
+/// The conformance checks as `#[test]` functions of an FMU's integration tests, for `$subject()`.
+#[macro_export]
+macro_rules! conformance_tests {
+    ($subject:ident, steps = $steps:expr) => {
+        #[test]
+        fn state_machine() {
+            $crate::conformance::state_machine(&$subject());
+        }
+
+        #[test]
+        fn instantiation() {
+            $crate::conformance::instantiation(&$subject());
+        }
+
+        #[test]
+        fn bad_arguments() {
+            $crate::conformance::bad_arguments(&$subject());
+        }
+
+        #[test]
+        fn stepping() {
+            $crate::conformance::stepping(&$subject());
+        }
+
+        #[test]
+        fn reset() {
+            $crate::conformance::reset_reproduces_a_fresh_instance(&$subject(), $steps);
+        }
+
+        #[test]
+        fn fmu_state() {
+            $crate::conformance::fmu_state(&$subject(), $steps);
+        }
+    };
+}

@@ -2,7 +2,7 @@
 //! particular to a sampled-data law with direct feedthrough.
 
 use fmi2_framework::types::fmi2Status::{Error as ERROR, OK};
-use fmi2_host::conformance::{self, Reached, Subject};
+use fmi2_host::conformance::{Reached, Subject};
 use fmi2_host::{Binary, built_library};
 use fosmc_controller::{Var, description};
 
@@ -21,35 +21,7 @@ fn subject() -> Subject {
     }
 }
 
-#[test]
-fn state_machine() {
-    conformance::state_machine(&subject());
-}
-
-#[test]
-fn instantiation() {
-    conformance::instantiation(&subject());
-}
-
-#[test]
-fn bad_arguments() {
-    conformance::bad_arguments(&subject());
-}
-
-#[test]
-fn stepping() {
-    conformance::stepping(&subject());
-}
-
-#[test]
-fn reset() {
-    conformance::reset_reproduces_a_fresh_instance(&subject(), 300);
-}
-
-#[test]
-fn fmu_state() {
-    conformance::fmu_state(&subject(), 200);
-}
+fmi2_host::conformance_tests!(subject, steps = 300);
 
 #[test]
 fn a_step_other_than_the_sample_period_is_refused() {

@@ -1,6 +1,6 @@
 //! The built `GyroscopePlant` binary driven through its C ABI, as a simulator drives it.
 
-use fmi2_host::conformance::{self, Reached, Subject};
+use fmi2_host::conformance::Subject;
 use fmi2_host::{Binary, FUNCTION_NAMES, built_library};
 use gyroscope_plant::{Var, description};
 
@@ -25,35 +25,7 @@ fn exports_all_34_functions() {
     subject(); // Binary::load resolves every name or fails.
 }
 
-#[test]
-fn state_machine() {
-    conformance::state_machine(&subject());
-}
-
-#[test]
-fn instantiation() {
-    conformance::instantiation(&subject());
-}
-
-#[test]
-fn bad_arguments() {
-    conformance::bad_arguments(&subject());
-}
-
-#[test]
-fn stepping() {
-    conformance::stepping(&subject());
-}
-
-#[test]
-fn reset() {
-    conformance::reset_reproduces_a_fresh_instance(&subject(), 200);
-}
-
-#[test]
-fn fmu_state() {
-    conformance::fmu_state(&subject(), 100);
-}
+fmi2_host::conformance_tests!(subject, steps = 200);
 
 /// A state that overflows makes the step fail (fmi2Discard, StepFailed): still readable and terminable.
 #[test]

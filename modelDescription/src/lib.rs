@@ -331,6 +331,35 @@ pub struct ModelInfo {
     pub equations_html: &'static str,
 }
 
+impl ModelInfo {
+    /// The metadata every FMU of this project shares: author, version, FMU state support, the standard
+    /// log categories, and the default experiment of the paper (T = 10, h = 1e-4).
+    pub fn of_project(
+        model_identifier: &'static str,
+        description: &'static str,
+        variable_steps: bool,
+        units: Vec<Unit>,
+        equations_html: &'static str,
+    ) -> ModelInfo {
+        ModelInfo {
+            model_name: model_identifier,
+            model_identifier,
+            description,
+            author: "gyroscope FMU project",
+            version: env!("CARGO_PKG_VERSION"),
+            capabilities: Capabilities {
+                can_handle_variable_communication_step_size: variable_steps,
+                can_get_and_set_fmu_state: true,
+                can_serialize_fmu_state: true,
+            },
+            units,
+            log_categories: standard_log_categories(),
+            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-4, tolerance: 1e-9 },
+            equations_html,
+        }
+    }
+}
+
 /// The log categories every FMU of this project declares; `fmi2SetDebugLogging` accepts only these.
 pub fn standard_log_categories() -> Vec<LogCategory> {
     vec![

@@ -3,8 +3,8 @@
 pub mod law;
 
 use fmi2_framework::model_description::{
-    Capabilities, DefaultExperiment, EnumItem, EnumType, ModelDescription, ModelInfo, Unit, Variable,
-    standard_log_categories,
+    EnumItem, EnumType, ModelDescription, ModelInfo, Unit, Variable,
+
 };
 use fmi2_framework::{Context, Failure, Model, Phase, StateReader, StateWriter, Values, variable_table};
 use gyroscope_plant::dynamics::{Coefficients, PhysicalParameters};
@@ -107,7 +107,9 @@ u_FOSMC = M q' + N q - E_hat + q_d'' - alpha D^mu e - beta D^(mu-1) e - gamma si
 u_STC = -k_1 |e|^(r/(2m)) sign(e) - k_2 &int; sign(e) dt                                   (23)
 u = u_FOSMC (mode 1) or u_FOSMC + u_STC (mode 2)                                         (22)</pre>
 <p>Sampled-data evaluation at t_k = t_0 + k h, h = sample_period: Gr&uuml;nwald-Letnikov sums of order
-mu - 2 over e - e(0), w - w(0) and the acceleration error (a Caputo-type start), full memory. D^mu e contains
+mu - 2 over f = e - e(0) - w(0)(t - t_0), f' = w - w(0) and the acceleration error (a Caputo-type start),
+with the memory the <code>memory</code> parameter chooses (full memory, or the exponential-sum memory within
+<code>memory_tolerance</code>, the default, or Podlubny's short memory). D^mu e contains
 the current acceleration, which depends on u: it is predicted with the nominal plant over one sample period
 (exact zero-order hold), corrected by the last observed one-step prediction error, and the 2x2 system is
 solved for u. u therefore depends directly on the inputs at t_k (direct feedthrough); fmi2DoStep commits the
@@ -116,22 +118,13 @@ sample. Integrals use the trapezoid rule. sig(e)^p = sign(e)|e|^p.</p>"#;
 pub fn description() -> &'static ModelDescription {
     static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
     DESCRIPTION.get_or_init(|| {
-        let info = ModelInfo {
-            model_name: MODEL_IDENTIFIER,
-            model_identifier: MODEL_IDENTIFIER,
-            description: "Fractional-order sliding mode (FOSMC) and FOSMC + super-twisting controller of a MEMS gyroscope (Rahmani, eqs. 11-23), sampled data",
-            author: "gyroscope FMU project",
-            version: env!("CARGO_PKG_VERSION"),
-            capabilities: Capabilities {
-                can_handle_variable_communication_step_size: false,
-                can_get_and_set_fmu_state: true,
-                can_serialize_fmu_state: true,
-            },
-            units: vec![Unit::si("1", 0, 0, 0, 0)],
-            log_categories: standard_log_categories(),
-            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-4, tolerance: 1e-9 },
-            equations_html: EQUATIONS,
-        };
+        let info = ModelInfo::of_project(
+            MODEL_IDENTIFIER,
+            "Fractional-order sliding mode (FOSMC) and FOSMC + super-twisting controller of a MEMS gyroscope (Rahmani, eqs. 11-23), sampled data",
+            false,
+            vec![Unit::si("1", 0, 0, 0, 0)],
+            EQUATIONS,
+        );
         ModelDescription::new(info, Var::table()).expect("the controller's variable table follows the FMI rules")
     })
 }

@@ -4,7 +4,7 @@ pub mod dynamics;
 
 use dynamics::{Coefficients, Discretization, PhysicalParameters};
 use fmi2_framework::model_description::{
-    Capabilities, DefaultExperiment, ModelDescription, ModelInfo, Unit, Variable, standard_log_categories,
+    ModelDescription, ModelInfo, Unit, Variable,
 };
 use fmi2_framework::{Context, Failure, Model, Phase, StateReader, StateWriter, Values, variable_table};
 use nalgebra::{Vector2, Vector4};
@@ -72,18 +72,11 @@ The matrix exponential is recomputed only when h, Omega_z or a parameter changes
 pub fn description() -> &'static ModelDescription {
     static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
     DESCRIPTION.get_or_init(|| {
-        let info = ModelInfo {
-            model_name: MODEL_IDENTIFIER,
-            model_identifier: MODEL_IDENTIFIER,
-            description: "Z-axis MEMS vibratory gyroscope (Rahmani, eqs. 1-10), nondimensional, exact zero-order-hold integration",
-            author: "gyroscope FMU project",
-            version: env!("CARGO_PKG_VERSION"),
-            capabilities: Capabilities {
-                can_handle_variable_communication_step_size: true,
-                can_get_and_set_fmu_state: true,
-                can_serialize_fmu_state: true,
-            },
-            units: vec![
+        let info = ModelInfo::of_project(
+            MODEL_IDENTIFIER,
+            "Z-axis MEMS vibratory gyroscope (Rahmani, eqs. 1-10), nondimensional, exact zero-order-hold integration",
+            true,
+            vec![
                 Unit::si("1", 0, 0, 0, 0),
                 Unit::si("kg", 1, 0, 0, 0),
                 Unit::si("m", 0, 1, 0, 0),
@@ -92,10 +85,8 @@ pub fn description() -> &'static ModelDescription {
                 Unit::si("N.s/m", 1, 0, -1, 0),
                 Unit::si("rad/s", 0, 0, -1, 1),
             ],
-            log_categories: standard_log_categories(),
-            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-4, tolerance: 1e-9 },
-            equations_html: EQUATIONS,
-        };
+            EQUATIONS,
+        );
         ModelDescription::new(info, Var::table()).expect("the plant's variable table follows the FMI rules")
     })
 }
