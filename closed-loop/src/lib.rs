@@ -79,12 +79,6 @@ fn silent<M: fmi2_framework::Model>() -> Instance<M> {
     Instance::new(logger, None)
 }
 
-fn reals<M: fmi2_framework::Model>(i: &mut Instance<M>, vrs: &[u32]) -> Result<Vec<f64>, String> {
-    let mut out = vec![0.0; vrs.len()];
-    i.get(BaseType::Real, vrs, &mut out, |v, k| v.reals[k]).map_err(|f| f.message)?;
-    Ok(out)
-}
-
 fn by_name(name: &str) -> Result<u32, String> {
     fosmc_controller::description()
         .by_name(name)
@@ -92,79 +86,113 @@ fn by_name(name: &str) -> Result<u32, String> {
         .ok_or_else(|| format!("the controller has no variable '{name}'"))
 }
 
-pub fn run(s: &Scenario) -> Result<Trace, String> {
-    let mut plant = silent::<GyroscopePlant>();
-    let mut controller = silent::<FosmcStcController>();
-    let fail = |f: fmi2_framework::Failure| f.message;
-    for instance_setup in [plant.setup_experiment(None, 0.0, Some(s.stop)), controller.setup_experiment(None, 0.0, Some(s.stop))] {
-        instance_setup.map_err(fail)?;
-    }
-    plant.enter_initialization().map_err(fail)?;
-    controller.enter_initialization().map_err(fail)?;
-    let physical = gyroscope_plant::dynamics::PhysicalParameters::PAPER;
-    plant
-        .set_reals(
-            &[P::Kxx.into(), P::Kyy.into(), P::Kxy.into(), P::Dxx.into(), P::Dyy.into(), P::Dxy.into()],
-            &[
-                physical.k_xx * s.stiffness_scale,
-                physical.k_yy * s.stiffness_scale,
-                physical.k_xy * s.stiffness_scale,
-                physical.d_xx * s.damping_scale,
-                physical.d_yy * s.damping_scale,
-                physical.d_xy * s.damping_scale,
-            ],
-        )
-        .map_err(fail)?;
-    controller.set_integers(&[C::ControlMode.into()], &[s.mode]).map_err(fail)?;
-    controller.set_booleans(&[C::Implicit.into()], &[s.implicit]).map_err(fail)?;
-    for (var, value) in [(C::MemoryMode, s.memory), (C::MemoryLength, s.memory_length)] {
-        if let Some(value) = value {
-            controller.set_integers(&[var.into()], &[value]).map_err(fail)?;
+/// Plant and controller, initialized and connected, stepped one communication point at a time.
+pub struct Loop {
+    scenario: Scenario,
+    plant: Instance<GyroscopePlant>,
+    controller: Instance<FosmcStcController>,
+    k: usize,
+    q: [f64; 4],
+    c: [f64; 8],
+}
+
+const PLANT_OUT: [P; 4] = [P::X, P::Y, P::Vx, P::Vy];
+const CONTROLLER_IN: [C; 4] = [C::Qx, C::Qy, C::Vx, C::Vy];
+const CONTROLLER_OUT: [C; 8] = [C::Ux, C::Uy, C::Xd, C::Yd, C::Ex, C::Ey, C::Sx, C::Sy];
+const PLANT_IN: [P; 4] = [P::Ux, P::Uy, P::Ex, P::Ey];
+
+fn vrs<const N: usize, V: Into<u32> + Copy>(vars: [V; N]) -> [u32; N] {
+    vars.map(Into::into)
+}
+
+impl Loop {
+    pub fn new(s: &Scenario) -> Result<Loop, String> {
+        let mut plant = silent::<GyroscopePlant>();
+        let mut controller = silent::<FosmcStcController>();
+        let fail = |f: fmi2_framework::Failure| f.message;
+        plant.setup_experiment(None, 0.0, Some(s.stop)).map_err(fail)?;
+        controller.setup_experiment(None, 0.0, Some(s.stop)).map_err(fail)?;
+        plant.enter_initialization().map_err(fail)?;
+        controller.enter_initialization().map_err(fail)?;
+        let physical = gyroscope_plant::dynamics::PhysicalParameters::PAPER;
+        plant
+            .set_reals(
+                &[P::Kxx.into(), P::Kyy.into(), P::Kxy.into(), P::Dxx.into(), P::Dyy.into(), P::Dxy.into()],
+                &[
+                    physical.k_xx * s.stiffness_scale,
+                    physical.k_yy * s.stiffness_scale,
+                    physical.k_xy * s.stiffness_scale,
+                    physical.d_xx * s.damping_scale,
+                    physical.d_yy * s.damping_scale,
+                    physical.d_xy * s.damping_scale,
+                ],
+            )
+            .map_err(fail)?;
+        controller.set_integers(&[C::ControlMode.into()], &[s.mode]).map_err(fail)?;
+        controller.set_booleans(&[C::Implicit.into()], &[s.implicit]).map_err(fail)?;
+        for (var, value) in [(C::MemoryMode, s.memory), (C::MemoryLength, s.memory_length)] {
+            if let Some(value) = value {
+                controller.set_integers(&[var.into()], &[value]).map_err(fail)?;
+            }
         }
+        let mut names = vec![C::SamplePeriod.into()];
+        let mut values = vec![s.step];
+        for (name, x) in &s.controller_reals {
+            names.push(by_name(name)?);
+            values.push(*x);
+        }
+        controller.set_reals(&names, &values).map_err(fail)?;
+        plant.exit_initialization().map_err(fail)?;
+        controller.exit_initialization().map_err(fail)?;
+        Ok(Loop { scenario: s.clone(), plant, controller, k: 0, q: [0.0; 4], c: [0.0; 8] })
     }
-    let mut vrs = vec![C::SamplePeriod.into()];
-    let mut xs = vec![s.step];
-    for (name, x) in &s.controller_reals {
-        vrs.push(by_name(name)?);
-        xs.push(*x);
+
+    pub fn steps(&self) -> usize {
+        (self.scenario.stop / self.scenario.step).round() as usize
     }
-    controller.set_reals(&vrs, &xs).map_err(fail)?;
-    plant.exit_initialization().map_err(fail)?;
-    controller.exit_initialization().map_err(fail)?;
 
-    let plant_out: [u32; 4] = [P::X.into(), P::Y.into(), P::Vx.into(), P::Vy.into()];
-    let controller_in: [u32; 4] = [C::Qx.into(), C::Qy.into(), C::Vx.into(), C::Vy.into()];
-    let controller_out: Vec<u32> = [C::Ux, C::Uy, C::Xd, C::Yd, C::Ex, C::Ey, C::Sx, C::Sy].into_iter().map(u32::from).collect();
-    let plant_in: [u32; 4] = [P::Ux.into(), P::Uy.into(), P::Ex.into(), P::Ey.into()];
-
-    let n = (s.stop / s.step).round() as usize;
-    let mut rows = Vec::with_capacity(n + 1);
-    for k in 0..=n {
-        let t = k as f64 * s.step;
-        let q = reals(&mut plant, &plant_out)?;
-        let c = match s.coupling {
+    /// Exchanges the values at the current communication point and returns its row; then, unless it is
+    /// the last point, steps both units.
+    pub fn advance(&mut self) -> Result<[f64; 13], String> {
+        let fail = |f: fmi2_framework::Failure| f.message;
+        let s = &self.scenario;
+        let t = self.k as f64 * s.step;
+        read(&mut self.plant, &vrs(PLANT_OUT), &mut self.q)?;
+        match s.coupling {
             Coupling::GaussSeidel => {
-                controller.set_reals(&controller_in, &q).map_err(fail)?;
-                reals(&mut controller, &controller_out)?
+                self.controller.set_reals(&vrs(CONTROLLER_IN), &self.q).map_err(fail)?;
+                read(&mut self.controller, &vrs(CONTROLLER_OUT), &mut self.c)?;
             }
             Coupling::Jacobi => {
-                let c = reals(&mut controller, &controller_out)?;
-                controller.set_reals(&controller_in, &q).map_err(fail)?;
-                c
+                read(&mut self.controller, &vrs(CONTROLLER_OUT), &mut self.c)?;
+                self.controller.set_reals(&vrs(CONTROLLER_IN), &self.q).map_err(fail)?;
             }
-        };
+        }
         let mut row = [0.0; 13];
         row[0] = t;
-        row[1..5].copy_from_slice(&q);
-        row[5..13].copy_from_slice(&c);
-        rows.push(row);
-        if k == n {
-            break;
+        row[1..5].copy_from_slice(&self.q);
+        row[5..13].copy_from_slice(&self.c);
+        if self.k < self.steps() {
+            let e = [s.disturbance_amplitude * t.sin(), s.disturbance_amplitude * t.cos()];
+            self.plant.set_reals(&vrs(PLANT_IN), &[self.c[0], self.c[1], e[0], e[1]]).map_err(fail)?;
+            self.plant.do_step(t, s.step).map_err(fail)?;
+            self.controller.do_step(t, s.step).map_err(fail)?;
         }
-        let e = [s.disturbance_amplitude * t.sin(), s.disturbance_amplitude * t.cos()];
-        plant.set_reals(&plant_in, &[c[0], c[1], e[0], e[1]]).map_err(fail)?;
-        plant.do_step(t, s.step).map_err(fail)?;
-        controller.do_step(t, s.step).map_err(fail)?;
+        self.k += 1;
+        Ok(row)
+    }
+}
+
+fn read<M: fmi2_framework::Model>(i: &mut Instance<M>, vrs: &[u32], out: &mut [f64]) -> Result<(), String> {
+    i.get(BaseType::Real, vrs, out, |v, k| v.reals[k]).map_err(|f| f.message)
+}
+
+pub fn run(s: &Scenario) -> Result<Trace, String> {
+    let mut lp = Loop::new(s)?;
+    let n = lp.steps();
+    let mut rows = Vec::with_capacity(n + 1);
+    for _ in 0..=n {
+        rows.push(lp.advance()?);
     }
     Ok(Trace { rows })
 }
