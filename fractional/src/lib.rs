@@ -7,11 +7,13 @@
 
 mod choice;
 mod full;
+mod operator;
 mod short;
 mod soe;
 
 pub use choice::{GlMemory, MemoryChoice, MemoryFactory};
 pub use full::FullGl;
+pub use operator::Operator;
 pub use short::ShortMemory;
 pub use soe::{SoeDesign, SoeGl, WINDOW};
 

@@ -8,7 +8,7 @@ mod html;
 mod xml;
 
 pub use html::documentation_html;
-pub use xml::{ParsedVariable, parse_scalar_variables};
+pub use xml::{ParsedDescription, ParsedVariable, parse_description, parse_scalar_variables};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Causality {

@@ -235,11 +235,36 @@ pub struct ParsedVariable {
     pub start: Option<String>,
 }
 
+/// What a master needs of a model description.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParsedDescription {
+    pub guid: String,
+    pub model_identifier: String,
+    pub variables: Vec<ParsedVariable>,
+}
+
+impl ParsedDescription {
+    pub fn value_reference(&self, name: &str) -> Result<u32, String> {
+        self.variables
+            .iter()
+            .find(|v| v.name == name)
+            .map(|v| v.value_reference)
+            .ok_or_else(|| format!("{} has no variable '{name}'", self.model_identifier))
+    }
+}
+
 /// Reads the `guid` attribute and every `ScalarVariable` of a model description.
 pub fn parse_scalar_variables(xml: &str) -> Result<(String, Vec<ParsedVariable>), String> {
+    let d = parse_description(xml)?;
+    Ok((d.guid, d.variables))
+}
+
+/// Reads the GUID, the co-simulation model identifier and every `ScalarVariable`.
+pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
     use quick_xml::Reader;
     let mut reader = Reader::from_str(xml);
     let mut guid = None;
+    let mut model_identifier = None;
     let mut variables = Vec::new();
     let mut current: Option<ParsedVariable> = None;
     let attr = |e: &BytesStart, key: &str| -> Result<Option<String>, String> {
@@ -254,6 +279,7 @@ pub fn parse_scalar_variables(xml: &str) -> Result<(String, Vec<ParsedVariable>)
                 let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
                 match name.as_str() {
                     "fmiModelDescription" => guid = attr(&e, "guid")?,
+                    "CoSimulation" => model_identifier = attr(&e, "modelIdentifier")?,
                     "ScalarVariable" => {
                         current = Some(ParsedVariable {
                             name: attr(&e, "name")?.ok_or("ScalarVariable without name")?,
@@ -284,5 +310,9 @@ pub fn parse_scalar_variables(xml: &str) -> Result<(String, Vec<ParsedVariable>)
             _ => {}
         }
     }
-    Ok((guid.ok_or("no guid attribute")?, variables))
+    Ok(ParsedDescription {
+        guid: guid.ok_or("no guid attribute")?,
+        model_identifier: model_identifier.ok_or("no CoSimulation element with a modelIdentifier")?,
+        variables,
+    })
 }
