@@ -174,7 +174,9 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn reset(&mut self) -> Result<(), Failure> {
+        let generation = self.values.parameter_generation + 1;
         self.values = Values::from_start(M::description());
+        self.values.parameter_generation = generation;
         self.model = M::new(&self.values);
         self.core = Core::new();
         Ok(())
@@ -255,6 +257,13 @@ impl<M: Model> Instance<M> {
         }
     }
 
+    fn note_parameters(&mut self, vrs: &[u32]) {
+        let description = M::description();
+        if vrs.iter().any(|&vr| description.variables[vr as usize].causality == Causality::Parameter) {
+            self.values.parameter_generation += 1;
+        }
+    }
+
     fn check_bounds(v: &Variable, x: f64) -> Result<(), Failure> {
         if v.min.is_some_and(|min| x < min) || v.max.is_some_and(|max| x > max) {
             return Err(Failure::error(format!(
@@ -280,6 +289,7 @@ impl<M: Model> Instance<M> {
         for (&vr, &x) in vrs.iter().zip(xs) {
             self.values.reals[vr as usize] = x;
         }
+        self.note_parameters(vrs);
         self.core.stale = true;
         Ok(())
     }
@@ -299,6 +309,7 @@ impl<M: Model> Instance<M> {
         for (&vr, &k) in vrs.iter().zip(ks) {
             self.values.integers[vr as usize] = k;
         }
+        self.note_parameters(vrs);
         self.core.stale = true;
         Ok(())
     }
@@ -311,6 +322,7 @@ impl<M: Model> Instance<M> {
         for (&vr, &b) in vrs.iter().zip(bs) {
             self.values.booleans[vr as usize] = b;
         }
+        self.note_parameters(vrs);
         self.core.stale = true;
         Ok(())
     }
@@ -323,6 +335,7 @@ impl<M: Model> Instance<M> {
         for (&vr, text) in vrs.iter().zip(texts) {
             self.values.strings[vr as usize] = text;
         }
+        self.note_parameters(vrs);
         self.core.stale = true;
         Ok(())
     }
@@ -375,7 +388,9 @@ impl<M: Model> Instance<M> {
     pub fn restore(&mut self, snapshot: &Snapshot<M>) {
         self.core = snapshot.core.clone();
         self.core.stale = true;
+        let generation = self.values.parameter_generation + 1;
         self.values = snapshot.values.clone();
+        self.values.parameter_generation = generation;
         self.model = snapshot.model.clone();
     }
 

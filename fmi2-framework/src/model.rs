@@ -12,6 +12,9 @@ pub struct Values {
     pub integers: Vec<i32>,
     pub booleans: Vec<bool>,
     pub strings: Vec<CString>,
+    /// Counts the calls that set a parameter: a model may keep what it derived from its parameters
+    /// while this stays the same.
+    pub parameter_generation: u64,
 }
 
 impl Values {
@@ -22,6 +25,7 @@ impl Values {
             integers: vec![0; n],
             booleans: vec![false; n],
             strings: vec![CString::default(); n],
+            parameter_generation: 0,
         };
         for (i, v) in description.variables.iter().enumerate() {
             match &v.start {

@@ -38,6 +38,12 @@ impl FullGl {
         memory
     }
 
+    /// Room for `n` samples in all, so that stepping up to there does not allocate.
+    pub fn reserve(&mut self, n: usize) {
+        self.history.reserve(n.saturating_sub(self.history.len()));
+        extend_weights(&mut self.weights, self.order, n + 2);
+    }
+
     fn weights_up_to(&self, n: usize) -> &[f64] {
         &self.weights[..n]
     }

@@ -46,6 +46,17 @@ impl Operator {
         d
     }
 
+    /// A full-memory operator that has already seen `seen` samples, whose differences are `history` and
+    /// whose last samples are `previous` (newest first): for benchmarks at a large n without the O(n^2)
+    /// cost of getting there.
+    pub fn preload_full(&mut self, history: Vec<f64>, previous: [f64; 3], seen: usize, capacity: usize) {
+        let mut memory = crate::FullGl::from_history(self.alpha - self.m as f64, history);
+        memory.reserve(capacity);
+        self.kernel = GlMemory::Full(memory);
+        self.previous = previous;
+        self.seen = seen;
+    }
+
     pub fn kernel(&self) -> &GlMemory {
         &self.kernel
     }

@@ -157,55 +157,82 @@ impl SoeDesign {
     }
 }
 
+/// The modes as separate arrays padded to a multiple of LANES with zero modes, for the hot loops.
+#[derive(Clone, Debug, PartialEq)]
+struct Lanes {
+    lambda: Vec<f64>,
+    weight: Vec<f64>,
+    far: Vec<f64>,
+    /// g_2 ..= g_WINDOW and a zero: the exact weights one lag later.
+    shifted: [f64; WINDOW],
+}
+
+const LANES: usize = 4;
+
+impl Lanes {
+    fn of(design: &SoeDesign) -> Lanes {
+        let k = design.modes.len().div_ceil(LANES) * LANES;
+        let mut shifted = [0.0; WINDOW];
+        shifted[..WINDOW - 1].copy_from_slice(&design.exact[2..]);
+        let mut lanes = Lanes { lambda: vec![0.0; k], weight: vec![0.0; k], far: vec![0.0; k], shifted };
+        for (i, &(lambda, weight, far)) in design.modes.iter().enumerate() {
+            lanes.lambda[i] = lambda;
+            lanes.weight[i] = weight;
+            lanes.far[i] = far;
+        }
+        lanes
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; LANES];
+    for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
+        for lane in 0..LANES {
+            acc[lane] += ca[lane] * cb[lane];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct SoeGl {
     design: Arc<SoeDesign>,
-    /// x_(n-1), x_(n-2), ... x_(n-WINDOW), newest first, as a ring: `recent[head]` is the newest.
-    recent: [f64; WINDOW],
+    lanes: Arc<Lanes>,
+    /// Lags 1..=WINDOW are `window[head..head + WINDOW]`, newest first: each sample is written twice,
+    /// WINDOW apart, so that the window is always one contiguous slice. Unfilled lags are zero.
+    window: [f64; 2 * WINDOW],
     head: usize,
     count: usize,
+    /// z_k = sum_{j > WINDOW} lambda_k^j x_(n-j), padded like the lanes.
     modes: Vec<f64>,
 }
 
 impl SoeGl {
     pub fn new(design: Arc<SoeDesign>) -> Self {
-        let modes = vec![0.0; design.modes.len()];
-        SoeGl { design, recent: [0.0; WINDOW], head: WINDOW - 1, count: 0, modes }
+        let lanes = Arc::new(Lanes::of(&design));
+        let modes = vec![0.0; lanes.lambda.len()];
+        SoeGl { design, lanes, window: [0.0; 2 * WINDOW], head: 0, count: 0, modes }
     }
 
     pub fn design(&self) -> &SoeDesign {
         &self.design
     }
 
-    /// The sample at lag j (1-based), if it is in the window.
-    fn lag(&self, j: usize) -> f64 {
-        self.recent[(self.head + WINDOW + 1 - j) % WINDOW]
+    fn lags(&self) -> &[f64] {
+        &self.window[self.head..self.head + WINDOW]
     }
 
-    fn exact_part(&self, newest: Option<f64>) -> f64 {
-        let g = &self.design.exact;
-        let available = self.count.min(WINDOW);
-        match newest {
-            None => (1..=available).map(|j| g[j] * self.lag(j)).sum(),
-            Some(x) => g[1] * x + (1..=available.min(WINDOW - 1)).map(|j| g[j + 1] * self.lag(j)).sum::<f64>(),
-        }
-    }
-
-    fn tail(&self) -> f64 {
-        self.modes.iter().zip(&self.design.modes).map(|(z, m)| z * m.1).sum()
-    }
-
-    /// Numbers that restore the memory: count, the window, the modes.
+    /// Numbers that restore the memory: count, the window (lag 1 first), the modes.
     pub fn to_numbers(&self) -> Vec<f64> {
         let mut out = vec![self.count as f64];
-        out.extend((1..=WINDOW).map(|j| self.lag(j)));
-        out.extend(&self.modes);
+        out.extend_from_slice(self.lags());
+        out.extend_from_slice(&self.modes[..self.design.modes.len()]);
         out
     }
 
     pub fn from_numbers(design: Arc<SoeDesign>, numbers: &[f64]) -> Result<SoeGl, String> {
         let mut memory = SoeGl::new(design);
-        let k = memory.modes.len();
+        let k = memory.design.modes.len();
         if numbers.len() != 1 + WINDOW + k {
             return Err(format!("{} numbers for an exponential-sum memory of {k} modes", numbers.len()));
         }
@@ -214,43 +241,49 @@ impl SoeGl {
             return Err(format!("sample count {count} is not a count"));
         }
         memory.count = count as usize;
-        memory.head = WINDOW - 1;
-        for j in 1..=WINDOW {
-            memory.recent[(memory.head + WINDOW + 1 - j) % WINDOW] = numbers[j];
-        }
-        memory.modes.copy_from_slice(&numbers[1 + WINDOW..]);
+        memory.window[..WINDOW].copy_from_slice(&numbers[1..=WINDOW]);
+        memory.window[WINDOW..].copy_from_slice(&numbers[1..=WINDOW]);
+        memory.modes[..k].copy_from_slice(&numbers[1 + WINDOW..]);
         Ok(memory)
     }
 }
 
 impl Memory for SoeGl {
     fn lagged_sum(&self) -> f64 {
-        self.exact_part(None) + self.tail()
+        dot(&self.design.exact[1..], self.lags()) + dot(&self.lanes.weight, &self.modes)
     }
 
     fn lagged_sum_after(&self, newest: f64) -> f64 {
-        let tail = if self.count >= WINDOW {
-            let leaving = self.lag(WINDOW);
-            self.modes
-                .iter()
-                .zip(&self.design.modes)
-                .map(|(z, &(lambda, c, far))| c * (lambda * z + far * leaving))
-                .sum()
-        } else {
-            0.0
-        };
-        self.exact_part(Some(newest)) + tail
+        let lags = self.lags();
+        let g = &self.design.exact;
+        // g_(j+1) against lag j for j < WINDOW, with a zero weight against lag WINDOW: one aligned dot.
+        let exact = g[1] * newest + dot(&self.lanes.shifted, lags);
+        // The sample at lag WINDOW leaves the window into the modes (zero while the window fills).
+        let leaving = lags[WINDOW - 1];
+        let l = &*self.lanes;
+        let mut acc = [0.0; LANES];
+        let chunks = self
+            .modes
+            .chunks_exact(LANES)
+            .zip(l.weight.chunks_exact(LANES))
+            .zip(l.lambda.chunks_exact(LANES).zip(l.far.chunks_exact(LANES)));
+        for ((z, w), (lambda, far)) in chunks {
+            for lane in 0..LANES {
+                acc[lane] += w[lane] * (lambda[lane] * z[lane] + far[lane] * leaving);
+            }
+        }
+        exact + (acc[0] + acc[1]) + (acc[2] + acc[3])
     }
 
     fn push(&mut self, x: f64) {
-        if self.count >= WINDOW {
-            let leaving = self.lag(WINDOW);
-            for (z, &(lambda, _, far)) in self.modes.iter_mut().zip(&self.design.modes) {
-                *z = lambda * *z + far * leaving;
-            }
+        let leaving = self.lags()[WINDOW - 1];
+        let l = &*self.lanes;
+        for ((z, lambda), far) in self.modes.iter_mut().zip(&l.lambda).zip(&l.far) {
+            *z = lambda * *z + far * leaving;
         }
-        self.head = (self.head + 1) % WINDOW;
-        self.recent[self.head] = x;
+        self.head = (self.head + WINDOW - 1) % WINDOW;
+        self.window[self.head] = x;
+        self.window[self.head + WINDOW] = x;
         self.count += 1;
     }
 

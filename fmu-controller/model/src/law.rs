@@ -117,6 +117,8 @@ pub struct Sample {
     pub s: Vector2<f64>,
     pub e: Vector2<f64>,
     pub q_d: Vector2<f64>,
+    sig_e: Vector2<f64>,
+    sign_e: Vector2<f64>,
     t: f64,
     f: Vector2<f64>,
     w: Vector2<f64>,
@@ -132,6 +134,9 @@ pub struct Sample {
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Previous {
     e: Vector2<f64>,
+    /// sig(e)^(r/m) and sign(e) at that sample, for the trapezoid rule.
+    sig_e: Vector2<f64>,
+    sign_e: Vector2<f64>,
     w: Vector2<f64>,
     prediction: Vector2<f64>,
     integral_sig: Vector2<f64>,
@@ -234,8 +239,8 @@ impl Law {
         let (integral_sig, integral_sign) = match &self.previous {
             None => (Vector2::zeros(), Vector2::zeros()),
             Some(p) => (
-                p.integral_sig + (sig(p.e, exponent) + sig_e) * (h / 2.0),
-                p.integral_sign + (sign(p.e) + sign_e) * (h / 2.0),
+                p.integral_sig + (p.sig_e + sig_e) * (h / 2.0),
+                p.integral_sign + (p.sign_e + sign_e) * (h / 2.0),
             ),
         };
         let s = w + d_mid * g.alpha + d_low * g.beta + integral_sig * g.gamma;
@@ -267,7 +272,7 @@ impl Law {
             let d_top = (latest + axes(&|i| self.acceleration[i].lagged_sum())) * self.scale;
             rest - d_top * g.alpha
         };
-        Sample { u, s, e, q_d, t, f, w, observed, prediction: free + gain * u, integral_sig, integral_sign }
+        Sample { u, s, e, q_d, sig_e, sign_e, t, f, w, observed, prediction: free + gain * u, integral_sig, integral_sign }
     }
 
     /// Makes the sample part of the law's memory: the next evaluation is at t + h.
@@ -282,6 +287,8 @@ impl Law {
         }
         self.previous = Some(Previous {
             e: sample.e,
+            sig_e: sample.sig_e,
+            sign_e: sample.sign_e,
             w: sample.w,
             prediction: sample.prediction,
             integral_sig: sample.integral_sig,
@@ -343,8 +350,11 @@ impl Law {
         let v = |i: usize| Vector2::new(scalars[i], scalars[i + 1]);
         self.samples = k as u64;
         self.start = (k > 0).then(|| (v(1), v(3), scalars[5]));
+        let exponent = self.settings.gains.r / self.settings.gains.m;
         self.previous = (k > 0).then(|| Previous {
             e: v(6),
+            sig_e: sig(v(6), exponent),
+            sign_e: sign(v(6)),
             w: v(8),
             prediction: v(10),
             integral_sig: v(12),

@@ -199,12 +199,19 @@ pub struct FosmcStcController {
     law: Option<Law>,
     /// The memory factory of the last settings, kept so that a new law does not redesign its memory.
     factory: Option<MemoryFactory>,
+    /// `Values::parameter_generation` when the law's settings were last checked.
+    generation: Option<u64>,
     /// The sample evaluated for the current inputs and time, committed by the next fmi2DoStep.
     pending: Option<(f64, Sample)>,
 }
 
 impl FosmcStcController {
     fn law(&mut self, ctx: &Context) -> Result<&mut Law, Failure> {
+        let generation = ctx.values.parameter_generation;
+        if self.law.is_some() && self.generation == Some(generation) {
+            return Ok(self.law.as_mut().expect("checked"));
+        }
+        self.generation = Some(generation);
         let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
         if self.law.as_ref().is_none_or(|law| law.settings != wanted) {
             let order = wanted.gains.mu - 2.0;
@@ -252,7 +259,7 @@ impl Model for FosmcStcController {
     }
 
     fn new(_values: &Values) -> Self {
-        FosmcStcController { law: None, factory: None, pending: None }
+        FosmcStcController { law: None, factory: None, generation: None, pending: None }
     }
 
     fn calculate(&mut self, ctx: &mut Context, phase: Phase) -> Result<(), Failure> {
@@ -260,6 +267,7 @@ impl Model for FosmcStcController {
         if phase == Phase::Initialization {
             // The settings are final only at the end of initialization: start from an empty memory.
             self.law = None;
+            self.generation = None;
         }
         let m = measurement(ctx.values);
         let law = self.law(ctx)?;
