@@ -77,8 +77,13 @@ def main(argv=None):
             print(f"[{done:2d}/{len(runs)}] {name:32s} {state}, {m['seconds']:.1f} s "
                   f"(elapsed {time.perf_counter() - started:.0f} s)", flush=True)
 
-    (args.out / "metrics.json").write_text(json.dumps(results, indent=2, sort_keys=True))
     traces = {name: load(args.out, name) for name in results}
+    if "stc_jacobi" in traces:
+        jacobi, seidel = traces["stc_jacobi"], traces["stc_nominal"]
+        n = min(jacobi["time"].size, seidel["time"].size)
+        for column in ("e_x", "e_y", "u_x", "u_y"):
+            results["stc_jacobi"][f"delta_{column}"] = float(np.max(np.abs(jacobi[column][:n] - seidel[column][:n])))
+    (args.out / "metrics.json").write_text(json.dumps(results, indent=2, sort_keys=True))
     table = report.metrics_table(results)
     (args.out / "metrics.md").write_text(table)
     report.figures(traces, args.docs / "figures")

@@ -114,14 +114,14 @@ def figures(traces, folder):
     _pair(traces, alternative, ["u_x", "u_y"], ["u_x", "u_y"], folder / "fig_alternative_control.png",
           "Control inputs with the alternative gains")
     if "stc_jacobi" in traces:
-        tr = traces["stc_jacobi"]
+        jacobi, seidel = traces["stc_jacobi"], traces["stc_nominal"]
+        n = min(len(jacobi["time"]), len(seidel["time"]))
         fig, ax = plt.subplots(figsize=(9, 3.2))
-        ax.semilogy(tr["time"], np.abs(tr["u_x"]) + 1e-300, lw=0.9, label="|u_x|, Jacobi")
-        ref = traces["stc_nominal"]
-        n = min(len(ref["time"]), len(tr["time"]) + 200)
-        ax.semilogy(ref["time"][:n], np.abs(ref["u_x"][:n]) + 1e-300, lw=0.9, label="|u_x|, Gauss-Seidel")
+        for column in ("u_x", "e_x"):
+            difference = np.abs(jacobi[column][:n] - seidel[column][:n])
+            ax.semilogy(jacobi["time"][1:n], np.maximum(difference[1:], 1e-16), lw=0.9, label=f"|{column} Jacobi - {column} Gauss-Seidel|")
         ax.set_xlabel("model time t")
-        ax.set_title("A Jacobi master delays u by one step")
+        ax.set_title("What a Jacobi master (u delayed by one step) changes, FOSMC+STC")
         ax.grid(alpha=0.3)
         ax.legend()
         fig.tight_layout()
@@ -209,8 +209,13 @@ The controller (`fmu-controller/model/src/law.rs`) is a sampled-data law of peri
   4.0e-4, 1.7e-4 at h = 4e-4, 2e-4, 1e-4 against h = 2.5e-5.
 - **Direct feedthrough.** u(t_k) depends on the inputs at t_k; the model description declares it, fmi2GetReal
   after fmi2SetReal at the same point returns the new u, and fmi2DoStep commits the sample.
-- **Integrals** of sig(e)^(r/m) and sign(e): trapezoid rule over the samples. **Memory**: full memory, the
-  definition (O(n) per step: about 23 s for one run of 1e5 steps).
+- **Integrals** of sig(e)^(r/m) and sign(e): trapezoid rule over the samples.
+- **Memory.** Full-memory GL is the definition but costs O(n) per step (about 20 s for one run of 1e5
+  steps). The runs here use the controller's default, `SoeGl` with tolerance 1e-9 (16 exact lags and 58
+  exponential modes for 1e5 samples, O(1) per step, about 0.1 s per run): over T = 10 at h = 1e-4 it moves
+  e by at most 5.6e-8 from the full-memory loop (`closed-loop/tests/memory.rs` asserts 1e-7), while the
+  effects reported here are of order 1e-2 to 1. A short memory window (Podlubny) changes the loop by
+  order 1 and is only a labelled option (`memory = 3`).
 
 ## Metrics
 
@@ -257,8 +262,9 @@ FOSMC nor its removal by STC is found.
 adds a little integral action on the error. The direction of the claim holds, its size is marginal.
 
 **Robustness.** The unknown disturbance E = 0.5 [sin t, cos t] changes the RMS error by
-{disturbance_effect:.2g}: E is three orders of magnitude below u_eq, and the one-step prediction correction of the
-implicit solve sees E through the observed acceleration and compensates it like a disturbance observer.
+{disturbance_effect:.2g}. E is three orders of magnitude below u_eq; besides, the one-step prediction correction of
+the implicit solve sees E in the observed acceleration, so it likely compensates E much as a disturbance
+observer would (not separately tested).
 A +10 % stiffer and more damped plant gives RMS {_both(results['stc_plus10'], 'rms_e'):.3g}, a -10 % one
 {_both(results['stc_minus10'], 'rms_e'):.3g}: the nominal-model mismatch changes the surface transient, not the
 stability. The law is robust in the sense of staying bounded; it tracks in none of these runs.
@@ -287,17 +293,20 @@ paper), chosen with the gain analysis for a faster slow mode:
 
 What it changes (same runs, table rows "alternative gains"): the slowest mode decays at {-slow_alt.real:.2f} instead of
 {-slow.real:.3f}; the RMS error falls to {_both(fa, 'rms_e'):.3g} (FOSMC) and {_both(ca, 'rms_e'):.3g} (FOSMC+STC); max |u| falls to
-{_both(ca, 'max_u'):.4g}, since the small alpha no longer amplifies the acceleration error by alpha h^-0.5; the
+{_both(ca, 'max_u'):.4g}; the
 undershoot falls from {c['undershoot_y']:.3g} to {ca['undershoot_y']:.3g}. The mode's damping ratio is
 {-slow_alt.real / abs(slow_alt):.2f}, so a small oscillation at {abs(slow_alt.imag):.1f} rad per time unit
-remains during the first time unit (Fig. 3 alternative). FOSMC+STC is again slightly better than FOSMC.
+remains during the first time unit (Fig. 3 alternative), and a slow tail of about 0.01 creeps toward zero
+until T: fractional dynamics also have a branch-cut part that decays algebraically, not exponentially,
+which the mode analysis does not show. FOSMC+STC is again slightly better than FOSMC.
 
 ## What a Jacobi master does to this law
 
 A Jacobi master reads every output before it sets any input, so the controller's u_k is computed from
 the measurement of t_(k-1): a one-sample delay inside a law with direct feedthrough. """ + (
         f"""Measured at h = {step:g}: RMS error {_both(jacobi, 'rms_e'):.3g} against {_both(c, 'rms_e'):.3g}, max |u|
-{_both(jacobi, 'max_u'):.4g} against {_both(c, 'max_u'):.4g}. At this sample period the delay changes little. A likely reason,
+{_both(jacobi, 'max_u'):.4g} against {_both(c, 'max_u'):.4g}; the traces differ by up to {max(jacobi.get('delta_e_x', 0), jacobi.get('delta_e_y', 0)):.2g} in e and
+{max(jacobi.get('delta_u_x', 0), jacobi.get('delta_u_y', 0)):.3g} in u (Fig. Jacobi). At this sample period the delay changes little. A likely reason,
 not separately tested: the one-step prediction error that corrects the implicit solve is measured on the
 same stale samples, so it absorbs part of the delay. The run took about twice as long, since every u is evaluated twice (before and after the
 inputs change). A master for this pair should still be Gauss-Seidel (plant, then controller), as
