@@ -77,8 +77,18 @@ fn allowed(call: &str) -> &'static [Reached] {
         "fmi2ExitInitializationMode" => &[InitializationMode],
         "fmi2Terminate" => &[StepComplete],
         "fmi2DoStep" => &[StepComplete],
-        "fmi2GetReal" => &[InitializationMode, StepComplete, Terminated, Error],
-        "fmi2SetReal(input)" => &[Instantiated, InitializationMode, StepComplete],
+        "fmi2GetReal" | "fmi2GetInteger" | "fmi2GetBoolean" | "fmi2GetString" | "fmi2GetDirectionalDerivative" => {
+            &[InitializationMode, StepComplete, Terminated, Error]
+        }
+        "fmi2SetReal(input)" | "fmi2SetInteger" | "fmi2SetBoolean" | "fmi2SetString" | "fmi2SetRealInputDerivatives" => {
+            &[Instantiated, InitializationMode, StepComplete]
+        }
+        "fmi2SetFMUstate" | "fmi2FreeFMUstate" | "fmi2SerializeFMUstate" | "fmi2DeSerializeFMUstate" => {
+            &[Instantiated, InitializationMode, StepComplete, Terminated, Error]
+        }
+        "fmi2GetStatus" | "fmi2GetBooleanStatus" => &[StepComplete, Terminated],
+        "fmi2GetRealOutputDerivatives" => &[StepComplete, Terminated, Error],
+        "fmi2CancelStep" => &[],
         "fmi2GetFMUstate" | "fmi2Reset" | "fmi2SetDebugLogging" => &[Instantiated, InitializationMode, StepComplete, Terminated, Error],
         "fmi2GetRealStatus" => &[StepComplete, Terminated],
         other => panic!("no table entry for {other}"),
@@ -111,6 +121,46 @@ fn probe(subject: &Subject, s: &Slave, call: &str) -> fmi2Status {
                 let mut t = 0.0;
                 (f.get_real_status)(c, FMI2_LAST_SUCCESSFUL_TIME, &mut t)
             }
+            // A zero count probes the state check alone, for every variable type.
+            "fmi2GetInteger" => (f.get_integer)(c, std::ptr::null(), 0, std::ptr::null_mut()),
+            "fmi2GetBoolean" => (f.get_boolean)(c, std::ptr::null(), 0, std::ptr::null_mut()),
+            "fmi2GetString" => (f.get_string)(c, std::ptr::null(), 0, std::ptr::null_mut()),
+            "fmi2SetInteger" => (f.set_integer)(c, std::ptr::null(), 0, std::ptr::null()),
+            "fmi2SetBoolean" => (f.set_boolean)(c, std::ptr::null(), 0, std::ptr::null()),
+            "fmi2SetString" => (f.set_string)(c, std::ptr::null(), 0, std::ptr::null()),
+            "fmi2SetFMUstate" | "fmi2FreeFMUstate" | "fmi2SerializeFMUstate" | "fmi2DeSerializeFMUstate" => {
+                let mut state: fmi2FMUstate = std::ptr::null_mut();
+                assert_eq!(s.get_fmu_state(&mut state), OK, "fmi2GetFMUstate works in every reachable state");
+                let status = match call {
+                    "fmi2SetFMUstate" => s.set_fmu_state(state),
+                    "fmi2SerializeFMUstate" => s.serialize(state).err().unwrap_or(OK),
+                    "fmi2DeSerializeFMUstate" => {
+                        let bytes = s.serialize(state).expect("serializable");
+                        let mut other: fmi2FMUstate = std::ptr::null_mut();
+                        let status = s.deserialize(&bytes, &mut other);
+                        if !other.is_null() {
+                            s.free_fmu_state(&mut other);
+                        }
+                        status
+                    }
+                    _ => OK,
+                };
+                let freed = s.free_fmu_state(&mut state);
+                if status == OK { freed } else { status }
+            }
+            "fmi2GetStatus" => {
+                let mut value = fmi2Status::Error;
+                (f.get_status)(c, FMI2_DO_STEP_STATUS, &mut value)
+            }
+            "fmi2GetBooleanStatus" => {
+                let mut value = 0;
+                (f.get_boolean_status)(c, FMI2_TERMINATED, &mut value)
+            }
+            "fmi2GetDirectionalDerivative" => (f.get_directional_derivative)(
+                c, std::ptr::null(), 0, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut()),
+            "fmi2SetRealInputDerivatives" => (f.set_real_input_derivatives)(c, std::ptr::null(), 0, std::ptr::null(), std::ptr::null()),
+            "fmi2GetRealOutputDerivatives" => (f.get_real_output_derivatives)(c, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut()),
+            "fmi2CancelStep" => (f.cancel_step)(c),
             other => panic!("no probe for {other}"),
         }
     }
@@ -122,7 +172,16 @@ pub fn state_machine(subject: &Subject) {
     let calls = [
         "fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2Terminate",
         "fmi2DoStep", "fmi2GetReal", "fmi2SetReal(input)", "fmi2Reset", "fmi2SetDebugLogging", "fmi2GetFMUstate",
-        "fmi2GetRealStatus",
+        "fmi2GetRealStatus", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString", "fmi2SetInteger",
+        "fmi2SetBoolean", "fmi2SetString", "fmi2SetFMUstate", "fmi2FreeFMUstate", "fmi2SerializeFMUstate",
+        "fmi2DeSerializeFMUstate", "fmi2GetStatus", "fmi2GetBooleanStatus", "fmi2GetDirectionalDerivative",
+        "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives", "fmi2CancelStep",
+    ];
+    // Supported by neither FMU: fmi2Error in the states that allow the call, with the capability named.
+    let unsupported = [
+        ("fmi2GetDirectionalDerivative", "providesDirectionalDerivative"),
+        ("fmi2SetRealInputDerivatives", "canInterpolateInputs"),
+        ("fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder"),
     ];
     for state in ALL_STATES {
         for call in calls {
@@ -130,7 +189,11 @@ pub fn state_machine(subject: &Subject) {
             s.clear_messages();
             let status = probe(subject, &s, call);
             let function = call.split('(').next().unwrap();
-            if allowed(call).contains(&state) {
+            let capability = unsupported.iter().find(|(name, _)| *name == call).map(|(_, flag)| *flag);
+            if let (true, Some(flag)) = (allowed(call).contains(&state), capability) {
+                assert_eq!(status, ERROR, "{call} is not supported");
+                assert!(s.last_message().contains(flag), "{call} in {state:?}: '{}'", s.last_message());
+            } else if allowed(call).contains(&state) {
                 assert_eq!(status, OK, "{call} in {state:?} must be allowed: {}", s.last_message());
             } else {
                 assert_eq!(status, ERROR, "{call} in {state:?} must be refused");

@@ -44,6 +44,16 @@ fn overflow_fails_the_step_without_crashing() {
     };
     assert_eq!(status, fmi2Status::Discard, "{}", s.last_message());
     assert!(s.last_message().contains("finite"));
+    // StepFailed: the status functions answer, the state is readable, and the step can be terminated.
+    unsafe {
+        let mut step_status = fmi2Status::OK;
+        assert_eq!((s.f().get_status)(s.component, fmi2_framework::types::FMI2_DO_STEP_STATUS, &mut step_status), fmi2Status::OK);
+        assert_eq!(step_status, fmi2Status::Discard);
+        let mut last = 0.0;
+        assert_eq!((s.f().get_real_status)(s.component, fmi2_framework::types::FMI2_LAST_SUCCESSFUL_TIME, &mut last), fmi2Status::OK);
+        assert_eq!(last, t - 1.0, "the last successful step ended where the failed one began");
+    }
+    assert_eq!(s.get_real(&[Var::X.into()], &mut [0.0]), fmi2Status::OK);
     assert_eq!(s.do_step(t, 1.0), fmi2Status::Error, "no step after a failed one");
     assert_eq!(s.get_real(&[Var::X.into()], &mut [0.0]), fmi2Status::OK);
 }

@@ -114,6 +114,22 @@ fn time_loop(plant: &Fmu, controller: &Fmu, memory: i32, n: usize) -> Result<f64
     Ok(started.elapsed().as_secs_f64() * 1e9 / n as f64)
 }
 
+/// The plant alone through its C ABI: a new u every step, as in the loop.
+fn time_plant_step(plant: &Fmu, step: f64, n: usize) -> Result<f64, String> {
+    let slave = plant.instantiate("plant-bench")?;
+    slave.initialize(0.0, None, &[])?;
+    let u = plant.vrs(["u_x", "u_y"])?;
+    let started = Instant::now();
+    for k in 0..n {
+        let t = k as f64 * step;
+        slave.set_real(&u, &[(3.0 * t).sin(), (2.0 * t).cos()]);
+        if slave.do_step(t, step) != fmi2_framework::types::fmi2Status::OK {
+            return Err(slave.last_message());
+        }
+    }
+    Ok(started.elapsed().as_secs_f64() * 1e9 / n as f64)
+}
+
 fn fmpy_timing(python: &PathBuf, n: usize) -> Result<f64, String> {
     let script = format!(
         "import time; from cosim.closed_loop import Scenario, run\n\
@@ -173,6 +189,7 @@ fn main() {
             });
         }
     }
+    let plant_step = time_plant_step(&plant, 1e-4, 1_000_000).expect("plant steps");
     let fmpy: Vec<(usize, Result<f64, String>)> = [10_000usize, 100_000].into_iter().map(|n| (n, fmpy_timing(&a.python, n))).collect();
 
     let mut md = String::new();
@@ -206,6 +223,8 @@ fn main() {
     let slowest_soe = soe_rows.iter().map(|r| r.ns_per_step).fold(0.0f64, f64::max);
     let _ = writeln!(md, "\nSoeGl from n = 1e3 to 1e6: cost per step varies by at most {:.0} % (target: flat within 20 %); slowest {slowest_soe:.1} ns, i.e. {:.2e} operator steps per second (target: at least 1e7).", 100.0 * flatness, 1e9 / slowest_soe);
     let _ = writeln!(md, "FullGl at n >= 1e5 is timed at checkpoints: the history is filled without evaluating, then 200 steps are timed.\n");
+    let _ = writeln!(md, "## The plant alone\n");
+    let _ = writeln!(md, "GyroscopePlant through its C ABI, fmi2SetReal of u then fmi2DoStep, h = 1e-4, 1e6 steps: {plant_step:.0} ns per step.\n");
     let _ = writeln!(md, "## Closed loop through the native master (both FMUs through the C ABI), FOSMC+STC, T = 10\n");
     let _ = writeln!(md, "| memory | N steps (h = 10/N) | ns per co-simulation step | |");
     let _ = writeln!(md, "|---|---|---|---|");
@@ -231,7 +250,7 @@ fn main() {
         let _ = write!(json, "    {{\"method\": \"{}\", \"alpha\": {}, \"n\": {}, \"ns_per_step\": {:.3}, \"state_bytes\": {}}}{}\n",
             r.method, r.alpha, r.n, r.ns_per_step, r.state_bytes, if i + 1 < operators.len() { "," } else { "" });
     }
-    json.push_str("  ],\n  \"closed_loop\": [\n");
+    let _ = write!(json, "  ],\n  \"plant_step_ns\": {plant_step:.1},\n  \"closed_loop\": [\n");
     for (i, r) in loops.iter().enumerate() {
         let _ = write!(json, "    {{\"memory\": \"{}\", \"n\": {}, \"ns_per_step\": {}}}{}\n",
             r.memory, r.n, r.ns_per_step.map_or("null".into(), |x| format!("{x:.1}")), if i + 1 < loops.len() { "," } else { "" });
