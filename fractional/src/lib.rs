@@ -17,6 +17,26 @@ pub use operator::Operator;
 pub use short::ShortMemory;
 pub use soe::{SoeDesign, SoeGl, WINDOW};
 
+/// Gamma(x) by the Lanczos approximation (g = 7, nine terms), accurate to about 1e-15 relative, with the
+/// reflection formula below 1/2: for closed-form fractional derivatives and bounds.
+pub fn gamma(x: f64) -> f64 {
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9, 676.520_368_121_885_1, -1_259.139_216_722_402_8, 771.323_428_777_653_1,
+        -176.615_029_162_140_6, 12.507_343_278_686_905, -0.138_571_095_265_720_12, 9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        return std::f64::consts::PI / ((std::f64::consts::PI * x).sin() * gamma(1.0 - x));
+    }
+    let x = x - 1.0;
+    let t = x + 7.5;
+    let mut a = C[0];
+    for (i, c) in C.iter().enumerate().skip(1) {
+        a += c / (x + i as f64);
+    }
+    (2.0 * std::f64::consts::PI).sqrt() * t.powf(x + 0.5) * (-t).exp() * a
+}
+
 /// The first `n` GL weights of order `q`.
 pub fn gl_weights(q: f64, n: usize) -> Vec<f64> {
     let mut w = Vec::with_capacity(n);

@@ -1,22 +1,7 @@
 //! The split-form operator against closed-form fractional derivatives: first order in h.
 
-use fractional::{MemoryChoice, MemoryFactory, Operator};
+use fractional::{MemoryChoice, MemoryFactory, Operator, gamma};
 
-fn gamma(x: f64) -> f64 {
-    // Lanczos (g = 7); arguments here are >= 0.5.
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9, 676.520_368_121_885_1, -1_259.139_216_722_402_8, 771.323_428_777_653_1,
-        -176.615_029_162_140_6, 12.507_343_278_686_905, -0.138_571_095_265_720_12, 9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    let x = x - 1.0;
-    let t = x + 7.5;
-    let mut a = C[0];
-    for (i, c) in C.iter().enumerate().skip(1) {
-        a += c / (x + i as f64);
-    }
-    (2.0 * std::f64::consts::PI).sqrt() * t.powf(x + 0.5) * (-t).exp() * a
-}
 
 fn at_one(alpha: f64, p: f64, h: f64, choice: MemoryChoice) -> f64 {
     let n = (1.0 / h).round() as usize;

@@ -59,6 +59,21 @@ impl Drop for Fmu {
     }
 }
 
+/// The two archives, as both commands of this crate take them.
+#[derive(clap::Args, Clone, Debug)]
+pub struct FmuPaths {
+    #[arg(long, default_value = "dist/GyroscopePlant.fmu")]
+    pub plant: PathBuf,
+    #[arg(long, default_value = "dist/FosmcStcController.fmu")]
+    pub controller: PathBuf,
+}
+
+impl FmuPaths {
+    pub fn open(&self) -> Result<(Fmu, Fmu), String> {
+        Ok((Fmu::open(&self.plant)?, Fmu::open(&self.controller)?))
+    }
+}
+
 /// What the loop runs.
 #[derive(Clone, Debug)]
 pub struct LoopConfig {

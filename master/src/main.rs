@@ -1,14 +1,12 @@
 use clap::Parser;
-use cosim_master::{Fmu, LoopConfig, NativeLoop, csv};
+use cosim_master::{FmuPaths, LoopConfig, NativeLoop, csv};
 use std::path::PathBuf;
 
 /// Runs the closed loop of GyroscopePlant.fmu and FosmcStcController.fmu through their C ABI.
 #[derive(Parser)]
 struct Arguments {
-    #[arg(long, default_value = "dist/GyroscopePlant.fmu")]
-    plant: PathBuf,
-    #[arg(long, default_value = "dist/FosmcStcController.fmu")]
-    controller: PathBuf,
+    #[command(flatten)]
+    fmus: FmuPaths,
     /// 1 = FOSMC, 2 = FOSMC+STC.
     #[arg(long, default_value_t = 2)]
     mode: i32,
@@ -30,8 +28,7 @@ struct Arguments {
 fn main() {
     let a = Arguments::parse();
     let run = || -> Result<(), String> {
-        let plant = Fmu::open(&a.plant)?;
-        let controller = Fmu::open(&a.controller)?;
+        let (plant, controller) = a.fmus.open()?;
         let mut config = LoopConfig::paper(a.mode, a.step, a.stop);
         config.memory = a.memory;
         config.disturbance_amplitude = a.disturbance;

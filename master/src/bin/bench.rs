@@ -3,7 +3,7 @@
 //! `cargo run --release -p packaging`: `cargo run --release -p cosim-master --bin bench`.
 
 use clap::Parser;
-use cosim_master::{Fmu, LoopConfig, NativeLoop};
+use cosim_master::{Fmu, FmuPaths, LoopConfig, NativeLoop};
 use fractional::{GlMemory, MemoryChoice, MemoryFactory, Operator};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -11,10 +11,8 @@ use std::time::Instant;
 
 #[derive(Parser)]
 struct Arguments {
-    #[arg(long, default_value = "dist/GyroscopePlant.fmu")]
-    plant: PathBuf,
-    #[arg(long, default_value = "dist/FosmcStcController.fmu")]
-    controller: PathBuf,
+    #[command(flatten)]
+    fmus: FmuPaths,
     /// Folder the results go to.
     #[arg(long, default_value = "benchmarks")]
     out: PathBuf,
@@ -170,8 +168,7 @@ fn main() {
         }
     }
 
-    let plant = Fmu::open(&a.plant).expect("plant FMU");
-    let controller = Fmu::open(&a.controller).expect("controller FMU");
+    let (plant, controller) = a.fmus.open().expect("both FMUs");
     let mut loops = Vec::new();
     for n in [100_000usize, 1_000_000] {
         // Best of three: a shared virtual machine adds noise only upward.
