@@ -4,7 +4,6 @@ docs/REPRODUCTION.md."""
 
 import argparse
 import concurrent.futures
-import dataclasses
 import json
 import pathlib
 import sys
@@ -17,7 +16,6 @@ from .closed_loop import FOSMC, FOSMC_STC, Scenario
 
 ROOT = closed_loop.ROOT
 ALTERNATIVE = {"alpha": 0.05, "beta": 10.0, "gamma": 2000.0}
-MODE_NAMES = {FOSMC: "FOSMC", FOSMC_STC: "FOSMC+STC"}
 
 
 def scenarios(step, stop):

@@ -42,7 +42,7 @@ def compute(result):
     late = t >= 1.0
     settled = t > 0.5
     omega = plant_mode_frequency()
-    out = {"completed": bool(np.isclose(stop, result.get("requested_stop", stop))), "stop": float(stop)}
+    out = {"stop": float(stop)}
     for axis in ("x", "y"):
         e = result[f"e_{axis}"]
         u = result[f"u_{axis}"]

@@ -62,7 +62,7 @@ def desired_velocity(t):
     return np.array([4.17 * np.cos(4.17 * t), 1.2 * 5.11 * np.cos(5.11 * t)])
 
 
-def _pair(traces, names, columns, ylabels, path, title, reference=None, ylim=None):
+def _pair(traces, names, columns, ylabels, path, title, reference=None):
     fig, axes = plt.subplots(len(columns), 1, figsize=(9, 3.2 * len(columns)), sharex=True)
     for ax, column, ylabel in zip(axes, columns, ylabels):
         if reference is not None:
@@ -73,8 +73,6 @@ def _pair(traces, names, columns, ylabels, path, title, reference=None, ylim=Non
             ax.plot(tr["time"], tr[column], lw=0.9, label=LABELS[name])
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-        if ylim is not None:
-            ax.set_ylim(*ylim)
     axes[0].legend(fontsize=8, loc="upper right")
     axes[0].set_title(title)
     axes[-1].set_xlabel("model time t (units of 1/omega_0)")

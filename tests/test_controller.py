@@ -1,7 +1,6 @@
 """FosmcStcController.fmu alone and in closed loop: validation, direct feedthrough, agreement with the
 pure-Rust loop, long runs, and the surface dynamics against an independent reference."""
 
-import pathlib
 import subprocess
 
 import numpy as np

@@ -58,9 +58,6 @@ fn main() {
         memory: a.memory,
         memory_length: a.memory_length,
     };
-    if std::env::var_os("CLOSED_LOOP_DEBUG").is_some() {
-        eprintln!("{scenario:?}");
-    }
     match closed_loop::run(&scenario) {
         Ok(trace) => {
             let csv = trace.csv();

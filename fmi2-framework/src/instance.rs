@@ -123,14 +123,6 @@ impl<M: Model> Instance<M> {
         self.core.time
     }
 
-    pub fn values(&self) -> &Values {
-        &self.values
-    }
-
-    pub fn model(&self) -> &M {
-        &self.model
-    }
-
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<(), Failure> {
         if !start.is_finite() {
             return Err(Failure::error(format!("start time {start} is not finite")));

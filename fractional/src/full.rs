@@ -22,10 +22,6 @@ impl FullGl {
         memory
     }
 
-    pub fn order(&self) -> f64 {
-        self.order
-    }
-
     pub fn history(&self) -> &[f64] {
         &self.history
     }

@@ -22,10 +22,6 @@ impl ShortMemory {
         self.weights.len() - 2
     }
 
-    pub fn order(&self) -> f64 {
-        self.order
-    }
-
     /// Podlubny's bound in its discrete form: the weights left out sum to |g_0 + ... + g_L| (all GL
     /// weights sum to zero), so the error is at most h^-alpha |g_0 + ... + g_L| max |input|, about
     /// max |input| (L h)^-q / Gamma(1 - q) h^(q - alpha) for large L.

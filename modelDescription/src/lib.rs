@@ -234,16 +234,6 @@ impl Variable {
         self
     }
 
-    pub fn tunable(mut self) -> Self {
-        self.variability = Variability::Tunable;
-        self
-    }
-
-    pub fn discrete(mut self) -> Self {
-        self.variability = Variability::Discrete;
-        self
-    }
-
     pub fn bounded(mut self, min: Option<f64>, max: Option<f64>) -> Self {
         self.min = min;
         self.max = max;

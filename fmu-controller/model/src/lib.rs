@@ -247,10 +247,6 @@ impl FosmcStcController {
             v.set_real(var, x);
         }
     }
-
-    pub fn committed_samples(&self) -> u64 {
-        self.law.as_ref().map_or(0, Law::samples)
-    }
 }
 
 impl Model for FosmcStcController {
