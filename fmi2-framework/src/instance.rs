@@ -2,7 +2,7 @@
 //! pointers already turned into slices by `ffi`.
 
 use crate::logger::Logger;
-use crate::model::{Context, Failure, Model, Phase, Values};
+use crate::model::{Context, Failure, Model, Phase, StateContext, Values};
 use crate::snapshot::{self, StateReader, StateWriter};
 use crate::state::State;
 use crate::types::fmi2Status;
@@ -391,7 +391,8 @@ impl<M: Model> Instance<M> {
         let mut w = StateWriter::new();
         snapshot.core.write(&mut w);
         snapshot.values.write(description, &mut w);
-        snapshot.model.write_state(&mut w);
+        let ctx = StateContext { values: &snapshot.values, start_time: snapshot.core.start_time, stop_time: snapshot.core.stop_time };
+        snapshot.model.write_state(&ctx, &mut w);
         snapshot::seal(description.info.model_identifier, description.guid(), &w.into_bytes())
     }
 
@@ -402,7 +403,8 @@ impl<M: Model> Instance<M> {
         let core = Core::read(&mut r)?;
         let values = Values::read(description, &mut r)?;
         let mut model = M::new(&values);
-        model.read_state(&mut r, &values, core.start_time, core.stop_time)?;
+        let ctx = StateContext { values: &values, start_time: core.start_time, stop_time: core.stop_time };
+        model.read_state(&ctx, &mut r)?;
         r.finish()?;
         Ok(Snapshot { core, values, model })
     }

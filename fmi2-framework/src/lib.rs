@@ -10,10 +10,10 @@ pub mod logger;
 pub mod model;
 pub mod snapshot;
 pub mod state;
-pub mod types;
+pub use fmi2_types as types;
 
 pub use instance::{Instance, Snapshot, time_tolerance};
-pub use model::{Context, Failure, Model, Phase, Values};
+pub use model::{Context, Failure, Model, Phase, StateContext, Values};
 pub use model_description;
 pub use snapshot::{StateReader, StateWriter};
 pub use state::State;
@@ -42,6 +42,31 @@ macro_rules! variable_table {
                 }
                 variables
             }
+        }
+    };
+}
+
+/// The `ModelInfo` of an FMU of this framework: author and version from the calling crate's Cargo
+/// manifest, the FMU-state capabilities the framework provides, and its log categories.
+#[macro_export]
+macro_rules! model_info {
+    (identifier: $identifier:expr, description: $description:expr, variable_steps: $variable_steps:expr,
+     units: $units:expr, experiment: $experiment:expr, equations: $equations:expr $(,)?) => {
+        $crate::model_description::ModelInfo {
+            model_name: $identifier,
+            model_identifier: $identifier,
+            description: $description,
+            author: env!("CARGO_PKG_AUTHORS"),
+            version: env!("CARGO_PKG_VERSION"),
+            capabilities: $crate::model_description::Capabilities {
+                can_handle_variable_communication_step_size: $variable_steps,
+                can_get_and_set_fmu_state: true,
+                can_serialize_fmu_state: true,
+            },
+            units: $units,
+            log_categories: $crate::logger::categories(),
+            default_experiment: $experiment,
+            equations_html: $equations,
         }
     };
 }

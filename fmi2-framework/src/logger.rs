@@ -96,3 +96,13 @@ impl Logger {
         self.debug_logging && self.enabled(CATEGORY_ALL)
     }
 }
+
+/// The log categories of every FMU of this framework; `fmi2SetDebugLogging` accepts only these.
+pub fn categories() -> Vec<LogCategory> {
+    vec![
+        LogCategory { name: "logStatusError", description: "Calls that return fmi2Error or fmi2Fatal" },
+        LogCategory { name: "logStatusWarning", description: "Calls that return fmi2Warning" },
+        LogCategory { name: "logEvents", description: "Informational messages: design choices, state changes" },
+        LogCategory { name: "logAll", description: "Every call into the FMU" },
+    ]
+}

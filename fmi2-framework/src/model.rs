@@ -144,6 +144,14 @@ impl Context<'_> {
     }
 }
 
+/// What a model's internal state is written and read against: the variable values and the experiment of
+/// the same FMU state, already restored when the model reads.
+pub struct StateContext<'a> {
+    pub values: &'a Values,
+    pub start_time: f64,
+    pub stop_time: Option<f64>,
+}
+
 /// The physics or control law of one FMU; the framework owns everything else.
 pub trait Model: Clone + 'static {
     fn description() -> &'static ModelDescription;
@@ -160,10 +168,10 @@ pub trait Model: Clone + 'static {
     /// Advances from `ctx.time` by `step`, with the inputs held at their current values.
     fn do_step(&mut self, ctx: &mut Context, step: f64) -> Result<(), Failure>;
 
-    /// Writes the internal state that `values` does not hold (memories, integrals), in a fixed layout.
-    fn write_state(&self, out: &mut StateWriter);
+    /// Writes the internal state that `values` does not hold (memories, integrals), in a layout the model
+    /// owns.
+    fn write_state(&self, ctx: &StateContext, out: &mut StateWriter);
 
-    /// Reads what `write_state` wrote, checking every length and value; `values` and the experiment's
-    /// start and stop time are already restored.
-    fn read_state(&mut self, input: &mut StateReader, values: &Values, start: f64, stop: Option<f64>) -> Result<(), String>;
+    /// Reads what `write_state` wrote with the same context, checking every length and value.
+    fn read_state(&mut self, ctx: &StateContext, input: &mut StateReader) -> Result<(), String>;
 }

@@ -1,9 +1,7 @@
 //! A host for FMI 2.0 co-simulation binaries: loads the shared library, resolves all 34 functions and
 //! wraps an instance. It records what the FMU logs.
 
-pub mod conformance;
-
-use fmi2_framework::types::*;
+use fmi2_types::*;
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::path::Path;
 use std::sync::{Arc, Mutex};
@@ -295,26 +293,4 @@ impl Drop for Slave {
     fn drop(&mut self) {
         unsafe { (self.f().free_instance)(self.component) }
     }
-}
-
-/// The cdylib of a workspace package in the profile of the running test executable
-/// (`target/<profile>/lib<name>.so`), built first: cargo does not build a cdylib for integration tests.
-pub fn built_library(package: &str) -> std::path::PathBuf {
-    let exe = std::env::current_exe().expect("the test executable has a path");
-    let profile_dir = exe.parent().and_then(|deps| deps.parent()).expect("tests run from target/<profile>/deps");
-    let release = profile_dir.file_name().is_some_and(|n| n == "release");
-    static BUILT: Mutex<Vec<String>> = Mutex::new(Vec::new());
-    let mut built = BUILT.lock().unwrap_or_else(|p| p.into_inner());
-    if !built.iter().any(|p| p == package) {
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let mut command = std::process::Command::new(cargo);
-        command.args(["build", "--quiet", "--lib", "-p", package]);
-        if release {
-            command.arg("--release");
-        }
-        let status = command.status().expect("cargo runs");
-        assert!(status.success(), "cargo build -p {package} failed");
-        built.push(package.to_string());
-    }
-    profile_dir.join(format!("lib{}.so", package.replace('-', "_")))
 }

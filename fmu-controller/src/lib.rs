@@ -1,2 +1,332 @@
-//! The C ABI of the `FosmcStcController` FMU; the law is in the `fosmc-controller` crate.
-fmi2_framework::export_fmi2!(fosmc_controller::FosmcStcController);
+//! The `FosmcStcController` FMU model: the sampled-data FOSMC / FOSMC+STC law of the paper, sections III-V.
+
+pub mod law;
+
+use fmi2_framework::model_description::{DefaultExperiment, EnumItem, EnumType, ModelDescription, Unit, Variable};
+use fmi2_framework::{Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, variable_table};
+use gyroscope_dynamics::{Coefficients, PhysicalParameters, paper};
+use fractional::{MemoryChoice, MemoryFactory};
+use law::{Gains, Law, Measurement, Mode, Reference, Sample, Settings};
+use nalgebra::Vector2;
+use std::sync::OnceLock;
+
+pub const MODEL_IDENTIFIER: &str = "FosmcStcController";
+
+pub static CONTROL_LAW: EnumType = EnumType {
+    name: "ControlLaw",
+    items: &[
+        EnumItem { name: "FOSMC", value: 1, description: "Fractional-order sliding mode control, eq. (15)" },
+        EnumItem { name: "FOSMC_STC", value: 2, description: "FOSMC plus super-twisting control, eqs. (22)-(23)" },
+    ],
+};
+
+pub static MEMORY_KIND: EnumType = EnumType {
+    name: "FractionalMemory",
+    items: &[
+        EnumItem { name: "FullGl", value: 1, description: "Full-memory Grunwald-Letnikov: the definition, O(n) per step" },
+        EnumItem { name: "SoeGl", value: 2, description: "Exact recent lags + sum of exponentials within memory_tolerance: O(1) per step" },
+        EnumItem { name: "ShortMemory", value: 3, description: "Podlubny's window of memory_length samples: a different law" },
+    ],
+};
+
+const G: Gains = Gains::PAPER;
+const R: Reference = Reference::PAPER;
+
+fn nominal_plant() -> Coefficients {
+    PhysicalParameters::PAPER.nondimensional()
+}
+
+variable_table! {
+    pub enum Var {
+        ControlMode => Variable::enumeration_parameter("mode", &CONTROL_LAW, Mode::FosmcStc as i32)
+            .described("Control law: 1 = FOSMC (eq. 15), 2 = FOSMC+STC (eq. 22)"),
+        Alpha => Variable::parameter("alpha", "1", G.alpha).described("Sliding-surface gain of D^(mu-1) e, eq. (11)").bounded(Some(0.0), None),
+        Beta => Variable::parameter("beta", "1", G.beta).described("Sliding-surface gain of D^(mu-2) e, eq. (11)").bounded(Some(0.0), None),
+        Gamma => Variable::parameter("gamma", "1", G.gamma).described("Sliding-surface gain of the integral of sig(e)^(r/m), eq. (11)").bounded(Some(0.0), None),
+        Ks => Variable::parameter("K_s", "1", G.k_s).described("Reaching-law gain, eq. (16)").bounded(Some(0.0), None),
+        Mu => Variable::parameter("mu", "1", G.mu).described("Fractional order of the surface, 2 < mu < 3").bounded(Some(2.0), Some(3.0)),
+        ExponentR => Variable::parameter("exponent_r", "1", G.exponent_r).described("Numerator of the exponent r/m of sig(e)^(r/m)").bounded(Some(0.0), None),
+        ExponentM => Variable::parameter("exponent_m", "1", G.exponent_m).described("Denominator of the exponent r/m of sig(e)^(r/m)").bounded(Some(0.0), None),
+        K1 => Variable::parameter("k_1", "1", G.k_1).described("Super-twisting proportional gain, eq. (23)").bounded(Some(0.0), None),
+        K2 => Variable::parameter("k_2", "1", G.k_2).described("Super-twisting integral gain, eq. (23)").bounded(Some(0.0), None),
+        XdAmplitude => Variable::parameter("x_d_amplitude", "1", R.x_amplitude).described("Amplitude of x_d = A sin(w t)"),
+        XdFrequency => Variable::parameter("x_d_frequency", "1", R.x_frequency).described("Angular frequency of x_d (per unit of model time)"),
+        YdAmplitude => Variable::parameter("y_d_amplitude", "1", R.y_amplitude).described("Amplitude of y_d = A sin(w t)"),
+        YdFrequency => Variable::parameter("y_d_frequency", "1", R.y_frequency).described("Angular frequency of y_d (per unit of model time)"),
+        NominalOmegaX2 => Variable::parameter("nominal_omega_x2", "1", nominal_plant().omega_x2).described("Nominal plant: omega_x^2 used by u_eq and the prediction"),
+        NominalOmegaY2 => Variable::parameter("nominal_omega_y2", "1", nominal_plant().omega_y2).described("Nominal plant: omega_y^2"),
+        NominalOmegaXy => Variable::parameter("nominal_omega_xy", "1", nominal_plant().omega_xy).described("Nominal plant: omega_xy"),
+        NominalDxx => Variable::parameter("nominal_d_xx", "1", nominal_plant().d_xx).described("Nominal plant: nondimensional d_xx"),
+        NominalDyy => Variable::parameter("nominal_d_yy", "1", nominal_plant().d_yy).described("Nominal plant: nondimensional d_yy"),
+        NominalDxy => Variable::parameter("nominal_d_xy", "1", nominal_plant().d_xy).described("Nominal plant: nondimensional d_xy"),
+        NominalOmegaZ => Variable::parameter("nominal_Omega_z", "1", paper::OMEGA_Z).described("Nominal nondimensional angular rate in M = D + 2 Omega"),
+        SamplePeriod => Variable::parameter("sample_period", "1", paper::SAMPLE_PERIOD).described("Sample period of the law; every fmi2DoStep must use it").bounded(Some(0.0), None),
+        Implicit => Variable::boolean_parameter("implicit_top_order", true)
+            .described("Solve the top-order term D^mu e implicitly with the nominal model (true), or from past samples only (false: diverges)"),
+        MemoryMode => Variable::enumeration_parameter("memory", &MEMORY_KIND, 2)
+            .described("Memory of the fractional operators: 1 = FullGl, 2 = SoeGl (default), 3 = ShortMemory"),
+        MemoryTolerance => Variable::parameter("memory_tolerance", "1", 1e-9).bounded(Some(1e-15), Some(1e-2))
+            .described("SoeGl: l1 error of the GL weights over the horizon, which bounds |D - D_full| by h^-alpha tolerance max|input|"),
+        MemoryHorizon => Variable::integer_parameter("memory_horizon", 1_000_000).bounded(Some(1.0), Some(1e9))
+            .described("SoeGl: samples the design covers when fmi2SetupExperiment defines no stop time"),
+        MemoryLength => Variable::integer_parameter("memory_length", 10_000).bounded(Some(1.0), Some(1e9))
+            .described("ShortMemory: window in samples"),
+        MemoryModes => Variable::calculated_integer("memory_modes")
+            .described("SoeGl: number K of exponential modes of the design (0 for the other memories)")
+            .initially_from(&[Mu.into(), SamplePeriod.into(), MemoryMode.into(), MemoryTolerance.into(), MemoryHorizon.into()]),
+        MemoryWeightError => Variable::calculated("memory_weight_error", "1")
+            .described("SoeGl: measured l1 error of the GL weights over the horizon (0 for the other memories)")
+            .initially_from(&[Mu.into(), SamplePeriod.into(), MemoryMode.into(), MemoryTolerance.into(), MemoryHorizon.into()]),
+        Qx => Variable::input("x", "1", 0.5).described("Measured x position of the plant"),
+        Qy => Variable::input("y", "1", 0.5).described("Measured y position of the plant"),
+        Vx => Variable::input("v_x", "1", 0.0).described("Measured x velocity of the plant"),
+        Vy => Variable::input("v_y", "1", 0.0).described("Measured y velocity of the plant"),
+        EHatX => Variable::input("E_hat_x", "1", 0.0).described("Disturbance estimate for the -E term of u_eq along x (0: E unknown)"),
+        EHatY => Variable::input("E_hat_y", "1", 0.0).described("Disturbance estimate for the -E term of u_eq along y (0: E unknown)"),
+        Ux => Variable::output("u_x", "1").described("Control force along x (nondimensional)")
+            .depends_on_inputs(&[Qx.into(), Qy.into(), Vx.into(), Vy.into(), EHatX.into(), EHatY.into()])
+            .initially_from(&[Qx.into(), Qy.into(), Vx.into(), Vy.into(), EHatX.into(), EHatY.into()]),
+        Uy => Variable::output("u_y", "1").described("Control force along y (nondimensional)")
+            .depends_on_inputs(&[Qx.into(), Qy.into(), Vx.into(), Vy.into(), EHatX.into(), EHatY.into()])
+            .initially_from(&[Qx.into(), Qy.into(), Vx.into(), Vy.into(), EHatX.into(), EHatY.into()]),
+        Xd => Variable::output("x_d", "1").described("Desired x position").depends_on_inputs(&[]).initially_from(&[XdAmplitude.into(), XdFrequency.into()]),
+        Yd => Variable::output("y_d", "1").described("Desired y position").depends_on_inputs(&[]).initially_from(&[YdAmplitude.into(), YdFrequency.into()]),
+        ErrorX => Variable::output("e_x", "1").described("Tracking error x - x_d, eq. (12)").depends_on_inputs(&[Qx.into()]).initially_from(&[Qx.into(), XdAmplitude.into(), XdFrequency.into()]),
+        ErrorY => Variable::output("e_y", "1").described("Tracking error y - y_d, eq. (12)").depends_on_inputs(&[Qy.into()]).initially_from(&[Qy.into(), YdAmplitude.into(), YdFrequency.into()]),
+        Sx => Variable::output("s_x", "1").described("Sliding variable along x, eq. (11)").depends_on_inputs(&[Qx.into(), Vx.into()]).initially_from(&[Vx.into(), XdAmplitude.into(), XdFrequency.into()]),
+        Sy => Variable::output("s_y", "1").described("Sliding variable along y, eq. (11)").depends_on_inputs(&[Qy.into(), Vy.into()]).initially_from(&[Vy.into(), YdAmplitude.into(), YdFrequency.into()]),
+    }
+}
+
+const EQUATIONS: &str = r#"<p>The compound law of Rahmani (eqs. 11-23), with e = q - q_d and w = de/dt:</p>
+<pre>s = w + alpha D^(mu-1) e + beta D^(mu-2) e + gamma &int; sig(e)^(r/m) dt                      (11)
+u_FOSMC = M q' + N q - E_hat + q_d'' - alpha D^mu e - beta D^(mu-1) e - gamma sig(e)^(r/m) - K_s s   (15)
+u_STC = -k_1 |e|^(r/(2m)) sign(e) - k_2 &int; sign(e) dt                                   (23)
+u = u_FOSMC (mode 1) or u_FOSMC + u_STC (mode 2)                                         (22)</pre>
+<p>Sampled-data evaluation at t_k = t_0 + k h, h = sample_period: Gr&uuml;nwald-Letnikov sums of order
+mu - 2 over f = e - e(0) - w(0)(t - t_0), f' = w - w(0) and the acceleration error (a Caputo-type start),
+with the memory the <code>memory</code> parameter chooses (full memory, or the exponential-sum memory within
+<code>memory_tolerance</code>, the default, or Podlubny's short memory). D^mu e contains
+the current acceleration, which depends on u: it is predicted with the nominal plant over one sample period
+(exact zero-order hold), corrected by the last observed one-step prediction error, and the 2x2 system is
+solved for u. u therefore depends directly on the inputs at t_k (direct feedthrough); fmi2DoStep commits the
+sample. Integrals use the trapezoid rule. sig(e)^p = sign(e)|e|^p.</p>"#;
+
+pub fn description() -> &'static ModelDescription {
+    static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
+    DESCRIPTION.get_or_init(|| {
+        let info = fmi2_framework::model_info!(
+            identifier: MODEL_IDENTIFIER,
+            description: "Fractional-order sliding mode (FOSMC) and FOSMC + super-twisting controller of a MEMS gyroscope (Rahmani, eqs. 11-23), sampled data",
+            variable_steps: false,
+            units: vec![Unit::si("1", 0, 0, 0, 0)],
+            experiment: DefaultExperiment::fixed_step(paper::STOP_TIME, paper::SAMPLE_PERIOD),
+            equations: EQUATIONS,
+        );
+        ModelDescription::new(info, Var::table()).expect("the controller's variable table follows the FMI rules")
+    })
+}
+
+/// The memory for the settings; the SoeGl horizon is the experiment's length when a stop time is defined.
+pub fn memory_choice(v: &Values, start: f64, stop: Option<f64>) -> Result<MemoryChoice, String> {
+    let h = v.real(Var::SamplePeriod);
+    match v.integer(Var::MemoryMode) {
+        1 => Ok(MemoryChoice::Full),
+        2 => {
+            let horizon = match stop {
+                Some(stop) if h > 0.0 => ((stop - start) / h).ceil() as usize + 2,
+                _ => v.integer(Var::MemoryHorizon) as usize,
+            };
+            Ok(MemoryChoice::SumOfExponentials { tolerance: v.real(Var::MemoryTolerance), horizon })
+        }
+        3 => Ok(MemoryChoice::Short { length: v.integer(Var::MemoryLength) as usize }),
+        other => Err(format!("memory {other} is not 1 (FullGl), 2 (SoeGl) or 3 (ShortMemory)")),
+    }
+}
+
+pub fn settings(v: &Values, start: f64, stop: Option<f64>) -> Result<Settings, String> {
+    let mode = match v.integer(Var::ControlMode) {
+        1 => Mode::Fosmc,
+        2 => Mode::FosmcStc,
+        other => return Err(format!("mode {other} is neither 1 (FOSMC) nor 2 (FOSMC+STC)")),
+    };
+    Ok(Settings {
+        mode,
+        gains: Gains {
+            alpha: v.real(Var::Alpha),
+            beta: v.real(Var::Beta),
+            gamma: v.real(Var::Gamma),
+            k_s: v.real(Var::Ks),
+            mu: v.real(Var::Mu),
+            exponent_r: v.real(Var::ExponentR),
+            exponent_m: v.real(Var::ExponentM),
+            k_1: v.real(Var::K1),
+            k_2: v.real(Var::K2),
+        },
+        reference: Reference {
+            x_amplitude: v.real(Var::XdAmplitude),
+            x_frequency: v.real(Var::XdFrequency),
+            y_amplitude: v.real(Var::YdAmplitude),
+            y_frequency: v.real(Var::YdFrequency),
+        },
+        nominal: Coefficients {
+            omega_x2: v.real(Var::NominalOmegaX2),
+            omega_y2: v.real(Var::NominalOmegaY2),
+            omega_xy: v.real(Var::NominalOmegaXy),
+            d_xx: v.real(Var::NominalDxx),
+            d_yy: v.real(Var::NominalDyy),
+            d_xy: v.real(Var::NominalDxy),
+        },
+        nominal_omega_z: v.real(Var::NominalOmegaZ),
+        sample_period: v.real(Var::SamplePeriod),
+        implicit: v.boolean(Var::Implicit),
+        memory: memory_choice(v, start, stop)?,
+    })
+}
+
+fn measurement(v: &Values) -> Measurement {
+    Measurement {
+        q: Vector2::new(v.real(Var::Qx), v.real(Var::Qy)),
+        v: Vector2::new(v.real(Var::Vx), v.real(Var::Vy)),
+        disturbance: Vector2::new(v.real(Var::EHatX), v.real(Var::EHatY)),
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct FosmcStcController {
+    law: Option<Law>,
+    /// The memory factory of the last settings, kept so that a new law does not redesign its memory.
+    factory: Option<MemoryFactory>,
+    /// `Values::parameter_generation` when the law's settings were last checked.
+    generation: Option<u64>,
+    /// The sample evaluated for the current inputs and time, committed by the next fmi2DoStep.
+    pending: Option<(f64, Sample)>,
+}
+
+impl FosmcStcController {
+    fn law(&mut self, ctx: &Context) -> Result<&mut Law, Failure> {
+        let generation = ctx.values.parameter_generation;
+        if self.law.is_some() && self.generation == Some(generation) {
+            return Ok(self.law.as_mut().expect("checked"));
+        }
+        self.generation = Some(generation);
+        let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
+        if self.law.as_ref().is_none_or(|law| law.settings != wanted) {
+            let order = wanted.gains.mu - 2.0;
+            let factory = match self.factory.take() {
+                Some(f) if f.order == order && f.choice == wanted.memory => f,
+                _ => {
+                    let f = Law::factory(&wanted)?;
+                    ctx.log_event(&f.describe(wanted.sample_period));
+                    f
+                }
+            };
+            let capacity = match (wanted.memory, ctx.stop_time) {
+                (MemoryChoice::Full, Some(stop)) => ((stop - ctx.start_time) / wanted.sample_period).ceil() as usize + 2,
+                _ => 0,
+            };
+            self.factory = Some(factory.clone());
+            self.law = Some(Law::new(wanted, factory, capacity)?);
+        }
+        Ok(self.law.as_mut().expect("just set"))
+    }
+
+    fn write_outputs(v: &mut Values, sample: &Sample) {
+        for (var, x) in [
+            (Var::Ux, sample.u[0]),
+            (Var::Uy, sample.u[1]),
+            (Var::Xd, sample.q_d[0]),
+            (Var::Yd, sample.q_d[1]),
+            (Var::ErrorX, sample.e[0]),
+            (Var::ErrorY, sample.e[1]),
+            (Var::Sx, sample.s[0]),
+            (Var::Sy, sample.s[1]),
+        ] {
+            v.set_real(var, x);
+        }
+    }
+}
+
+impl Model for FosmcStcController {
+    fn description() -> &'static ModelDescription {
+        description()
+    }
+
+    fn new(_values: &Values) -> Self {
+        FosmcStcController { law: None, factory: None, generation: None, pending: None }
+    }
+
+    fn calculate(&mut self, ctx: &mut Context, phase: Phase) -> Result<(), Failure> {
+        let time = ctx.time;
+        if phase == Phase::Initialization {
+            // The settings are final only at the end of initialization: start from an empty memory.
+            self.law = None;
+            self.generation = None;
+        }
+        let m = measurement(ctx.values);
+        let law = self.law(ctx)?;
+        let sample = law.evaluate(time, &m);
+        let (modes, weight_error) = (law.memory().modes(), law.memory().weight_error());
+        if !sample.u.iter().all(|x| x.is_finite()) {
+            return Err(Failure::error(format!("u left the finite numbers at t = {time}")));
+        }
+        let v = &mut *ctx.values;
+        Self::write_outputs(v, &sample);
+        v.set_integer(Var::MemoryModes, modes as i32);
+        v.set_real(Var::MemoryWeightError, weight_error);
+        self.pending = Some((time, sample));
+        Ok(())
+    }
+
+    fn do_step(&mut self, ctx: &mut Context, step: f64) -> Result<(), Failure> {
+        let period = ctx.values.real(Var::SamplePeriod);
+        if (step - period).abs() > 1e-9 * period {
+            return Err(Failure::error(format!(
+                "communication step {step} differs from sample_period = {period}: the law is a sampled-data law of that period"
+            )));
+        }
+        let sample = match self.pending.take() {
+            Some((t, sample)) if t == ctx.time => sample,
+            _ => {
+                let m = measurement(ctx.values);
+                let time = ctx.time;
+                self.law(ctx)?.evaluate(time, &m)
+            }
+        };
+        self.law(ctx)?.commit(&sample);
+        Ok(())
+    }
+
+    fn write_state(&self, _ctx: &StateContext, out: &mut StateWriter) {
+        match &self.law {
+            None => out.bool(false),
+            Some(law) => {
+                out.bool(true);
+                law.write_state(out);
+            }
+        }
+    }
+
+    fn read_state(&mut self, ctx: &StateContext, input: &mut StateReader) -> Result<(), String> {
+        self.pending = None;
+        if !input.bool()? {
+            self.law = None;
+            return Ok(());
+        }
+        let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
+        let factory = match self.factory.take() {
+            Some(f) if f.order == wanted.gains.mu - 2.0 && f.choice == wanted.memory => f,
+            _ => Law::factory(&wanted)?,
+        };
+        self.factory = Some(factory.clone());
+        let mut law = Law::new(wanted, factory, 0)?;
+        law.read_state(input)?;
+        self.law = Some(law);
+        Ok(())
+    }
+}
+
+fmi2_framework::export_fmi2!(FosmcStcController);
+
+#[cfg(test)]
+mod tests;

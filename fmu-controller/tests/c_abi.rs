@@ -1,10 +1,11 @@
 //! The built `FosmcStcController` binary driven through its C ABI: the framework's rules, and what is
 //! particular to a sampled-data law with direct feedthrough.
 
-use fmi2_framework::types::fmi2Status::{Error as ERROR, OK};
-use fmi2_host::conformance::{Reached, Subject};
-use fmi2_host::{Binary, built_library};
-use fosmc_controller::{Var, description};
+use fmi2_types::fmi2Status::{Error as ERROR, OK};
+use fmi2_conformance::{Reached, Subject};
+use fmi2_conformance::built_library;
+use fmi2_host::Binary;
+use fmu_controller::{Var, description};
 
 fn subject() -> Subject {
     Subject {
@@ -21,7 +22,7 @@ fn subject() -> Subject {
     }
 }
 
-fmi2_host::conformance_tests!(subject, steps = 300);
+fmi2_conformance::conformance_tests!(subject, steps = 300);
 
 #[test]
 fn a_step_other_than_the_sample_period_is_refused() {

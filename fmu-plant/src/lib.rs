@@ -1,2 +1,196 @@
-//! The C ABI of the `GyroscopePlant` FMU; the model is in the `gyroscope-plant` crate.
-fmi2_framework::export_fmi2!(gyroscope_plant::GyroscopePlant);
+//! The `GyroscopePlant` FMU model: the z-axis MEMS vibratory gyroscope of the paper, section II.
+
+use fmi2_framework::model_description::{DefaultExperiment, ModelDescription, Unit, Variable};
+use fmi2_framework::{Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, variable_table};
+use gyroscope_dynamics::{Coefficients, Discretization, PhysicalParameters, paper};
+use nalgebra::{Vector2, Vector4};
+use std::sync::OnceLock;
+
+pub const MODEL_IDENTIFIER: &str = "GyroscopePlant";
+
+const P: PhysicalParameters = PhysicalParameters::PAPER;
+
+variable_table! {
+    pub enum Var {
+        Mass => Variable::parameter("m", "kg", P.mass).described("Proof mass").bounded(Some(0.0), None),
+        Kxx => Variable::parameter("k_xx", "N/m", P.k_xx).described("Spring constant of the x axis"),
+        Kyy => Variable::parameter("k_yy", "N/m", P.k_yy).described("Spring constant of the y axis"),
+        Kxy => Variable::parameter("k_xy", "N/m", P.k_xy).described("Cross-coupling spring constant (fabrication imperfection)"),
+        Dxx => Variable::parameter("d_xx", "N.s/m", P.d_xx).described("Damping of the x axis"),
+        Dyy => Variable::parameter("d_yy", "N.s/m", P.d_yy).described("Damping of the y axis"),
+        Dxy => Variable::parameter("d_xy", "N.s/m", P.d_xy).described("Cross-coupling damping (fabrication imperfection)"),
+        Omega0 => Variable::parameter("omega_0", "rad/s", P.omega_0).described("Reference frequency: model time is omega_0 times physical time").bounded(Some(0.0), None),
+        Q0 => Variable::parameter("q_0", "m", P.q_0).described("Reference length: positions are in units of q_0").bounded(Some(0.0), None),
+        X0 => Variable::parameter("x0", "1", 0.5).described("Initial x position (nondimensional)"),
+        Y0 => Variable::parameter("y0", "1", 0.5).described("Initial y position (nondimensional)"),
+        Vx0 => Variable::parameter("v_x0", "1", 0.0).described("Initial x velocity (nondimensional)"),
+        Vy0 => Variable::parameter("v_y0", "1", 0.0).described("Initial y velocity (nondimensional)"),
+        OmegaX2 => Variable::calculated("omega_x2", "1").described("omega_x^2 = k_xx / (m omega_0^2), eq. (7)")
+            .initially_from(&[Mass.into(), Kxx.into(), Omega0.into()]),
+        OmegaY2 => Variable::calculated("omega_y2", "1").described("omega_y^2 = k_yy / (m omega_0^2), eq. (7)")
+            .initially_from(&[Mass.into(), Kyy.into(), Omega0.into()]),
+        OmegaXy => Variable::calculated("omega_xy", "1").described("omega_xy = k_xy / (m omega_0^2), eq. (7)")
+            .initially_from(&[Mass.into(), Kxy.into(), Omega0.into()]),
+        DnXx => Variable::calculated("dn_xx", "1").described("Nondimensional damping d_xx / (m omega_0), eq. (5)")
+            .initially_from(&[Mass.into(), Dxx.into(), Omega0.into()]),
+        DnYy => Variable::calculated("dn_yy", "1").described("Nondimensional damping d_yy / (m omega_0), eq. (5)")
+            .initially_from(&[Mass.into(), Dyy.into(), Omega0.into()]),
+        DnXy => Variable::calculated("dn_xy", "1").described("Nondimensional damping d_xy / (m omega_0), eq. (5)")
+            .initially_from(&[Mass.into(), Dxy.into(), Omega0.into()]),
+        ForceScale => Variable::calculated("force_scale", "N").described("Force of one unit of u or E: m omega_0^2 q_0, eq. (6)")
+            .initially_from(&[Mass.into(), Omega0.into(), Q0.into()]),
+        Ux => Variable::input("u_x", "1", 0.0).described("Control force along x (nondimensional, eq. 6)"),
+        Uy => Variable::input("u_y", "1", 0.0).described("Control force along y (nondimensional, eq. 6)"),
+        DisturbanceX => Variable::input("E_x", "1", 0.0).described("External disturbance along x (nondimensional)"),
+        DisturbanceY => Variable::input("E_y", "1", 0.0).described("External disturbance along y (nondimensional)"),
+        OmegaZ => Variable::input("Omega_z", "1", paper::OMEGA_Z).described("Angular rate about z divided by omega_0 (eq. 5)"),
+        X => Variable::output("x", "1").described("Position along x divided by q_0")
+            .depends_on_inputs(&[]).initially_from(&[X0.into()]),
+        Y => Variable::output("y", "1").described("Position along y divided by q_0")
+            .depends_on_inputs(&[]).initially_from(&[Y0.into()]),
+        Vx => Variable::output("v_x", "1").described("Velocity along x, d x / d(omega_0 t)")
+            .depends_on_inputs(&[]).initially_from(&[Vx0.into()]),
+        Vy => Variable::output("v_y", "1").described("Velocity along y, d y / d(omega_0 t)")
+            .depends_on_inputs(&[]).initially_from(&[Vy0.into()]),
+    }
+}
+
+const EQUATIONS: &str = r#"<p>Nondimensional dynamics (eqs. 8-10 of Rahmani, <i>New compound fractional sliding mode control and
+super-twisting control of a MEMS gyroscope</i>), with time scaled by &omega;<sub>0</sub> and position by q<sub>0</sub>:</p>
+<pre>q'' = -(D + 2 &Omega;) q' - K<sub>b</sub> q + u + E,   q = [x, y]
+K<sub>b</sub> = [[omega_x2, omega_xy], [omega_xy, omega_y2]],  D = [[dn_xx, dn_xy], [dn_xy, dn_yy]],  &Omega; = [[0, -Omega_z], [Omega_z, 0]]
+omega_x2 = k_xx/(m omega_0^2), omega_xy = k_xy/(m omega_0^2), dn_xx = d_xx/(m omega_0), u = u*/(m omega_0^2 q_0)</pre>
+<p>Each communication step is integrated exactly for inputs held constant over the step (zero-order hold):
+z(t+h) = &Phi;(h) z(t) + &Gamma;(h) (u + E) with [&Phi; &Gamma;; 0 I] = exp([[A, B], [0, 0]] h), z = [x, y, v_x, v_y].
+The matrix exponential is recomputed only when h, Omega_z or a parameter changes. Any positive step, variable steps included.</p>
+<p>Time in this FMU is the nondimensional time &omega;<sub>0</sub>t: one unit is 1/&omega;<sub>0</sub> = 1 ms at the default &omega;<sub>0</sub>.</p>"#;
+
+pub fn description() -> &'static ModelDescription {
+    static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
+    DESCRIPTION.get_or_init(|| {
+        let info = fmi2_framework::model_info!(
+            identifier: MODEL_IDENTIFIER,
+            description: "Z-axis MEMS vibratory gyroscope (Rahmani, eqs. 1-10), nondimensional, exact zero-order-hold integration",
+            variable_steps: true,
+            units: vec![
+                Unit::si("1", 0, 0, 0, 0),
+                Unit::si("kg", 1, 0, 0, 0),
+                Unit::si("m", 0, 1, 0, 0),
+                Unit::si("N", 1, 1, -2, 0),
+                Unit::si("N/m", 1, 0, -2, 0),
+                Unit::si("N.s/m", 1, 0, -1, 0),
+                Unit::si("rad/s", 0, 0, -1, 1),
+            ],
+            experiment: DefaultExperiment::fixed_step(paper::STOP_TIME, paper::SAMPLE_PERIOD),
+            equations: EQUATIONS,
+        );
+        ModelDescription::new(info, Var::table()).expect("the plant's variable table follows the FMI rules")
+    })
+}
+
+#[derive(Clone, Debug)]
+pub struct GyroscopePlant {
+    /// The last zero-order-hold map, kept while step, Omega_z and parameters stay the same.
+    discretization: Option<Discretization>,
+}
+
+pub fn physical_parameters(v: &Values) -> PhysicalParameters {
+    PhysicalParameters {
+        mass: v.real(Var::Mass),
+        k_xx: v.real(Var::Kxx),
+        k_yy: v.real(Var::Kyy),
+        k_xy: v.real(Var::Kxy),
+        d_xx: v.real(Var::Dxx),
+        d_yy: v.real(Var::Dyy),
+        d_xy: v.real(Var::Dxy),
+        omega_0: v.real(Var::Omega0),
+        q_0: v.real(Var::Q0),
+    }
+}
+
+fn coefficients(v: &Values) -> Coefficients {
+    Coefficients {
+        omega_x2: v.real(Var::OmegaX2),
+        omega_y2: v.real(Var::OmegaY2),
+        omega_xy: v.real(Var::OmegaXy),
+        d_xx: v.real(Var::DnXx),
+        d_yy: v.real(Var::DnYy),
+        d_xy: v.real(Var::DnXy),
+    }
+}
+
+pub fn state_vector(v: &Values) -> Vector4<f64> {
+    Vector4::new(v.real(Var::X), v.real(Var::Y), v.real(Var::Vx), v.real(Var::Vy))
+}
+
+impl Model for GyroscopePlant {
+    fn description() -> &'static ModelDescription {
+        description()
+    }
+
+    fn new(_values: &Values) -> Self {
+        GyroscopePlant { discretization: None }
+    }
+
+    fn calculate(&mut self, ctx: &mut Context, phase: Phase) -> Result<(), Failure> {
+        if phase == Phase::Simulation {
+            return Ok(());
+        }
+        let v = &mut *ctx.values;
+        let physical = physical_parameters(v);
+        physical.check()?;
+        let c = physical.nondimensional();
+        for (var, x) in [
+            (Var::OmegaX2, c.omega_x2),
+            (Var::OmegaY2, c.omega_y2),
+            (Var::OmegaXy, c.omega_xy),
+            (Var::DnXx, c.d_xx),
+            (Var::DnYy, c.d_yy),
+            (Var::DnXy, c.d_xy),
+            (Var::ForceScale, physical.force_scale()),
+            (Var::X, v.real(Var::X0)),
+            (Var::Y, v.real(Var::Y0)),
+            (Var::Vx, v.real(Var::Vx0)),
+            (Var::Vy, v.real(Var::Vy0)),
+        ] {
+            v.set_real(var, x);
+        }
+        Ok(())
+    }
+
+    fn do_step(&mut self, ctx: &mut Context, step: f64) -> Result<(), Failure> {
+        let v = &mut *ctx.values;
+        let c = coefficients(v);
+        let omega_z = v.real(Var::OmegaZ);
+        let current = self.discretization.filter(|d| d.fits(&c, omega_z, step));
+        let d = match current {
+            Some(d) => d,
+            None => {
+                let d = Discretization::new(c, omega_z, step);
+                self.discretization = Some(d);
+                d
+            }
+        };
+        let force = Vector2::new(v.real(Var::Ux) + v.real(Var::DisturbanceX), v.real(Var::Uy) + v.real(Var::DisturbanceY));
+        let z = d.advance(&state_vector(v), &force);
+        if !z.iter().all(|x| x.is_finite()) {
+            return Err(Failure::discard(format!("the state left the finite numbers at t = {}", ctx.time + step)));
+        }
+        for (var, x) in [Var::X, Var::Y, Var::Vx, Var::Vy].into_iter().zip(z.iter()) {
+            v.set_real(var, *x);
+        }
+        Ok(())
+    }
+
+    /// The plant's whole state is in its variables; the cached discretization is rebuilt on demand.
+    fn write_state(&self, _ctx: &StateContext, _out: &mut StateWriter) {}
+
+    fn read_state(&mut self, _ctx: &StateContext, _input: &mut StateReader) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+fmi2_framework::export_fmi2!(GyroscopePlant);
+
+#[cfg(test)]
+mod tests;

@@ -1,8 +1,9 @@
 //! The built `GyroscopePlant` binary driven through its C ABI, as a simulator drives it.
 
-use fmi2_host::conformance::Subject;
-use fmi2_host::{Binary, FUNCTION_NAMES, built_library};
-use gyroscope_plant::{Var, description};
+use fmi2_conformance::Subject;
+use fmi2_conformance::built_library;
+use fmi2_host::{Binary, FUNCTION_NAMES};
+use fmu_plant::{Var, description};
 
 fn subject() -> Subject {
     Subject {
@@ -25,12 +26,12 @@ fn exports_all_34_functions() {
     subject(); // Binary::load resolves every name or fails.
 }
 
-fmi2_host::conformance_tests!(subject, steps = 200);
+fmi2_conformance::conformance_tests!(subject, steps = 200);
 
 /// A state that overflows makes the step fail (fmi2Discard, StepFailed): still readable and terminable.
 #[test]
 fn overflow_fails_the_step_without_crashing() {
-    use fmi2_framework::types::fmi2Status;
+    use fmi2_types::fmi2Status;
     let s = subject().slave();
     // A negative stiffness makes the x axis unstable: x grows like exp(18.8 t) until it overflows.
     s.initialize(0.0, None, &[(Var::Kxx.into(), -63.955)]).unwrap();
@@ -47,10 +48,10 @@ fn overflow_fails_the_step_without_crashing() {
     // StepFailed: the status functions answer, the state is readable, and the step can be terminated.
     unsafe {
         let mut step_status = fmi2Status::OK;
-        assert_eq!((s.f().get_status)(s.component, fmi2_framework::types::FMI2_DO_STEP_STATUS, &mut step_status), fmi2Status::OK);
+        assert_eq!((s.f().get_status)(s.component, fmi2_types::FMI2_DO_STEP_STATUS, &mut step_status), fmi2Status::OK);
         assert_eq!(step_status, fmi2Status::Discard);
         let mut last = 0.0;
-        assert_eq!((s.f().get_real_status)(s.component, fmi2_framework::types::FMI2_LAST_SUCCESSFUL_TIME, &mut last), fmi2Status::OK);
+        assert_eq!((s.f().get_real_status)(s.component, fmi2_types::FMI2_LAST_SUCCESSFUL_TIME, &mut last), fmi2Status::OK);
         assert_eq!(last, t - 1.0, "the last successful step ended where the failed one began");
     }
     assert_eq!(s.get_real(&[Var::X.into()], &mut [0.0]), fmi2Status::OK);
@@ -61,13 +62,13 @@ fn overflow_fails_the_step_without_crashing() {
 /// The same free response through the C ABI as the matrix exponential gives directly.
 #[test]
 fn outputs_follow_the_discretized_model() {
-    use gyroscope_plant::dynamics::{Discretization, PhysicalParameters};
+    use gyroscope_dynamics::{Discretization, PhysicalParameters};
     let s = subject().slave();
     s.initialize(0.0, None, &[(Var::X0.into(), 0.2), (Var::Vy0.into(), -1.0)]).unwrap();
     let d = Discretization::new(PhysicalParameters::PAPER.nondimensional(), 0.1, 0.01);
     let mut z = nalgebra::Vector4::new(0.2, 0.5, 0.0, -1.0);
     for k in 0..100 {
-        assert_eq!(s.do_step(k as f64 * 0.01, 0.01), fmi2_framework::types::fmi2Status::OK);
+        assert_eq!(s.do_step(k as f64 * 0.01, 0.01), fmi2_types::fmi2Status::OK);
         z = d.advance(&z, &nalgebra::Vector2::zeros());
     }
     let mut out = [0.0; 4];

@@ -229,6 +229,12 @@ impl Variable {
         v
     }
 
+    /// A parameter that may also change between communication steps.
+    pub fn tunable(mut self) -> Self {
+        self.variability = Variability::Tunable;
+        self
+    }
+
     pub fn described(mut self, description: &'static str) -> Self {
         self.description = description;
         self
@@ -292,6 +298,13 @@ pub struct DefaultExperiment {
     pub tolerance: f64,
 }
 
+impl DefaultExperiment {
+    /// From t = 0 to `stop_time` in steps of `step_size`; a tolerance of 1e-9 for masters that use one.
+    pub fn fixed_step(stop_time: f64, step_size: f64) -> Self {
+        DefaultExperiment { start_time: 0.0, stop_time, step_size, tolerance: 1e-9 }
+    }
+}
+
 /// The co-simulation capability flags; each must say what the binary really does.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Capabilities {
@@ -319,45 +332,6 @@ pub struct ModelInfo {
     pub default_experiment: DefaultExperiment,
     /// HTML fragment with the equations, for `documentation/index.html`.
     pub equations_html: &'static str,
-}
-
-impl ModelInfo {
-    /// The metadata every FMU of this project shares: author, version, FMU state support, the standard
-    /// log categories, and the default experiment of the paper (T = 10, h = 1e-4).
-    pub fn of_project(
-        model_identifier: &'static str,
-        description: &'static str,
-        variable_steps: bool,
-        units: Vec<Unit>,
-        equations_html: &'static str,
-    ) -> ModelInfo {
-        ModelInfo {
-            model_name: model_identifier,
-            model_identifier,
-            description,
-            author: "gyroscope FMU project",
-            version: env!("CARGO_PKG_VERSION"),
-            capabilities: Capabilities {
-                can_handle_variable_communication_step_size: variable_steps,
-                can_get_and_set_fmu_state: true,
-                can_serialize_fmu_state: true,
-            },
-            units,
-            log_categories: standard_log_categories(),
-            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-4, tolerance: 1e-9 },
-            equations_html,
-        }
-    }
-}
-
-/// The log categories every FMU of this project declares; `fmi2SetDebugLogging` accepts only these.
-pub fn standard_log_categories() -> Vec<LogCategory> {
-    vec![
-        LogCategory { name: "logStatusError", description: "Calls that return fmi2Error or fmi2Fatal" },
-        LogCategory { name: "logStatusWarning", description: "Calls that return fmi2Warning" },
-        LogCategory { name: "logEvents", description: "Informational messages: design choices, state changes" },
-        LogCategory { name: "logAll", description: "Every call into the FMU" },
-    ]
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -13,7 +13,7 @@ fn sample() -> Result<ModelDescription, TableError> {
             can_serialize_fmu_state: true,
         },
         units: vec![Unit::si("m", 0, 1, 0, 0), Unit::si("1", 0, 0, 0, 0)],
-        log_categories: standard_log_categories(),
+        log_categories: vec![LogCategory { name: "logEvents", description: "events" }],
         default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 1e-3, tolerance: 1e-6 },
         equations_html: "<p>x' = u</p>",
     };

@@ -233,6 +233,8 @@ pub struct ParsedVariable {
     pub initial: Option<String>,
     pub type_name: String,
     pub start: Option<String>,
+    /// For an output listed under `ModelStructure/Outputs`: the variables (by name) it depends on directly.
+    pub dependencies: Option<Vec<String>>,
 }
 
 /// What a master needs of a model description.
@@ -251,6 +253,22 @@ impl ParsedDescription {
             .map(|v| v.value_reference)
             .ok_or_else(|| format!("{} has no variable '{name}'", self.model_identifier))
     }
+
+    pub fn variable(&self, name: &str) -> Result<&ParsedVariable, String> {
+        self.variables
+            .iter()
+            .find(|v| v.name == name)
+            .ok_or_else(|| format!("{} has no variable '{name}'", self.model_identifier))
+    }
+
+    /// Whether some output depends directly on this input at a communication point (ModelStructure).
+    pub fn feeds_through(&self, input: &str) -> bool {
+        self.variables.iter().any(|v| v.dependencies.as_ref().is_some_and(|d| d.iter().any(|n| n == input)))
+    }
+
+    pub fn outputs(&self) -> impl Iterator<Item = &ParsedVariable> {
+        self.variables.iter().filter(|v| v.causality == "output")
+    }
 }
 
 /// Reads the `guid` attribute and every `ScalarVariable` of a model description.
@@ -267,6 +285,8 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
     let mut model_identifier = None;
     let mut variables = Vec::new();
     let mut current: Option<ParsedVariable> = None;
+    let mut in_outputs = false;
+    let mut outputs: Vec<(usize, Vec<usize>)> = Vec::new();
     let attr = |e: &BytesStart, key: &str| -> Result<Option<String>, String> {
         match e.try_get_attribute(key).map_err(|e| e.to_string())? {
             Some(a) => Ok(Some(a.unescape_value().map_err(|e| e.to_string())?.into_owned())),
@@ -280,6 +300,15 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
                 match name.as_str() {
                     "fmiModelDescription" => guid = attr(&e, "guid")?,
                     "CoSimulation" => model_identifier = attr(&e, "modelIdentifier")?,
+                    "Outputs" => in_outputs = true,
+                    "Unknown" if in_outputs => {
+                        let index: usize = attr(&e, "index")?.ok_or("Unknown without index")?.parse().map_err(|_| "bad Unknown index")?;
+                        let dependencies: Vec<usize> = match attr(&e, "dependencies")? {
+                            Some(list) => list.split_whitespace().map(|d| d.parse().map_err(|_| "bad dependency index")).collect::<Result<_, _>>()?,
+                            None => Vec::new(),
+                        };
+                        outputs.push((index, dependencies));
+                    }
                     "ScalarVariable" => {
                         current = Some(ParsedVariable {
                             name: attr(&e, "name")?.ok_or("ScalarVariable without name")?,
@@ -292,6 +321,7 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
                             initial: attr(&e, "initial")?,
                             type_name: String::new(),
                             start: None,
+                            dependencies: None,
                         })
                     }
                     "Real" | "Integer" | "Boolean" | "String" | "Enumeration" => {
@@ -303,12 +333,24 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
                     _ => {}
                 }
             }
+            Event::End(e) if e.name().as_ref() == b"Outputs" => in_outputs = false,
             Event::End(e) if e.name().as_ref() == b"ScalarVariable" => {
                 variables.push(current.take().ok_or("unbalanced ScalarVariable")?);
             }
             Event::Eof => break,
             _ => {}
         }
+    }
+    let name_of = |index: usize| -> Result<String, String> {
+        variables.get(index.wrapping_sub(1)).map(|v: &ParsedVariable| v.name.clone()).ok_or_else(|| format!("ModelStructure index {index} names no variable"))
+    };
+    let mut resolved = Vec::new();
+    for (index, dependencies) in &outputs {
+        resolved.push((*index - 1, dependencies.iter().map(|&d| name_of(d)).collect::<Result<Vec<_>, _>>()?));
+        name_of(*index)?;
+    }
+    for (i, dependencies) in resolved {
+        variables[i].dependencies = Some(dependencies);
     }
     Ok(ParsedDescription {
         guid: guid.ok_or("no guid attribute")?,

@@ -1,45 +1,42 @@
 //! Builds an FMU's release binary and writes the `.fmu` archive: `modelDescription.xml` at the root,
-//! `binaries/linux64/<modelIdentifier>.so` and `documentation/index.html`.
+//! `binaries/linux64/<modelIdentifier>.so` and `documentation/index.html`; and the SSP of the loop.
+//! The FMUs are those of `cosim_master::catalog`, the workspace's one list.
 
-use model_description::{ModelDescription, documentation_html};
+use cosim_master::catalog::Entry;
+use fmi2_framework::model_description::{ModelDescription, documentation_html};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// One FMU of the workspace: the cdylib package that exports it and its model description.
-pub struct FmuSpec {
-    pub package: &'static str,
-    pub description: fn() -> &'static ModelDescription,
+fn cargo() -> String {
+    std::env::var("CARGO").unwrap_or_else(|_| "cargo".into())
 }
 
-impl FmuSpec {
-    /// The file cargo writes for the package's cdylib.
-    pub fn library_file(&self) -> String {
-        format!("lib{}.so", self.package.replace('-', "_"))
+/// The workspace that the current folder belongs to, as cargo finds it.
+pub fn workspace_root() -> Result<PathBuf, String> {
+    let output = Command::new(cargo())
+        .args(["locate-project", "--workspace", "--message-format", "plain"])
+        .output()
+        .map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !output.status.success() {
+        return Err(format!("not inside the workspace: {}", String::from_utf8_lossy(&output.stderr).trim()));
     }
+    let manifest = PathBuf::from(String::from_utf8_lossy(&output.stdout).trim());
+    Ok(manifest.parent().expect("a manifest sits in a folder").to_path_buf())
+}
 
-    pub fn identifier(&self) -> &'static str {
-        (self.description)().info.model_identifier
+pub fn target_dir(root: &Path) -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"))
+}
+
+/// `cargo build --release --lib` of the given FMUs, in the workspace at `root`.
+pub fn build_release(root: &Path, entries: &[&Entry]) -> Result<(), String> {
+    let mut command = Command::new(cargo());
+    command.current_dir(root).args(["build", "--release", "--lib"]);
+    for entry in entries {
+        command.args(["-p", entry.package]);
     }
-}
-
-pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("packaging/ sits in the workspace").to_path_buf()
-}
-
-pub fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| workspace_root().join("target"))
-}
-
-/// `cargo build --release` of the given packages.
-pub fn build_release(specs: &[&FmuSpec]) -> Result<(), String> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut command = Command::new(&cargo);
-    command.current_dir(workspace_root()).args(["build", "--release", "--lib"]);
-    for spec in specs {
-        command.args(["-p", spec.package]);
-    }
-    let status = command.status().map_err(|e| format!("cannot run {cargo}: {e}"))?;
+    let status = command.status().map_err(|e| format!("cannot run cargo: {e}"))?;
     if !status.success() {
         return Err(format!("cargo build --release failed ({status})"));
     }
@@ -56,15 +53,15 @@ pub fn check_binary(binary: &Path, description: &ModelDescription) -> Result<(),
 }
 
 /// Writes `<out_dir>/<modelIdentifier>.fmu` from a built binary; returns its path.
-pub fn write_archive(spec: &FmuSpec, binary: &Path, out_dir: &Path) -> Result<PathBuf, String> {
-    let description = (spec.description)();
+pub fn write_archive(entry: &Entry, binary: &Path, out_dir: &Path) -> Result<PathBuf, String> {
+    let description = (entry.description)();
     if !binary.is_file() {
-        return Err(format!("build output {} is missing: was `cargo build --release -p {}` run?", binary.display(), spec.package));
+        return Err(format!("build output {} is missing: was `cargo build --release -p {}` run?", binary.display(), entry.package));
     }
     check_binary(binary, description)?;
     let library = std::fs::read(binary).map_err(|e| format!("cannot read {}: {e}", binary.display()))?;
     std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
-    let path = out_dir.join(format!("{}.fmu", spec.identifier()));
+    let path = out_dir.join(format!("{}.fmu", entry.identifier()));
     let file = std::fs::File::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
     let mut zip = zip::ZipWriter::new(file);
     let options = zip::write::SimpleFileOptions::default()
@@ -73,7 +70,7 @@ pub fn write_archive(spec: &FmuSpec, binary: &Path, out_dir: &Path) -> Result<Pa
     let (xml, html) = (description.xml(), documentation_html(description));
     let entries: [(String, &[u8]); 3] = [
         ("modelDescription.xml".into(), xml.as_bytes()),
-        (format!("binaries/linux64/{}.so", spec.identifier()), &library),
+        (format!("binaries/linux64/{}.so", entry.identifier()), &library),
         ("documentation/index.html".into(), html.as_bytes()),
     ];
     for (name, bytes) in entries {
@@ -84,8 +81,16 @@ pub fn write_archive(spec: &FmuSpec, binary: &Path, out_dir: &Path) -> Result<Pa
     Ok(path)
 }
 
-pub const PLANT: FmuSpec = FmuSpec { package: "fmu-plant", description: gyroscope_plant::description };
-
-pub const CONTROLLER: FmuSpec = FmuSpec { package: "fmu-controller", description: fosmc_controller::description };
-
-pub const ALL: [&FmuSpec; 2] = [&PLANT, &CONTROLLER];
+/// Writes `<out_dir>/GyroscopeLoop.ssp` around the archives already in `out_dir`.
+pub fn write_loop(out_dir: &Path) -> Result<PathBuf, String> {
+    let description = cosim_master::ssp::gyroscope_loop();
+    let fmus: Vec<(String, PathBuf)> = description
+        .system
+        .components
+        .iter()
+        .map(|c| (c.model_identifier.clone(), out_dir.join(format!("{}.fmu", c.model_identifier))))
+        .collect();
+    let path = out_dir.join(format!("{}.ssp", description.system.name));
+    cosim_master::ssp::write(&description, &fmus, &path)?;
+    Ok(path)
+}

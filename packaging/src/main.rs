@@ -1,13 +1,14 @@
 use clap::Parser;
+use cosim_master::catalog::{self, Entry};
 use std::path::PathBuf;
 
-/// Builds the release binaries of the FMUs and writes the .fmu archives.
+/// Builds the release binaries of the FMUs, writes the .fmu archives and the SSP of the loop.
 #[derive(Parser)]
 struct Arguments {
-    /// Model identifiers to package (default: all).
+    /// Model identifiers to package (default: all, and the SSP).
     #[arg(value_name = "MODEL")]
     models: Vec<String>,
-    /// Folder the archives go to.
+    /// Folder the archives go to, relative to the workspace root unless absolute.
     #[arg(long, default_value = "dist")]
     out: PathBuf,
     /// Package what is already built instead of running cargo build first.
@@ -17,29 +18,29 @@ struct Arguments {
 
 fn main() {
     let arguments = Arguments::parse();
-    let specs: Vec<&packaging::FmuSpec> = packaging::ALL
-        .into_iter()
-        .filter(|s| arguments.models.is_empty() || arguments.models.iter().any(|m| m == s.identifier()))
-        .collect();
-    if let Some(unknown) = arguments.models.iter().find(|m| !packaging::ALL.iter().any(|s| s.identifier() == *m)) {
-        let known: Vec<&str> = packaging::ALL.iter().map(|s| s.identifier()).collect();
-        eprintln!("error: no FMU '{unknown}' (known: {})", known.join(", "));
-        std::process::exit(2);
-    }
     let run = || -> Result<(), String> {
+        let entries: Vec<&Entry> = if arguments.models.is_empty() {
+            catalog::FMUS.iter().collect()
+        } else {
+            arguments.models.iter().map(|m| catalog::by_identifier(m)).collect::<Result<_, _>>()?
+        };
+        let root = packaging::workspace_root()?;
         if !arguments.no_build {
-            packaging::build_release(&specs)?;
+            packaging::build_release(&root, &entries)?;
         }
-        let out = if arguments.out.is_absolute() { arguments.out.clone() } else { packaging::workspace_root().join(&arguments.out) };
-        for spec in &specs {
-            let binary = packaging::target_dir().join("release").join(spec.library_file());
-            let path = packaging::write_archive(spec, &binary, &out)?;
+        let out = if arguments.out.is_absolute() { arguments.out.clone() } else { root.join(&arguments.out) };
+        for entry in &entries {
+            let binary = packaging::target_dir(&root).join("release").join(entry.library_file());
+            let path = packaging::write_archive(entry, &binary, &out)?;
             println!("wrote {}", path.display());
+        }
+        if arguments.models.is_empty() {
+            println!("wrote {}", packaging::write_loop(&out)?.display());
         }
         Ok(())
     };
     if let Err(message) = run() {
         eprintln!("error: {message}");
-        std::process::exit(1);
+        std::process::exit(2);
     }
 }

@@ -1,26 +1,44 @@
 //! The archive layout, and a clear error for a missing build output.
 
+use cosim_master::catalog;
 use std::io::Read;
 
 #[test]
 fn a_missing_binary_is_a_clear_error() {
     let out = std::env::temp_dir().join(format!("packaging-test-missing-{}", std::process::id()));
-    let err = packaging::write_archive(&packaging::PLANT, std::path::Path::new("/nonexistent/libfmu_plant.so"), &out).unwrap_err();
+    let plant = catalog::by_identifier("GyroscopePlant").unwrap();
+    let err = packaging::write_archive(plant, std::path::Path::new("/nonexistent/libfmu_plant.so"), &out).unwrap_err();
     assert!(err.contains("missing") && err.contains("cargo build --release -p fmu-plant"), "{err}");
 }
 
 #[test]
 fn the_archive_holds_the_three_entries_with_forward_slashes() {
     let out = std::env::temp_dir().join(format!("packaging-test-{}", std::process::id()));
-    let binary = fmi2_host::built_library("fmu-plant");
-    let path = packaging::write_archive(&packaging::PLANT, &binary, &out).unwrap();
+    let binary = fmi2_conformance::built_library("fmu-plant");
+    let plant = catalog::by_identifier("GyroscopePlant").unwrap();
+    let path = packaging::write_archive(plant, &binary, &out).unwrap();
     let mut zip = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
     let mut names: Vec<String> = zip.file_names().map(String::from).collect();
     names.sort();
     assert_eq!(names, ["binaries/linux64/GyroscopePlant.so", "documentation/index.html", "modelDescription.xml"]);
     let mut xml = String::new();
     zip.by_name("modelDescription.xml").unwrap().read_to_string(&mut xml).unwrap();
-    assert_eq!(xml, gyroscope_plant::description().xml());
+    assert_eq!(xml, fmu_plant::description().xml());
     assert_eq!(zip.by_name("modelDescription.xml").unwrap().compression(), zip::CompressionMethod::Deflated);
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn every_fmu_of_the_workspace_is_in_the_catalog() {
+    // The catalog is the list packaging works from: a crate fmu-* missing from it would not be shipped.
+    let root = packaging::workspace_root().unwrap();
+    let mut folders: Vec<String> = std::fs::read_dir(&root)
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.starts_with("fmu-") && root.join(n).join("Cargo.toml").is_file())
+        .collect();
+    folders.sort();
+    let mut listed: Vec<String> = catalog::FMUS.iter().map(|e| e.package.to_string()).collect();
+    listed.sort();
+    assert_eq!(folders, listed);
 }

@@ -1,0 +1,506 @@
+//! The closed loop described once, as an SSP 1.0 archive (`GyroscopeLoop.ssp`): the FMUs under
+//! `resources/`, every connection, the experiment, and the scenarios of the report as parameter sets
+//! (`.ssv`). [`gyroscope_loop`] is the one description; [`write`] turns it into the archive, and every
+//! master, this crate's and the Python runner, reads the archive.
+//!
+//! SSP 1.0 has no element for a master's step, so it travels as an annotation of `DefaultExperiment`
+//! (type [`MASTER_ANNOTATION`]): the communication step, and the parameter that must equal it (the
+//! controller's sample period), so that changing the step changes both.
+
+use fmi2_framework::model_description::{ModelDescription, format_real};
+use quick_xml::Reader;
+use quick_xml::Writer;
+use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
+use std::io::{Read, Seek, Write};
+use std::path::Path;
+
+pub const SSD_NAMESPACE: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
+pub const SSC_NAMESPACE: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
+pub const SSV_NAMESPACE: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
+pub const MASTER_ANNOTATION: &str = "org.gyroscope-fmus.master";
+const MASTER_NAMESPACE: &str = "urn:gyroscope-fmus:master";
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Value {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+}
+
+impl Value {
+    fn ssv_element(&self) -> (&'static str, String) {
+        match self {
+            Value::Real(x) => ("ssv:Real", format_real(*x)),
+            Value::Integer(k) => ("ssv:Integer", k.to_string()),
+            Value::Boolean(b) => ("ssv:Boolean", b.to_string()),
+        }
+    }
+}
+
+/// A named set of parameter values; names are `<element>.<variable>`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParameterSet {
+    pub name: String,
+    pub description: String,
+    pub values: Vec<(String, Value)>,
+}
+
+impl ParameterSet {
+    pub fn resource(&self) -> String {
+        format!("resources/{}.ssv", self.name)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Component {
+    pub name: String,
+    pub model_identifier: String,
+}
+
+impl Component {
+    pub fn source(&self) -> String {
+        format!("resources/{}.fmu", self.model_identifier)
+    }
+}
+
+/// An output of one element feeding an input of another.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Connection {
+    pub from: (String, String),
+    pub to: (String, String),
+}
+
+/// What the master needs besides the structure: the experiment and the step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Experiment {
+    pub start_time: f64,
+    pub stop_time: f64,
+    pub step: f64,
+    /// The parameter (`element.variable`) that the master sets to the step.
+    pub step_parameter: Option<String>,
+}
+
+/// A system of FMUs, as written to and read from `SystemStructure.ssd`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct System {
+    pub name: String,
+    pub description: String,
+    pub components: Vec<Component>,
+    pub connections: Vec<Connection>,
+    pub experiment: Experiment,
+    /// Parameter sets the SSD binds: applied before any a run chooses.
+    pub bound: Vec<String>,
+}
+
+/// The loop of the paper: plant, controller and the excitation the plant is subjected to.
+pub struct LoopDescription {
+    pub system: System,
+    pub parameter_sets: Vec<ParameterSet>,
+}
+
+fn connection(from: &str, output: &str, to: &str, input: &str) -> Connection {
+    Connection { from: (from.into(), output.into()), to: (to.into(), input.into()) }
+}
+
+fn reals(prefix: &str, pairs: &[(&str, f64)]) -> Vec<(String, Value)> {
+    pairs.iter().map(|(name, x)| (format!("{prefix}.{name}"), Value::Real(*x))).collect()
+}
+
+fn set(name: &str, description: &str, values: Vec<(String, Value)>) -> ParameterSet {
+    ParameterSet { name: name.into(), description: description.into(), values }
+}
+
+/// The plant's stiffness and damping scaled by a factor, the controller keeping its nominal model.
+fn mismatch(name: &str, factor: f64) -> ParameterSet {
+    let p = gyroscope_dynamics::PhysicalParameters::PAPER;
+    let scaled = [("k_xx", p.k_xx), ("k_yy", p.k_yy), ("k_xy", p.k_xy), ("d_xx", p.d_xx), ("d_yy", p.d_yy), ("d_xy", p.d_xy)]
+        .map(|(n, x)| (n, x * factor));
+    let percent = (factor - 1.0) * 100.0;
+    set(name, &format!("Plant stiffness and damping {percent:+.0} % off the controller's nominal model"), reals("plant", &scaled))
+}
+
+pub fn gyroscope_loop() -> LoopDescription {
+    use fmu_controller::law::Gains;
+    let g = Gains::PAPER;
+    let component = |name: &str, model: &ModelDescription| Component { name: name.into(), model_identifier: model.info.model_identifier.into() };
+    let mut connections = Vec::new();
+    for q in ["x", "y", "v_x", "v_y"] {
+        connections.push(connection("plant", q, "controller", q));
+    }
+    for u in ["u_x", "u_y"] {
+        connections.push(connection("controller", u, "plant", u));
+    }
+    for signal in ["Omega_z", "E_x", "E_y"] {
+        connections.push(connection("excitation", signal, "plant", signal));
+    }
+    let system = System {
+        name: "GyroscopeLoop".into(),
+        description: "MEMS gyroscope (Rahmani, eqs. 1-10) under FOSMC / FOSMC+STC (eqs. 11-23), with its angular rate and disturbance".into(),
+        components: vec![
+            component("plant", fmu_plant::description()),
+            component("controller", fmu_controller::description()),
+            component("excitation", fmu_excitation::description()),
+        ],
+        connections,
+        experiment: Experiment {
+            start_time: 0.0,
+            stop_time: gyroscope_dynamics::paper::STOP_TIME,
+            step: gyroscope_dynamics::paper::SAMPLE_PERIOD,
+            step_parameter: Some("controller.sample_period".into()),
+        },
+        bound: vec!["paper".into()],
+    };
+    let parameter_sets = vec![
+        set("paper", "The parameters of section V of the paper: the controller gains and the angular rate", {
+            let mut v = reals("controller", &[
+                ("alpha", g.alpha), ("beta", g.beta), ("gamma", g.gamma), ("K_s", g.k_s), ("mu", g.mu),
+                ("exponent_r", g.exponent_r), ("exponent_m", g.exponent_m), ("k_1", g.k_1), ("k_2", g.k_2),
+            ]);
+            v.extend(reals("excitation", &[("Omega_z_offset", gyroscope_dynamics::paper::OMEGA_Z)]));
+            v
+        }),
+        set("fosmc", "Control law FOSMC, eq. (15)", vec![("controller.mode".into(), Value::Integer(1))]),
+        set("fosmc_stc", "Control law FOSMC+STC, eq. (22)", vec![("controller.mode".into(), Value::Integer(2))]),
+        set("alternative_gains", "Surface gains chosen with the gain analysis for a faster slow mode (docs/REPRODUCTION.md)",
+            reals("controller", &[("alpha", 0.05), ("beta", 10.0), ("gamma", 2000.0)])),
+        mismatch("plant_plus10", 1.1),
+        mismatch("plant_minus10", 0.9),
+        set("disturbance", "E = 0.5 [sin t, cos t], unknown to the controller", {
+            let mut v = vec![
+                ("excitation.E_x_shape".to_string(), Value::Integer(fmu_excitation::Shape::Sine as i32)),
+                ("excitation.E_y_shape".to_string(), Value::Integer(fmu_excitation::Shape::Sine as i32)),
+            ];
+            v.extend(reals("excitation", &[
+                ("E_x_amplitude", 0.5), ("E_x_frequency", 1.0), ("E_x_phase", 0.0),
+                ("E_y_amplitude", 0.5), ("E_y_frequency", 1.0), ("E_y_phase", std::f64::consts::FRAC_PI_2),
+            ]));
+            v
+        }),
+    ];
+    LoopDescription { system, parameter_sets }
+}
+
+fn io(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+fn start<'a>(name: &'a str, attributes: &[(&str, &str)]) -> BytesStart<'a> {
+    let mut e = BytesStart::new(name);
+    for (k, v) in attributes {
+        e.push_attribute((*k, *v));
+    }
+    e
+}
+
+struct Xml(Writer<Vec<u8>>);
+
+impl Xml {
+    fn new() -> Result<Xml, String> {
+        let mut w = Writer::new_with_indent(Vec::new(), b' ', 2);
+        w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None))).map_err(io)?;
+        Ok(Xml(w))
+    }
+
+    fn open(&mut self, name: &str, attributes: &[(&str, &str)]) -> Result<(), String> {
+        self.0.write_event(Event::Start(start(name, attributes))).map_err(io)
+    }
+
+    fn empty(&mut self, name: &str, attributes: &[(&str, &str)]) -> Result<(), String> {
+        self.0.write_event(Event::Empty(start(name, attributes))).map_err(io)
+    }
+
+    fn close(&mut self, name: &str) -> Result<(), String> {
+        self.0.write_event(Event::End(BytesEnd::new(name))).map_err(io)
+    }
+
+    fn finish(self) -> String {
+        String::from_utf8(self.0.into_inner()).expect("the writer writes UTF-8")
+    }
+}
+
+fn type_element(type_name: &str) -> &'static str {
+    match type_name {
+        "Real" => "ssc:Real",
+        "Boolean" => "ssc:Boolean",
+        "String" => "ssc:String",
+        _ => "ssc:Integer",
+    }
+}
+
+/// `SystemStructure.ssd`: each component lists its outputs and its connected inputs (a connector left
+/// open would be an input nobody sets).
+pub fn ssd(system: &System, descriptions: &[&ModelDescription]) -> Result<String, String> {
+    let mut x = Xml::new()?;
+    let tool = format!("cosim-master {}", env!("CARGO_PKG_VERSION"));
+    x.open("ssd:SystemStructureDescription", &[
+        ("xmlns:ssc", SSC_NAMESPACE), ("xmlns:ssd", SSD_NAMESPACE), ("xmlns:ssv", SSV_NAMESPACE),
+        ("version", "1.0"), ("name", &system.name), ("generationTool", &tool),
+    ])?;
+    x.open("ssd:System", &[("name", &system.name), ("description", &system.description)])?;
+    if !system.bound.is_empty() {
+        x.open("ssd:ParameterBindings", &[])?;
+        for name in &system.bound {
+            x.empty("ssd:ParameterBinding", &[("source", &format!("resources/{name}.ssv"))])?;
+        }
+        x.close("ssd:ParameterBindings")?;
+    }
+    x.open("ssd:Elements", &[])?;
+    for (component, description) in system.components.iter().zip(descriptions) {
+        x.open("ssd:Component", &[("name", &component.name), ("type", "application/x-fmu-sharedlibrary"), ("source", &component.source())])?;
+        x.open("ssd:Connectors", &[])?;
+        for v in &description.variables {
+            let connected = system.connections.iter().any(|c| c.to == (component.name.clone(), v.name.to_string()));
+            let kind = match v.causality.as_str() {
+                "output" => "output",
+                "input" if connected => "input",
+                _ => continue,
+            };
+            x.open("ssd:Connector", &[("name", v.name), ("kind", kind)])?;
+            x.empty(type_element(v.kind.base_type().as_str()), &[])?;
+            x.close("ssd:Connector")?;
+        }
+        x.close("ssd:Connectors")?;
+        x.close("ssd:Component")?;
+    }
+    x.close("ssd:Elements")?;
+    x.open("ssd:Connections", &[])?;
+    for c in &system.connections {
+        x.empty("ssd:Connection", &[("startElement", &c.from.0), ("startConnector", &c.from.1), ("endElement", &c.to.0), ("endConnector", &c.to.1)])?;
+    }
+    x.close("ssd:Connections")?;
+    x.close("ssd:System")?;
+    let e = &system.experiment;
+    x.open("ssd:DefaultExperiment", &[("startTime", &format_real(e.start_time)), ("stopTime", &format_real(e.stop_time))])?;
+    x.open("ssc:Annotations", &[])?;
+    x.open("ssc:Annotation", &[("type", MASTER_ANNOTATION)])?;
+    let step = format_real(e.step);
+    let mut master = vec![("xmlns", MASTER_NAMESPACE), ("algorithm", "GaussSeidel"), ("stepSize", step.as_str())];
+    if let Some(p) = &e.step_parameter {
+        master.push(("stepParameter", p.as_str()));
+    }
+    x.empty("Master", &master)?;
+    x.close("ssc:Annotation")?;
+    x.close("ssc:Annotations")?;
+    x.close("ssd:DefaultExperiment")?;
+    x.close("ssd:SystemStructureDescription")?;
+    Ok(x.finish())
+}
+
+pub fn ssv(set: &ParameterSet) -> Result<String, String> {
+    let mut x = Xml::new()?;
+    x.open("ssv:ParameterSet", &[("xmlns:ssc", SSC_NAMESPACE), ("xmlns:ssv", SSV_NAMESPACE), ("version", "1.0"), ("name", &set.name), ("description", &set.description)])?;
+    x.open("ssv:Parameters", &[])?;
+    for (name, value) in &set.values {
+        x.open("ssv:Parameter", &[("name", name)])?;
+        let (element, text) = value.ssv_element();
+        x.empty(element, &[("value", &text)])?;
+        x.close("ssv:Parameter")?;
+    }
+    x.close("ssv:Parameters")?;
+    x.close("ssv:ParameterSet")?;
+    Ok(x.finish())
+}
+
+/// Writes the SSP archive of `description` with the given `.fmu` files (one per model identifier).
+pub fn write(description: &LoopDescription, fmus: &[(String, std::path::PathBuf)], out: &Path) -> Result<(), String> {
+    let system = &description.system;
+    let tables: Vec<&ModelDescription> = system
+        .components
+        .iter()
+        .map(|c| crate::catalog::by_identifier(&c.model_identifier).map(|e| (e.description)()))
+        .collect::<Result<_, _>>()?;
+    let file = std::fs::File::create(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
+    let mut entry = |name: &str, bytes: &[u8]| -> Result<(), String> {
+        zip.start_file(name, options).map_err(io)?;
+        zip.write_all(bytes).map_err(io)
+    };
+    entry("SystemStructure.ssd", ssd(system, &tables)?.as_bytes())?;
+    for set in &description.parameter_sets {
+        entry(&set.resource(), ssv(set)?.as_bytes())?;
+    }
+    for component in &system.components {
+        let (_, path) = fmus
+            .iter()
+            .find(|(id, _)| *id == component.model_identifier)
+            .ok_or_else(|| format!("no .fmu given for {}", component.model_identifier))?;
+        let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        entry(&component.source(), &bytes)?;
+    }
+    zip.finish().map_err(io)?;
+    Ok(())
+}
+
+/// An SSP archive opened for reading.
+pub struct Ssp {
+    archive: zip::ZipArchive<std::io::Cursor<Vec<u8>>>,
+    pub system: System,
+}
+
+fn attributes(e: &BytesStart) -> Result<Vec<(String, String)>, String> {
+    e.attributes()
+        .map(|a| {
+            let a = a.map_err(io)?;
+            Ok((String::from_utf8_lossy(a.key.as_ref()).into_owned(), a.unescape_value().map_err(io)?.into_owned()))
+        })
+        .collect()
+}
+
+fn get<'a>(attributes: &'a [(String, String)], key: &str, element: &str) -> Result<&'a str, String> {
+    attributes.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str()).ok_or_else(|| format!("{element} without {key}"))
+}
+
+fn number(text: &str, what: &str) -> Result<f64, String> {
+    text.parse().map_err(|_| format!("{what} '{text}' is not a number"))
+}
+
+impl Ssp {
+    pub fn open(path: &Path) -> Result<Ssp, String> {
+        let bytes = std::fs::read(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+        let mut archive = zip::ZipArchive::new(std::io::Cursor::new(bytes)).map_err(|e| format!("{} is not a zip archive: {e}", path.display()))?;
+        let ssd = read_entry(&mut archive, "SystemStructure.ssd")?;
+        let system = parse_ssd(&String::from_utf8_lossy(&ssd))?;
+        Ok(Ssp { archive, system })
+    }
+
+    pub fn entry(&mut self, name: &str) -> Result<Vec<u8>, String> {
+        read_entry(&mut self.archive, name)
+    }
+
+    /// The parameter sets the archive carries, by name.
+    pub fn parameter_set_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = self
+            .archive
+            .file_names()
+            .filter_map(|n| n.strip_prefix("resources/").and_then(|n| n.strip_suffix(".ssv")).map(String::from))
+            .collect();
+        names.sort();
+        names
+    }
+
+    /// The values of `resources/<name>.ssv`, as type and text.
+    pub fn parameter_set(&mut self, name: &str) -> Result<Vec<(String, String, String)>, String> {
+        let bytes = self.entry(&format!("resources/{name}.ssv")).map_err(|e| {
+            format!("{e} (parameter sets in this SSP: {})", self.parameter_set_names().join(", "))
+        })?;
+        parse_ssv(&String::from_utf8_lossy(&bytes))
+    }
+}
+
+fn read_entry<R: Read + Seek>(archive: &mut zip::ZipArchive<R>, name: &str) -> Result<Vec<u8>, String> {
+    let mut file = archive.by_name(name).map_err(|e| format!("no {name} in the SSP: {e}"))?;
+    let mut bytes = Vec::new();
+    file.read_to_end(&mut bytes).map_err(io)?;
+    Ok(bytes)
+}
+
+fn local(name: &[u8]) -> String {
+    let name = String::from_utf8_lossy(name);
+    name.rsplit(':').next().unwrap_or_default().to_string()
+}
+
+pub fn parse_ssd(xml: &str) -> Result<System, String> {
+    let mut reader = Reader::from_str(xml);
+    let mut system = System {
+        name: String::new(),
+        description: String::new(),
+        components: Vec::new(),
+        connections: Vec::new(),
+        experiment: Experiment { start_time: 0.0, stop_time: f64::NAN, step: f64::NAN, step_parameter: None },
+        bound: Vec::new(),
+    };
+    let mut depth_of_system = 0;
+    let mut depth = 0;
+    loop {
+        let event = reader.read_event().map_err(io)?;
+        let (e, empty) = match &event {
+            Event::Start(e) => (e, false),
+            Event::Empty(e) => (e, true),
+            Event::End(_) => {
+                depth -= 1;
+                continue;
+            }
+            Event::Eof => break,
+            _ => continue,
+        };
+        let a = attributes(e)?;
+        let name = local(e.name().as_ref());
+        match name.as_str() {
+            "System" if depth_of_system == 0 => {
+                depth_of_system = depth + 1;
+                system.name = get(&a, "name", "System")?.into();
+                system.description = get(&a, "description", "System").unwrap_or_default().into();
+            }
+            "System" => return Err("nested systems are not supported by this master".into()),
+            "ParameterBinding" if depth == depth_of_system + 1 => {
+                let source = get(&a, "source", "ParameterBinding")?;
+                let name = source.strip_prefix("resources/").and_then(|s| s.strip_suffix(".ssv")).ok_or_else(|| {
+                    format!("parameter binding '{source}' is not a resources/<name>.ssv file")
+                })?;
+                system.bound.push(name.into());
+            }
+            "Component" => {
+                let source = get(&a, "source", "Component")?;
+                let identifier = source.strip_prefix("resources/").and_then(|s| s.strip_suffix(".fmu")).ok_or_else(|| {
+                    format!("component source '{source}' is not a resources/<model>.fmu file")
+                })?;
+                system.components.push(Component { name: get(&a, "name", "Component")?.into(), model_identifier: identifier.into() });
+            }
+            "Connection" => system.connections.push(Connection {
+                from: (get(&a, "startElement", "Connection")?.into(), get(&a, "startConnector", "Connection")?.into()),
+                to: (get(&a, "endElement", "Connection")?.into(), get(&a, "endConnector", "Connection")?.into()),
+            }),
+            "DefaultExperiment" => {
+                if let Ok(t) = get(&a, "startTime", "DefaultExperiment") {
+                    system.experiment.start_time = number(t, "startTime")?;
+                }
+                system.experiment.stop_time = number(get(&a, "stopTime", "DefaultExperiment")?, "stopTime")?;
+            }
+            "Master" => {
+                system.experiment.step = number(get(&a, "stepSize", "Master")?, "stepSize")?;
+                system.experiment.step_parameter = get(&a, "stepParameter", "Master").ok().map(String::from);
+                let algorithm = get(&a, "algorithm", "Master")?;
+                if algorithm != "GaussSeidel" {
+                    return Err(format!("master algorithm '{algorithm}' is not GaussSeidel"));
+                }
+            }
+            _ => {}
+        }
+        if !empty {
+            depth += 1;
+        }
+    }
+    if system.components.is_empty() {
+        return Err("the SSD has no components".into());
+    }
+    if !(system.experiment.step > 0.0) {
+        return Err(format!("the SSD gives no positive step (annotation {MASTER_ANNOTATION} of DefaultExperiment)"));
+    }
+    Ok(system)
+}
+
+/// Each parameter as (name, type, value text).
+pub fn parse_ssv(xml: &str) -> Result<Vec<(String, String, String)>, String> {
+    let mut reader = Reader::from_str(xml);
+    let mut values = Vec::new();
+    let mut current: Option<String> = None;
+    loop {
+        match reader.read_event().map_err(io)? {
+            Event::Start(e) | Event::Empty(e) => {
+                let a = attributes(&e)?;
+                match local(e.name().as_ref()).as_str() {
+                    "Parameter" => current = Some(get(&a, "name", "Parameter")?.into()),
+                    kind @ ("Real" | "Integer" | "Boolean" | "Enumeration" | "String") => {
+                        let name = current.take().ok_or_else(|| format!("a {kind} value outside a Parameter"))?;
+                        values.push((name, kind.to_string(), get(&a, "value", kind)?.to_string()));
+                    }
+                    _ => {}
+                }
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    Ok(values)
+}

@@ -1,0 +1,370 @@
+//! The master: runs the system of an SSP with units of either backend.
+//!
+//! Everything it needs comes from the SSP and from each FMU's own model description: the elements and
+//! connections, the experiment and the step, the parameter values, the order in which a Gauss-Seidel
+//! exchange must visit the elements (an element whose outputs depend directly on an input comes after
+//! the element that feeds it, as ModelStructure declares), and the output columns.
+
+use crate::catalog;
+use crate::ssp::{Ssp, System};
+use crate::unit::{Fmu, Loaded, Unit};
+use fmi2_framework::model_description::ParsedDescription;
+use std::rc::Rc;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// The FMU binaries of the SSP, loaded through their C ABI.
+    Fmi,
+    /// The models of this workspace called directly (their GUIDs must equal the SSP's FMUs').
+    Direct,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Coupling {
+    /// Each element's inputs are set from elements already visited at this point: u_k uses q_k.
+    GaussSeidel,
+    /// Every output is read before any input is set: u_k uses q_(k-1).
+    Jacobi,
+}
+
+/// What a run chooses on top of the SSP.
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub backend: Backend,
+    pub coupling: Coupling,
+    /// Parameter sets of the SSP applied after the ones it binds, in this order.
+    pub parameter_sets: Vec<String>,
+    /// `element.variable` = value, applied last.
+    pub overrides: Vec<(String, String)>,
+    pub step: Option<f64>,
+    pub stop: Option<f64>,
+}
+
+impl Options {
+    pub fn new(backend: Backend) -> Options {
+        Options { backend, coupling: Coupling::GaussSeidel, parameter_sets: Vec::new(), overrides: Vec::new(), step: None, stop: None }
+    }
+
+    pub fn with_sets(mut self, sets: &[&str]) -> Options {
+        self.parameter_sets.extend(sets.iter().map(|s| s.to_string()));
+        self
+    }
+}
+
+struct Element {
+    name: String,
+    unit: Box<dyn Unit>,
+    output_vrs: Vec<u32>,
+    outputs: Vec<f64>,
+    /// (value reference, element, output index) of every connected input.
+    inputs: Vec<(u32, usize, usize)>,
+    /// Scratch for the inputs set in one call.
+    input_vrs: Vec<u32>,
+    input_values: Vec<f64>,
+}
+
+/// A recorded run: one row per communication point.
+pub struct Trace {
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+    /// The time at which a recorded value left the finite numbers or exceeded 1e12 in magnitude.
+    pub diverged_at: Option<f64>,
+}
+
+impl Trace {
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let i = self.columns.iter().position(|c| c == name)?;
+        Some(self.rows.iter().map(|r| r[i]).collect())
+    }
+
+    pub fn csv(&self) -> String {
+        let mut text = self.columns.join(",");
+        text.push('\n');
+        for row in &self.rows {
+            let cells: Vec<String> = row.iter().map(|x| format!("{x:e}")).collect();
+            text.push_str(&cells.join(","));
+            text.push('\n');
+        }
+        text
+    }
+}
+
+/// The system, initialized and connected, stepped one communication point at a time.
+pub struct Simulation {
+    elements: Vec<Element>,
+    /// The Gauss-Seidel visiting order.
+    order: Vec<usize>,
+    /// earlier[i][j]: element j is visited before element i.
+    earlier: Vec<Vec<bool>>,
+    coupling: Coupling,
+    columns: Vec<String>,
+    start: f64,
+    step: f64,
+    steps: usize,
+    k: usize,
+}
+
+fn value_of(description: &ParsedDescription, element: &str, variable: &str, text: &str) -> Result<Typed, String> {
+    let v = description.variable(variable).map_err(|e| format!("{element}: {e}"))?;
+    let bad = |what: &str| format!("{element}.{variable} = '{text}' is not {what}");
+    Ok(match v.type_name.as_str() {
+        "Real" => Typed::Real(v.value_reference, text.parse().map_err(|_| bad("a number"))?),
+        "Integer" | "Enumeration" => Typed::Integer(v.value_reference, text.parse().map_err(|_| bad("an integer"))?),
+        "Boolean" => Typed::Boolean(
+            v.value_reference,
+            match text {
+                "true" | "1" => true,
+                "false" | "0" => false,
+                _ => return Err(bad("a Boolean")),
+            },
+        ),
+        other => return Err(format!("{element}.{variable} is of type {other}, which this master does not set")),
+    })
+}
+
+#[derive(Clone, Copy)]
+enum Sources {
+    Earlier,
+    Later,
+    All,
+}
+
+enum Typed {
+    Real(u32, f64),
+    Integer(u32, i32),
+    Boolean(u32, bool),
+}
+
+/// The order of a Gauss-Seidel exchange: an element comes after every element that feeds one of its
+/// inputs with direct feedthrough; otherwise the SSP's order.
+fn exchange_order(system: &System, descriptions: &[&ParsedDescription]) -> Result<Vec<usize>, String> {
+    let index = |name: &str| system.components.iter().position(|c| c.name == name);
+    let n = system.components.len();
+    let mut before: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for c in &system.connections {
+        let (from, to) = (index(&c.from.0).ok_or(format!("no element '{}'", c.from.0))?, index(&c.to.0).ok_or(format!("no element '{}'", c.to.0))?);
+        if descriptions[to].feeds_through(&c.to.1) {
+            before[to].push(from);
+        }
+    }
+    let mut order = Vec::with_capacity(n);
+    while order.len() < n {
+        let next = (0..n)
+            .find(|&i| !order.contains(&i) && before[i].iter().all(|j| order.contains(j)))
+            .ok_or("the connections close a loop through direct feedthrough (an algebraic loop)")?;
+        order.push(next);
+    }
+    Ok(order)
+}
+
+impl Simulation {
+    pub fn new(ssp: &mut Ssp, options: &Options) -> Result<Simulation, String> {
+        let system = ssp.system.clone();
+        let mut units: Vec<Box<dyn Unit>> = Vec::new();
+        for component in &system.components {
+            let bytes = ssp.entry(&component.source())?;
+            let fmu = Fmu::unpack(std::io::Cursor::new(bytes), &component.source())?;
+            let unit: Box<dyn Unit> = match options.backend {
+                Backend::Fmi => Box::new(Loaded::new(Rc::new(fmu), &component.name)?),
+                Backend::Direct => {
+                    let unit = (catalog::by_identifier(&component.model_identifier)?.direct)(&component.name)?;
+                    if unit.description().guid != fmu.description.guid {
+                        return Err(format!(
+                            "{}: the SSP's FMU has GUID {}, the model linked into this master {}: they are different builds",
+                            component.source(), fmu.description.guid, unit.description().guid
+                        ));
+                    }
+                    unit
+                }
+            };
+            units.push(unit);
+        }
+        let owned: Vec<ParsedDescription> = units.iter().map(|u| u.description().clone()).collect();
+        let descriptions: Vec<&ParsedDescription> = owned.iter().collect();
+        let order = exchange_order(&system, &descriptions)?;
+
+        let mut columns = vec!["time".to_string()];
+        let mut all_outputs: Vec<(usize, String)> = Vec::new();
+        for (i, d) in descriptions.iter().enumerate() {
+            all_outputs.extend(d.outputs().map(|v| (i, v.name.clone())));
+        }
+        for (i, name) in &all_outputs {
+            let shared = all_outputs.iter().filter(|(_, n)| n == name).count() > 1;
+            columns.push(if shared { format!("{}.{name}", system.components[*i].name) } else { name.clone() });
+        }
+
+        let mut elements = Vec::new();
+        for (i, unit) in units.into_iter().enumerate() {
+            let d = unit.description();
+            let outputs: Vec<&str> = d.outputs().map(|v| v.name.as_str()).collect();
+            let output_vrs = outputs.iter().map(|n| d.value_reference(n)).collect::<Result<Vec<_>, _>>()?;
+            let mut inputs = Vec::new();
+            for c in system.connections.iter().filter(|c| c.to.0 == system.components[i].name) {
+                let from = system.components.iter().position(|e| e.name == c.from.0).ok_or(format!("no element '{}'", c.from.0))?;
+                let slot = descriptions[from].outputs().position(|v| v.name == c.from.1).ok_or_else(|| {
+                    format!("connection from {}.{}: no such output", c.from.0, c.from.1)
+                })?;
+                let input = d.variable(&c.to.1).map_err(|e| format!("{}: {e}", c.to.0))?;
+                if input.causality != "input" {
+                    return Err(format!("connection to {}.{}: not an input", c.to.0, c.to.1));
+                }
+                inputs.push((input.value_reference, from, slot));
+            }
+            let n_inputs = inputs.len();
+            elements.push(Element {
+                name: system.components[i].name.clone(),
+                outputs: vec![0.0; output_vrs.len()],
+                output_vrs,
+                inputs,
+                input_vrs: Vec::with_capacity(n_inputs),
+                input_values: Vec::with_capacity(n_inputs),
+                unit,
+            });
+        }
+
+        let e = &system.experiment;
+        let step = options.step.unwrap_or(e.step);
+        let stop = options.stop.unwrap_or(e.stop_time);
+        if !(step > 0.0 && step.is_finite() && stop >= e.start_time) {
+            return Err(format!("step {step} and stop time {stop} do not make an experiment from {}", e.start_time));
+        }
+        let mut assignments: Vec<(String, String)> = Vec::new();
+        for name in system.bound.iter().chain(&options.parameter_sets) {
+            assignments.extend(ssp.parameter_set(name)?.into_iter().map(|(n, _, v)| (n, v)));
+        }
+        assignments.extend(options.overrides.iter().cloned());
+        if let Some(p) = &e.step_parameter {
+            assignments.push((p.clone(), format!("{step:e}")));
+        }
+
+        let position = |i: usize| order.iter().position(|&o| o == i).expect("every element is ordered");
+        let earlier = (0..elements.len()).map(|i| (0..elements.len()).map(|j| position(j) < position(i)).collect()).collect();
+        let mut simulation =
+            Simulation { elements, order, earlier, coupling: options.coupling, columns, start: e.start_time, step, steps: ((stop - e.start_time) / step).round() as usize, k: 0 };
+        for el in &mut simulation.elements {
+            el.unit.setup_experiment(e.start_time, Some(stop))?;
+            el.unit.enter_initialization()?;
+        }
+        for (name, text) in &assignments {
+            simulation.assign(name, text)?;
+        }
+        for el in &mut simulation.elements {
+            el.unit.exit_initialization()?;
+        }
+        Ok(simulation)
+    }
+
+    fn assign(&mut self, name: &str, text: &str) -> Result<(), String> {
+        let (element, variable) = name.split_once('.').ok_or_else(|| format!("parameter '{name}' is not <element>.<variable>"))?;
+        let el = self.elements.iter_mut().find(|e| e.name == element).ok_or_else(|| format!("parameter '{name}': no element '{element}'"))?;
+        match value_of(el.unit.description(), element, variable, text)? {
+            Typed::Real(vr, x) => el.unit.set_reals(&[vr], &[x]),
+            Typed::Integer(vr, k) => el.unit.set_integers(&[vr], &[k]),
+            Typed::Boolean(vr, b) => el.unit.set_booleans(&[vr], &[b]),
+        }
+    }
+
+    pub fn columns(&self) -> &[String] {
+        &self.columns
+    }
+
+    /// The number of steps; the run records one more row than this.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    fn read(&mut self, i: usize) -> Result<(), String> {
+        let el = &mut self.elements[i];
+        el.unit.get_reals(&el.output_vrs, &mut el.outputs)
+    }
+
+    /// Sets the inputs of element i whose sources are visited earlier (or later) at a point, or all.
+    fn set_inputs(&mut self, i: usize, which: Sources) -> Result<(), String> {
+        let (mut vrs, mut values) = {
+            let el = &mut self.elements[i];
+            (std::mem::take(&mut el.input_vrs), std::mem::take(&mut el.input_values))
+        };
+        vrs.clear();
+        values.clear();
+        for &(vr, from, slot) in &self.elements[i].inputs {
+            let take = match which {
+                Sources::Earlier => self.earlier[i][from],
+                Sources::Later => !self.earlier[i][from],
+                Sources::All => true,
+            };
+            if take {
+                vrs.push(vr);
+                values.push(self.elements[from].outputs[slot]);
+            }
+        }
+        let el = &mut self.elements[i];
+        let outcome = if vrs.is_empty() { Ok(()) } else { el.unit.set_reals(&vrs, &values) };
+        el.input_vrs = vrs;
+        el.input_values = values;
+        outcome
+    }
+
+    /// Exchanges the values at the current communication point and writes its row; then, unless it is
+    /// the last point, steps every element.
+    pub fn advance(&mut self, row: &mut [f64]) -> Result<(), String> {
+        let t = self.start + self.k as f64 * self.step;
+        let n = self.elements.len();
+        match self.coupling {
+            Coupling::GaussSeidel => {
+                for position in 0..n {
+                    let i = self.order[position];
+                    self.set_inputs(i, Sources::Earlier)?;
+                    self.read(i)?;
+                }
+            }
+            Coupling::Jacobi => {
+                for position in 0..n {
+                    self.read(self.order[position])?;
+                }
+            }
+        }
+        row[0] = t;
+        let mut column = 1;
+        for el in &self.elements {
+            row[column..column + el.outputs.len()].copy_from_slice(&el.outputs);
+            column += el.outputs.len();
+        }
+        if self.k < self.steps {
+            for position in 0..n {
+                let i = self.order[position];
+                match self.coupling {
+                    // The inputs from elements visited later at this point: the feedback.
+                    Coupling::GaussSeidel => self.set_inputs(i, Sources::Later)?,
+                    Coupling::Jacobi => self.set_inputs(i, Sources::All)?,
+                }
+            }
+            for position in 0..n {
+                let i = self.order[position];
+                self.elements[i].unit.do_step(t, self.step)?;
+            }
+        }
+        self.k += 1;
+        Ok(())
+    }
+
+    /// Runs to the stop time, or until a value diverges.
+    pub fn run(&mut self) -> Result<Trace, String> {
+        let mut rows = Vec::with_capacity(self.steps + 1);
+        let mut diverged_at = None;
+        for _ in 0..=self.steps {
+            let mut row = vec![0.0; self.columns.len()];
+            self.advance(&mut row)?;
+            let diverged = row.iter().any(|x| !x.is_finite() || x.abs() > 1e12);
+            let t = row[0];
+            rows.push(row);
+            if diverged {
+                diverged_at = Some(t);
+                break;
+            }
+        }
+        for el in &mut self.elements {
+            el.unit.terminate()?;
+        }
+        Ok(Trace { columns: self.columns.clone(), rows, diverged_at })
+    }
+}

@@ -1,0 +1,127 @@
+use super::law::*;
+use gyroscope_dynamics::{Discretization, PhysicalParameters};
+use nalgebra::{Vector2, Vector4};
+
+fn settings(mode: Mode, h: f64) -> Settings {
+    Settings {
+        mode,
+        gains: Gains::PAPER,
+        reference: Reference::PAPER,
+        nominal: PhysicalParameters::PAPER.nondimensional(),
+        nominal_omega_z: 0.1,
+        sample_period: h,
+        implicit: true,
+        memory: fractional::MemoryChoice::Full,
+    }
+}
+
+fn law(settings: Settings, capacity: usize) -> Result<Law, String> {
+    Law::new(settings, Law::factory(&settings)?, capacity)
+}
+
+struct Run {
+    t: Vec<f64>,
+    e: Vec<Vector2<f64>>,
+    s: Vec<Vector2<f64>>,
+    u: Vec<Vector2<f64>>,
+}
+
+/// The law against the exact zero-order-hold plant, stopped early if u leaves 1e12.
+fn simulate(settings: Settings, stop: f64) -> Run {
+    let h = settings.sample_period;
+    let plant = Discretization::new(PhysicalParameters::PAPER.nondimensional(), 0.1, h);
+    let mut law = law(settings, (stop / h) as usize + 1).unwrap();
+    let mut z = Vector4::new(0.5, 0.5, 0.0, 0.0);
+    let mut run = Run { t: vec![], e: vec![], s: vec![], u: vec![] };
+    let n = (stop / h).round() as usize;
+    for k in 0..=n {
+        let t = k as f64 * h;
+        let m = Measurement { q: Vector2::new(z[0], z[1]), v: Vector2::new(z[2], z[3]), disturbance: Vector2::zeros() };
+        let sample = law.evaluate(t, &m);
+        run.t.push(t);
+        run.e.push(sample.e);
+        run.s.push(sample.s);
+        run.u.push(sample.u);
+        if sample.u.amax() > 1e12 || k == n {
+            break;
+        }
+        law.commit(&sample);
+        z = plant.advance(&z, &sample.u);
+    }
+    run
+}
+
+#[test]
+fn sig_keeps_the_sign() {
+    let s = Reference::PAPER.at(0.0);
+    assert_eq!(s[0], Vector2::zeros());
+    let law = law(settings(Mode::Fosmc, 1e-3), 0).unwrap();
+    // e = q - q_d at t = 0 with q = (-0.5, 0.5): the integral term starts at zero and the first sample's
+    // s is the velocity error alone.
+    let m = Measurement { q: Vector2::new(-0.5, 0.5), v: Vector2::zeros(), disturbance: Vector2::zeros() };
+    let first = law.evaluate(0.0, &m);
+    assert_eq!(first.s, -Reference::PAPER.at(0.0)[1]);
+}
+
+/// With the nominal model equal to the plant, u_eq cancels the dynamics and ds/dt = -K_s s: the
+/// sliding variable decays as s(0) exp(-K_s t), up to the O(h) error of the sampled evaluation.
+#[test]
+fn fosmc_obeys_the_reaching_law() {
+    for h in [1e-3, 1e-4] {
+        let run = simulate(settings(Mode::Fosmc, h), 0.5);
+        let s0 = run.s[0];
+        let mut worst: f64 = 0.0;
+        for (t, s) in run.t.iter().zip(&run.s) {
+            let expected = s0 * (-Gains::PAPER.k_s * t).exp();
+            worst = worst.max((s - expected).amax());
+        }
+        eprintln!("reaching law, h = {h}: max |s - s0 exp(-K_s t)| = {worst:e}");
+        assert!(worst < 60.0 * h * s0.amax(), "h = {h}: |s - s0 exp(-K_s t)| reaches {worst}");
+    }
+}
+
+/// Taken from past samples only, D^mu e feeds u back into itself with gain -alpha h^-q per step.
+#[test]
+fn explicit_top_order_diverges_as_predicted() {
+    for h in [1e-3, 1e-4] {
+        let mut s = settings(Mode::FosmcStc, h);
+        s.implicit = false;
+        let run = simulate(s, 0.05);
+        assert!(run.u.last().unwrap().amax() > 1e12, "h = {h}: the explicit law must blow up");
+        let predicted = Gains::PAPER.alpha * h.powf(-(Gains::PAPER.mu - 2.0));
+        let n = run.u.len();
+        let ratio = run.u[n - 1][0] / run.u[n - 2][0];
+        eprintln!("explicit, h = {h}: u grows by {ratio} per step; predicted -{predicted}");
+        assert!(ratio < 0.0, "the growth alternates in sign");
+        assert!((ratio.abs() / predicted - 1.0).abs() < 0.05, "h = {h}: growth {ratio} per step, predicted -{predicted}");
+    }
+}
+
+/// The implicit law converges at first order in h toward a fine-step reference.
+#[test]
+fn implicit_law_converges_at_first_order() {
+    let stop = 1.0;
+    let at_end = |h: f64| {
+        let run = simulate(settings(Mode::FosmcStc, h), stop);
+        assert!((run.t.last().unwrap() - stop).abs() < 1e-9);
+        *run.e.last().unwrap()
+    };
+    let reference = at_end(2.5e-5);
+    let errors: Vec<f64> = [4e-4, 2e-4, 1e-4].iter().map(|&h| (at_end(h) - reference).amax()).collect();
+    eprintln!("implicit: |e(1) - e_ref(1)| at h = 4e-4, 2e-4, 1e-4: {errors:?}");
+    for pair in errors.windows(2) {
+        let ratio = pair[0] / pair[1];
+        assert!((1.6..2.6).contains(&ratio), "errors {errors:?}: halving h must halve the error");
+    }
+}
+
+#[test]
+fn the_paper_gains_are_checked() {
+    let mut g = Gains::PAPER;
+    assert!(g.check().is_ok());
+    g.mu = 3.2;
+    assert!(g.check().is_err());
+    let mut s = settings(Mode::Fosmc, 1e-4);
+    s.sample_period = 0.0;
+    assert!(law(s, 0).is_err());
+}

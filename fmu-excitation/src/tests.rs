@@ -1,0 +1,107 @@
+use super::*;
+use fmi2_framework::Instance;
+use fmi2_framework::logger::Logger;
+use fmi2_framework::model_description::BaseType;
+
+fn excitation(integers: &[(Var, i32)], reals: &[(Var, f64)]) -> Instance<GyroscopeExcitation> {
+    let logger = Logger::new(None, std::ptr::null_mut(), "test", false, &description().info.log_categories);
+    let mut e = Instance::new(logger, None);
+    e.setup_experiment(None, 0.0, None).unwrap();
+    e.enter_initialization().unwrap();
+    let (vrs, ks): (Vec<u32>, Vec<i32>) = integers.iter().map(|&(v, k)| (v.into(), k)).unzip();
+    e.set_integers(&vrs, &ks).unwrap();
+    let (vrs, xs): (Vec<u32>, Vec<f64>) = reals.iter().map(|&(v, x)| (v.into(), x)).unzip();
+    e.set_reals(&vrs, &xs).unwrap();
+    e.exit_initialization().unwrap();
+    e
+}
+
+/// The outputs at each communication point of a run with the given steps.
+fn trace(e: &mut Instance<GyroscopeExcitation>, steps: &[f64]) -> Vec<[f64; 3]> {
+    let vrs = [Var::OmegaZ.into(), Var::Ex.into(), Var::Ey.into()];
+    let mut t = 0.0;
+    let mut rows = Vec::new();
+    for &h in steps {
+        let mut out = [0.0; 3];
+        e.get(BaseType::Real, &vrs, &mut out, |v, i| v.reals[i]).unwrap();
+        rows.push(out);
+        e.do_step(t, h).unwrap();
+        t += h;
+    }
+    rows
+}
+
+#[test]
+fn the_defaults_are_the_papers_constant_rate_and_no_disturbance() {
+    let mut e = excitation(&[], &[]);
+    for row in trace(&mut e, &[0.5; 4]) {
+        assert_eq!(row, [0.1, 0.0, 0.0]);
+    }
+}
+
+#[test]
+fn a_step_switches_at_its_start_time() {
+    let mut e = excitation(&[(Var::ExShape, Shape::Step as i32)], &[(Var::ExOffset, -1.0), (Var::ExAmplitude, 3.0), (Var::ExStartTime, 0.25)]);
+    let rows = trace(&mut e, &[0.125; 4]);
+    let e_x: Vec<f64> = rows.iter().map(|r| r[1]).collect();
+    assert_eq!(e_x, [-1.0, -1.0, 2.0, 2.0], "t = 0, 0.125, 0.25, 0.375");
+}
+
+#[test]
+fn a_sine_is_offset_plus_amplitude_sin_of_frequency_t_plus_phase() {
+    let mut e = excitation(
+        &[(Var::EyShape, Shape::Sine as i32)],
+        &[(Var::EyOffset, 0.5), (Var::EyAmplitude, 2.0), (Var::EyFrequency, 3.0), (Var::EyPhase, 0.25)],
+    );
+    for (k, row) in trace(&mut e, &[0.1; 20]).iter().enumerate() {
+        let t = k as f64 * 0.1;
+        let expected = 0.5 + 2.0 * (3.0 * t + 0.25).sin();
+        assert!((row[2] - expected).abs() <= 1e-14, "t = {t}: {} vs {expected}", row[2]);
+    }
+}
+
+#[test]
+fn noise_depends_on_the_seed_only_and_has_its_rms() {
+    let noise = |seed: i32, steps: &[f64]| {
+        let mut e = excitation(&[(Var::OmegaZShape, Shape::Noise as i32), (Var::OmegaZSeed, seed)], &[(Var::OmegaZOffset, 0.0), (Var::OmegaZAmplitude, 0.3), (Var::OmegaZFrequency, 50.0)]);
+        trace(&mut e, steps).iter().map(|r| r[0]).collect::<Vec<f64>>()
+    };
+    let fine = noise(7, &vec![0.01; 20_001]);
+    assert_eq!(fine, noise(7, &vec![0.01; 20_001]), "the same seed, the same signal");
+    assert_ne!(fine, noise(8, &vec![0.01; 20_001]), "another seed, another signal");
+    // Another step pattern lands on t = 0.2 k after 20 fine steps each: the same values there.
+    let coarse = noise(7, &vec![0.2; 1001]);
+    for (k, x) in coarse.iter().enumerate() {
+        assert!((x - fine[20 * k]).abs() <= 1e-12, "t = {}: {x} vs {}", 0.2 * k as f64, fine[20 * k]);
+    }
+    let rms = (fine.iter().map(|x| x * x).sum::<f64>() / fine.len() as f64).sqrt();
+    assert!((rms - 0.3).abs() < 0.03, "RMS over 200 time units {rms} vs the amplitude 0.3");
+}
+
+#[test]
+fn noise_holds_no_frequency_above_its_band() {
+    // A discrete Fourier sum at a frequency above the band averages out; one inside it does not.
+    let mut e = excitation(&[(Var::ExShape, Shape::Noise as i32)], &[(Var::ExAmplitude, 1.0), (Var::ExFrequency, 5.0)]);
+    let h = 0.01;
+    let x: Vec<f64> = trace(&mut e, &vec![h; 100_000]).iter().map(|r| r[1]).collect();
+    let power = |w: f64| {
+        let (c, s) = x.iter().enumerate().fold((0.0, 0.0), |(c, s), (k, v)| {
+            let (sin, cos) = (w * k as f64 * h).sin_cos();
+            (c + v * cos, s + v * sin)
+        });
+        (c * c + s * s) / (x.len() as f64).powi(2)
+    };
+    let inside: f64 = (1..50).map(|i| power(0.1 * i as f64)).fold(0.0, f64::max);
+    let outside: f64 = (0..20).map(|i| power(8.0 + 0.37 * i as f64)).fold(0.0, f64::max);
+    assert!(outside < 1e-3 * inside, "power above the band {outside:e}, inside {inside:e}");
+}
+
+#[test]
+fn a_tuned_amplitude_takes_effect_at_the_next_point() {
+    let mut e = excitation(&[(Var::ExShape, Shape::Step as i32)], &[(Var::ExAmplitude, 1.0)]);
+    assert_eq!(trace(&mut e, &[0.1])[0][1], 1.0);
+    e.set_reals(&[Var::ExAmplitude.into()], &[4.0]).unwrap();
+    let mut out = [0.0];
+    e.get(BaseType::Real, &[Var::Ex.into()], &mut out, |v, i| v.reals[i]).unwrap();
+    assert_eq!(out[0], 4.0);
+}

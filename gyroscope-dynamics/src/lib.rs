@@ -1,0 +1,172 @@
+//! Eqs. (8)-(10) of the paper in nondimensional form: q'' = -(D + 2 Omega) q' - K_b q + u + E, with
+//! time scaled by omega_0 and position by q_0. The plant integrates them; the controller's nominal model
+//! and its prediction use the same code.
+
+use nalgebra::{Matrix2, Matrix2x4, Matrix4, Matrix4x2, SMatrix, Vector2, Vector4};
+
+/// The experiment of the paper's section V as this project runs it: T = 10 units of model time, sampled
+/// every 1e-4 (the paper gives neither; its figures span 10 time units).
+pub mod paper {
+    pub const STOP_TIME: f64 = 10.0;
+    pub const SAMPLE_PERIOD: f64 = 1e-4;
+    /// Omega_z = 100 rad/s divided by omega_0 = 1000 rad/s (eq. 5).
+    pub const OMEGA_Z: f64 = 0.1;
+}
+
+/// The physical parameters of section V.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhysicalParameters {
+    /// Proof mass [kg].
+    pub mass: f64,
+    pub k_xx: f64,
+    pub k_yy: f64,
+    pub k_xy: f64,
+    pub d_xx: f64,
+    pub d_yy: f64,
+    pub d_xy: f64,
+    /// Reference frequency [rad/s].
+    pub omega_0: f64,
+    /// Reference length [m].
+    pub q_0: f64,
+}
+
+impl PhysicalParameters {
+    pub const PAPER: PhysicalParameters = PhysicalParameters {
+        mass: 1.8e-7,
+        k_xx: 63.955,
+        k_yy: 95.92,
+        k_xy: 12.779,
+        d_xx: 1.8e-6,
+        d_yy: 1.8e-6,
+        d_xy: 3.6e-7,
+        omega_0: 1000.0,
+        q_0: 1e-6,
+    };
+
+    pub fn check(&self) -> Result<(), String> {
+        for (name, x) in [("m", self.mass), ("omega_0", self.omega_0), ("q_0", self.q_0)] {
+            if !(x > 0.0) {
+                return Err(format!("{name} = {x} must be positive"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Eqs. (5)-(7): the nondimensional coefficients.
+    pub fn nondimensional(&self) -> Coefficients {
+        let stiffness_scale = self.mass * self.omega_0 * self.omega_0;
+        let damping_scale = self.mass * self.omega_0;
+        Coefficients {
+            omega_x2: self.k_xx / stiffness_scale,
+            omega_y2: self.k_yy / stiffness_scale,
+            omega_xy: self.k_xy / stiffness_scale,
+            d_xx: self.d_xx / damping_scale,
+            d_yy: self.d_yy / damping_scale,
+            d_xy: self.d_xy / damping_scale,
+        }
+    }
+
+    /// The force [N] that one nondimensional unit of u stands for: m omega_0^2 q_0 (eq. 6).
+    pub fn force_scale(&self) -> f64 {
+        self.mass * self.omega_0 * self.omega_0 * self.q_0
+    }
+}
+
+/// The nondimensional K_b and D of eq. (8).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coefficients {
+    pub omega_x2: f64,
+    pub omega_y2: f64,
+    pub omega_xy: f64,
+    pub d_xx: f64,
+    pub d_yy: f64,
+    pub d_xy: f64,
+}
+
+impl Coefficients {
+    /// N = K_b.
+    pub fn stiffness(&self) -> Matrix2<f64> {
+        Matrix2::new(self.omega_x2, self.omega_xy, self.omega_xy, self.omega_y2)
+    }
+
+    /// M = D + 2 Omega, with Omega = [[0, -Omega_z], [Omega_z, 0]].
+    pub fn damping_and_coriolis(&self, omega_z: f64) -> Matrix2<f64> {
+        Matrix2::new(self.d_xx, self.d_xy - 2.0 * omega_z, self.d_xy + 2.0 * omega_z, self.d_yy)
+    }
+
+    /// Scales stiffness and damping by the given factors, for mismatch studies.
+    pub fn scaled(&self, stiffness: f64, damping: f64) -> Coefficients {
+        Coefficients {
+            omega_x2: self.omega_x2 * stiffness,
+            omega_y2: self.omega_y2 * stiffness,
+            omega_xy: self.omega_xy * stiffness,
+            d_xx: self.d_xx * damping,
+            d_yy: self.d_yy * damping,
+            d_xy: self.d_xy * damping,
+        }
+    }
+
+    /// The state matrix of z = [x, y, v_x, v_y]: z' = A z + B (u + E).
+    pub fn state_matrix(&self, omega_z: f64) -> Matrix4<f64> {
+        let n = self.stiffness();
+        let m = self.damping_and_coriolis(omega_z);
+        let mut a = Matrix4::zeros();
+        a[(0, 2)] = 1.0;
+        a[(1, 3)] = 1.0;
+        a.fixed_view_mut::<2, 2>(2, 0).copy_from(&(-n));
+        a.fixed_view_mut::<2, 2>(2, 2).copy_from(&(-m));
+        a
+    }
+
+    /// The acceleration of eq. (10) for a given state and force.
+    pub fn acceleration(&self, omega_z: f64, q: Vector2<f64>, v: Vector2<f64>, force: Vector2<f64>) -> Vector2<f64> {
+        -self.damping_and_coriolis(omega_z) * v - self.stiffness() * q + force
+    }
+}
+
+/// The exact zero-order-hold map over one step h: z(t + h) = z(t) + (Phi - I) z(t) + Gamma w for w held
+/// constant. Phi - I is kept rather than Phi: its entries are O(h), so they carry full relative precision,
+/// where the diagonal of Phi rounds the small increments away and errors add up over many short steps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Discretization {
+    pub step: f64,
+    pub omega_z: f64,
+    pub coefficients: Coefficients,
+    pub phi_minus_identity: Matrix4<f64>,
+    pub gamma: Matrix4x2<f64>,
+}
+
+impl Discretization {
+    /// Psi = integral_0^h exp(A s) ds is the top-right block of exp([[A h, I h], [0, 0]]); then
+    /// Phi - I = A Psi and Gamma = Psi B.
+    pub fn new(coefficients: Coefficients, omega_z: f64, step: f64) -> Self {
+        let a = coefficients.state_matrix(omega_z);
+        let mut augmented = SMatrix::<f64, 8, 8>::zeros();
+        augmented.fixed_view_mut::<4, 4>(0, 0).copy_from(&(a * step));
+        augmented.fixed_view_mut::<4, 4>(0, 4).copy_from(&(Matrix4::identity() * step));
+        let psi: Matrix4<f64> = augmented.exp().fixed_view::<4, 4>(0, 4).into_owned();
+        Discretization {
+            step,
+            omega_z,
+            coefficients,
+            phi_minus_identity: a * psi,
+            gamma: psi.fixed_view::<4, 2>(0, 2).into_owned(),
+        }
+    }
+
+    pub fn fits(&self, coefficients: &Coefficients, omega_z: f64, step: f64) -> bool {
+        self.step == step && self.omega_z == omega_z && self.coefficients == *coefficients
+    }
+
+    pub fn advance(&self, z: &Vector4<f64>, force: &Vector2<f64>) -> Vector4<f64> {
+        z + (self.phi_minus_identity * z + self.gamma * force)
+    }
+
+    /// The velocity rows of the map, as the controller's nominal model uses them.
+    pub fn velocity_rows(&self) -> (Matrix2x4<f64>, Matrix2<f64>) {
+        let mut phi = self.phi_minus_identity.fixed_view::<2, 4>(2, 0).into_owned();
+        phi[(0, 2)] += 1.0;
+        phi[(1, 3)] += 1.0;
+        (phi, self.gamma.fixed_view::<2, 2>(2, 0).into_owned())
+    }
+}
