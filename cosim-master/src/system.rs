@@ -137,7 +137,7 @@ enum Typed {
 
 /// The order of a Gauss-Seidel exchange: an element comes after every element that feeds one of its
 /// inputs with direct feedthrough; otherwise the SSP's order.
-fn exchange_order(system: &System, descriptions: &[&ParsedDescription]) -> Result<Vec<usize>, String> {
+pub fn exchange_order(system: &System, descriptions: &[&ParsedDescription]) -> Result<Vec<usize>, String> {
     let index = |name: &str| system.components.iter().position(|c| c.name == name);
     let n = system.components.len();
     let mut before: Vec<Vec<usize>> = vec![Vec::new(); n];

@@ -1,7 +1,9 @@
-//! Steady-state stepping of both models allocates nothing: a counting global allocator watches the
-//! framework's get/set/doStep paths and both models after a warm-up.
+//! Steady-state stepping of the loop allocates nothing: a counting global allocator watches the master,
+//! the framework's get/set/doStep paths and the three models (called directly) after a warm-up.
 
-use closed_loop::{Loop, Scenario};
+mod common;
+
+use cosim_master::{Backend, Options, Simulation};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -34,16 +36,18 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn allocations_in_steady_state(memory: i32) -> usize {
-    let mut scenario = Scenario::paper(2, 1e-4, 1.0);
-    scenario.memory = Some(memory);
-    let mut lp = Loop::new(&scenario).unwrap();
+    let mut options = Options::new(Backend::Direct).with_sets(&["fosmc_stc", "disturbance"]);
+    options.stop = Some(1.0);
+    options.overrides.push(("controller.memory".into(), memory.to_string()));
+    let mut lp = Simulation::new(&mut common::open(), &options).unwrap();
+    let mut row = vec![0.0; lp.columns().len()];
     for _ in 0..100 {
-        lp.advance().unwrap();
+        lp.advance(&mut row).unwrap();
     }
     ALLOCATIONS.store(0, Ordering::SeqCst);
     COUNTING.store(true, Ordering::SeqCst);
     for _ in 0..5000 {
-        lp.advance().unwrap();
+        lp.advance(&mut row).unwrap();
     }
     COUNTING.store(false, Ordering::SeqCst);
     ALLOCATIONS.load(Ordering::SeqCst)

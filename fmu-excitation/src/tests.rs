@@ -8,9 +8,9 @@ fn excitation(integers: &[(Var, i32)], reals: &[(Var, f64)]) -> Instance<Gyrosco
     let mut e = Instance::new(logger, None);
     e.setup_experiment(None, 0.0, None).unwrap();
     e.enter_initialization().unwrap();
-    let (vrs, ks): (Vec<u32>, Vec<i32>) = integers.iter().map(|&(v, k)| (v.into(), k)).unzip();
+    let (vrs, ks): (Vec<u32>, Vec<i32>) = integers.iter().map(|&(v, k)| (u32::from(v), k)).unzip();
     e.set_integers(&vrs, &ks).unwrap();
-    let (vrs, xs): (Vec<u32>, Vec<f64>) = reals.iter().map(|&(v, x)| (v.into(), x)).unzip();
+    let (vrs, xs): (Vec<u32>, Vec<f64>) = reals.iter().map(|&(v, x)| (u32::from(v), x)).unzip();
     e.set_reals(&vrs, &xs).unwrap();
     e.exit_initialization().unwrap();
     e
@@ -66,16 +66,16 @@ fn noise_depends_on_the_seed_only_and_has_its_rms() {
         let mut e = excitation(&[(Var::OmegaZShape, Shape::Noise as i32), (Var::OmegaZSeed, seed)], &[(Var::OmegaZOffset, 0.0), (Var::OmegaZAmplitude, 0.3), (Var::OmegaZFrequency, 50.0)]);
         trace(&mut e, steps).iter().map(|r| r[0]).collect::<Vec<f64>>()
     };
-    let fine = noise(7, &vec![0.01; 20_001]);
-    assert_eq!(fine, noise(7, &vec![0.01; 20_001]), "the same seed, the same signal");
-    assert_ne!(fine, noise(8, &vec![0.01; 20_001]), "another seed, another signal");
-    // Another step pattern lands on t = 0.2 k after 20 fine steps each: the same values there.
-    let coarse = noise(7, &vec![0.2; 1001]);
+    // Steps that are binary fractions keep the summed times exact, so both patterns meet at the same t.
+    let fine = noise(7, &vec![1.0 / 64.0; 20_001]);
+    assert_eq!(fine, noise(7, &vec![1.0 / 64.0; 20_001]), "the same seed, the same signal");
+    assert_ne!(fine, noise(8, &vec![1.0 / 64.0; 20_001]), "another seed, another signal");
+    let coarse = noise(7, &vec![0.25; 1251]);
     for (k, x) in coarse.iter().enumerate() {
-        assert!((x - fine[20 * k]).abs() <= 1e-12, "t = {}: {x} vs {}", 0.2 * k as f64, fine[20 * k]);
+        assert_eq!(x.to_bits(), fine[16 * k].to_bits(), "t = {}: the value depends on t only, not on the steps", 0.25 * k as f64);
     }
     let rms = (fine.iter().map(|x| x * x).sum::<f64>() / fine.len() as f64).sqrt();
-    assert!((rms - 0.3).abs() < 0.03, "RMS over 200 time units {rms} vs the amplitude 0.3");
+    assert!((rms - 0.3).abs() < 0.03, "RMS over 312 time units {rms} vs the amplitude 0.3");
 }
 
 #[test]
