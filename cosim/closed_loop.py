@@ -1,9 +1,14 @@
-"""The closed loop of GyroscopePlant.fmu and FosmcStcController.fmu on fmpy's FMU2Slave.
+"""The system of an SSP archive (by default dist/GyroscopeLoop.ssp) co-simulated on fmpy's FMU2Slave.
 
-Each communication point t_k = k h: read the plant's outputs, set them as the controller's inputs, read u
-(which depends on those inputs directly), set u and the disturbance E(t_k) as the plant's inputs, then
-step both units. A Jacobi master instead reads every output before setting any input, so u_k is computed
-from the measurement of t_(k-1).
+Everything comes from the archive and from each FMU's model description: the elements and connections
+(read and schema-validated by fmpy's read_ssd), the parameter sets (.ssv), the experiment and the step
+(the master annotation of DefaultExperiment, with the parameter that must equal the step), the order of a
+Gauss-Seidel exchange (an element whose outputs depend directly on an input comes after the element that
+feeds it, as ModelStructure declares) and the output columns. At each communication point t_k = t0 + k h
+a Gauss-Seidel master sets each element's inputs from the elements visited before it and reads its
+outputs; it then sets the remaining inputs (the feedback) and steps every element. A Jacobi master reads
+every output before it sets any input, so the controller's u_k is computed from the measurement of
+t_(k-1). The native master `cosim-master` runs the same algorithm.
 """
 
 import argparse
@@ -11,54 +16,145 @@ import ctypes
 import dataclasses
 import math
 import pathlib
+import shutil
 import sys
+import xml.etree.ElementTree as ElementTree
+import zipfile
 
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
+from fmpy.ssp.ssd import read_ssd, read_ssv
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-PLANT_FMU = ROOT / "dist" / "GyroscopePlant.fmu"
-CONTROLLER_FMU = ROOT / "dist" / "FosmcStcController.fmu"
-
-# Section V of the paper: the plant's physical stiffness and damping.
-PLANT_STIFFNESS = {"k_xx": 63.955, "k_yy": 95.92, "k_xy": 12.779}
-PLANT_DAMPING = {"d_xx": 1.8e-6, "d_yy": 1.8e-6, "d_xy": 3.6e-7}
-
-COLUMNS = ["time", "x", "y", "v_x", "v_y", "u_x", "u_y", "x_d", "y_d", "e_x", "e_y", "s_x", "s_y"]
-FOSMC, FOSMC_STC = 1, 2
+SSP = ROOT / "dist" / "GyroscopeLoop.ssp"
+MASTER_ANNOTATION = "org.gyroscope-fmus.master"
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
+# A run stops once a recorded value leaves the finite numbers or exceeds this magnitude.
+DIVERGED = 1e12
 
 
 @dataclasses.dataclass
 class Scenario:
+    """A run of the SSP: its parameter sets on top of those the SSD binds, then single overrides."""
     name: str
-    mode: int = FOSMC_STC
-    step: float = 1e-4
-    stop: float = 10.0
-    disturbance_amplitude: float = 0.0
-    stiffness_scale: float = 1.0
-    damping_scale: float = 1.0
+    parameter_sets: list = dataclasses.field(default_factory=list)
+    step: float = None
+    stop: float = None
     jacobi: bool = False
-    controller_reals: dict = dataclasses.field(default_factory=dict)
+    overrides: dict = dataclasses.field(default_factory=dict)
 
 
-class Unit:
-    """An FMU2Slave with its value references by name and preallocated ctypes arrays."""
+@dataclasses.dataclass
+class Experiment:
+    start: float
+    stop: float
+    step: float
+    step_parameter: str
 
-    def __init__(self, path, instance_name):
-        self.md = read_model_description(str(path))
-        self.directory = extract(str(path))
+
+def read_experiment(ssp_path):
+    """DefaultExperiment and the master annotation, which fmpy's reader does not keep."""
+    with zipfile.ZipFile(ssp_path) as archive:
+        root = ElementTree.fromstring(archive.read("SystemStructure.ssd"))
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    master = None
+    for annotation in experiment.findall("ssd:Annotations/ssc:Annotation", NS):
+        if annotation.get("type") == MASTER_ANNOTATION:
+            master = annotation[0]
+    if master is None:
+        raise ValueError(f"{ssp_path}: no {MASTER_ANNOTATION} annotation with the step")
+    if master.get("algorithm") != "GaussSeidel":
+        raise ValueError(f"master algorithm {master.get('algorithm')} is not GaussSeidel")
+    return Experiment(float(experiment.get("startTime", 0.0)), float(experiment.get("stopTime")),
+                      float(master.get("stepSize")), master.get("stepParameter"))
+
+
+def parameter_set(ssp_path, name):
+    """The parameters of resources/<name>.ssv as {element.variable: (type, text)}."""
+    try:
+        values = read_ssv(str(ssp_path), resource=f"resources/{name}.ssv")
+    except KeyError:
+        raise ValueError(f"no parameter set '{name}' in {ssp_path} (it has: {', '.join(parameter_set_names(ssp_path))})")
+    return {p.name: (p.type, p.value) for p in values.parameters}
+
+
+def parameter_set_names(ssp_path):
+    with zipfile.ZipFile(ssp_path) as archive:
+        return sorted(n[len("resources/"):-len(".ssv")] for n in archive.namelist()
+                      if n.startswith("resources/") and n.endswith(".ssv"))
+
+
+def start_values(ssp_path, element):
+    """The Real start values of an element's FMU, read from the modelDescription.xml inside the SSP."""
+    import io
+    ssd = read_ssd(str(ssp_path))
+    component = next(c for c in ssd.system.elements if c.name == element)
+    with zipfile.ZipFile(ssp_path) as archive:
+        fmu = zipfile.ZipFile(io.BytesIO(archive.read(component.source)))
+    root = ElementTree.fromstring(fmu.read("modelDescription.xml"))
+    values = {}
+    for v in root.iter("ScalarVariable"):
+        real = v.find("Real")
+        if real is not None and real.get("start") is not None:
+            values[v.get("name")] = float(real.get("start"))
+    return values
+
+
+class Element:
+    """One component of the SSP: an FMU2Slave with its model description."""
+
+    def __init__(self, component, ssp_directory):
+        self.name = component.name
+        path = str(pathlib.Path(ssp_directory) / component.source)
+        self.md = read_model_description(path)
+        self.directory = extract(path)
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.directory,
-                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
+                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
         self.slave.instantiate()
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.output_names = [u.variable.name for u in self.md.outputs]
+        self.output_refs = refs([self.variables[n].valueReference for n in self.output_names])
+        self.outputs = (ctypes.c_double * len(self.output_names))()
 
-    def refs(self, names):
-        return (ctypes.c_uint * len(names))(*[self.vr[n] for n in names])
+    def feeds_through(self, input_name):
+        return any(input_name in [d.name for d in u.dependencies] for u in self.md.outputs)
+
+    def assign(self, variable, text):
+        v = self.variables.get(variable)
+        if v is None:
+            raise ValueError(f"{self.name} has no variable '{variable}'")
+        if v.type == "Real":
+            self.slave.setReal([v.valueReference], [float(text)])
+        elif v.type in ("Integer", "Enumeration"):
+            self.slave.setInteger([v.valueReference], [int(text)])
+        elif v.type == "Boolean":
+            self.slave.setBoolean([v.valueReference], [str(text).lower() in ("true", "1")])
+        else:
+            raise ValueError(f"{self.name}.{variable} is of type {v.type}, which this runner does not set")
 
     def close(self):
         self.slave.terminate()
         self.slave.freeInstance()
+        shutil.rmtree(self.directory, ignore_errors=True)
+
+
+def refs(values):
+    return (ctypes.c_uint * len(values))(*values)
+
+
+def exchange_order(names, connections, elements):
+    """Gauss-Seidel order: after every element feeding an input with direct feedthrough; else SSP order."""
+    before = {n: {c.startElement for c in connections if c.endElement == n and elements[n].feeds_through(c.endConnector)}
+              for n in names}
+    order = []
+    while len(order) < len(names):
+        ready = [n for n in names if n not in order and before[n] <= set(order)]
+        if not ready:
+            raise ValueError("the connections close a loop through direct feedthrough (an algebraic loop)")
+        order.append(ready[0])
+    return order
 
 
 def _check(status, what):
@@ -66,99 +162,157 @@ def _check(status, what):
         raise RuntimeError(f"{what} returned status {status}")
 
 
-def run(scenario, plant_path=PLANT_FMU, controller_path=CONTROLLER_FMU, progress=None):
-    """Runs one scenario; returns a dict of numpy arrays, one per column."""
-    s = scenario
-    plant = Unit(plant_path, "plant")
-    controller = Unit(controller_path, "controller")
+class _Inputs:
+    """The inputs of one element fed by a subset of the other elements, gathered into ctypes arrays."""
+
+    def __init__(self, element, links):
+        self.element = element
+        self.links = links  # (source element, output index)
+        self.refs = refs([vr for vr, _, _ in links]) if links else None
+        self.values = (ctypes.c_double * len(links))()
+        self.sources = [(source, index) for _, source, index in links]
+
+    def set(self):
+        if not self.links:
+            return
+        for i, (source, index) in enumerate(self.sources):
+            self.values[i] = source.outputs[index]
+        s = self.element.slave
+        _check(s.fmi2SetReal(s.component, self.refs, len(self.links), self.values), f"{self.element.name} fmi2SetReal")
+
+
+def run(scenario, ssp_path=SSP, progress=None):
+    """Runs one scenario; returns a dict of numpy arrays, one per column, and 'diverged_at' (or None)."""
+    ssd = read_ssd(str(ssp_path))
+    experiment = read_experiment(ssp_path)
+    step = scenario.step if scenario.step is not None else experiment.step
+    stop = scenario.stop if scenario.stop is not None else experiment.stop
+    components = [e for e in ssd.system.elements]
+    names = [c.name for c in components]
+    directory = extract(str(ssp_path))
+    elements = {}
     try:
-        for unit in (plant, controller):
-            unit.slave.setupExperiment(startTime=0.0, stopTime=s.stop)
-            unit.slave.enterInitializationMode()
-        plant_parameters = {k: v * s.stiffness_scale for k, v in PLANT_STIFFNESS.items()}
-        plant_parameters.update({k: v * s.damping_scale for k, v in PLANT_DAMPING.items()})
-        plant.slave.setReal([plant.vr[k] for k in plant_parameters], list(plant_parameters.values()))
-        controller.slave.setInteger([controller.vr["mode"]], [s.mode])
-        reals = {"sample_period": s.step, **s.controller_reals}
-        controller.slave.setReal([controller.vr[k] for k in reals], list(reals.values()))
-        for unit in (plant, controller):
-            unit.slave.exitInitializationMode()
+        for c in components:
+            elements[c.name] = Element(c, directory)
+        connections = ssd.system.connections
+        order = exchange_order(names, connections, elements)
+        position = {n: i for i, n in enumerate(order)}
 
-        p, c = plant.slave, controller.slave
-        plant_out = plant.refs(["x", "y", "v_x", "v_y"])
-        controller_in = controller.refs(["x", "y", "v_x", "v_y"])
-        controller_out = controller.refs(["u_x", "u_y", "x_d", "y_d", "e_x", "e_y", "s_x", "s_y"])
-        plant_in = plant.refs(["u_x", "u_y", "E_x", "E_y"])
-        q = (ctypes.c_double * 4)()
-        cv = (ctypes.c_double * 8)()
-        forcing = (ctypes.c_double * 4)()
+        assignments = []
+        for binding in ssd.system.parameterBindings:
+            for values in binding.parameterValues:
+                assignments += [(p.name, p.value) for p in values.parameters]
+        for name in scenario.parameter_sets:
+            assignments += [(n, text) for n, (_, text) in parameter_set(ssp_path, name).items()]
+        assignments += list(scenario.overrides.items())
+        if experiment.step_parameter:
+            assignments.append((experiment.step_parameter, repr(step)))
 
-        n = int(round(s.stop / s.step))
-        rows = np.empty((n + 1, len(COLUMNS)))
-        a = s.disturbance_amplitude
-        report_every = max(1, n // 20)
-        for k in range(n + 1):
-            t = k * s.step
-            _check(p.fmi2GetReal(p.component, plant_out, 4, q), "plant fmi2GetReal")
-            if s.jacobi:
-                _check(c.fmi2GetReal(c.component, controller_out, 8, cv), "controller fmi2GetReal")
-                _check(c.fmi2SetReal(c.component, controller_in, 4, q), "controller fmi2SetReal")
-            else:
-                _check(c.fmi2SetReal(c.component, controller_in, 4, q), "controller fmi2SetReal")
-                _check(c.fmi2GetReal(c.component, controller_out, 8, cv), "controller fmi2GetReal")
+        for n in names:
+            elements[n].slave.setupExperiment(startTime=experiment.start, stopTime=stop)
+            elements[n].slave.enterInitializationMode()
+        for name, text in assignments:
+            element, variable = name.split(".", 1)
+            elements[element].assign(variable, text)
+        for n in names:
+            elements[n].slave.exitInitializationMode()
+
+        earlier, later, every = {}, {}, {}
+        for n in names:
+            el = elements[n]
+            links = []
+            for c in connections:
+                if c.endElement == n:
+                    source = elements[c.startElement]
+                    links.append((el.variables[c.endConnector].valueReference, source, source.output_names.index(c.startConnector)))
+            earlier[n] = _Inputs(el, [link for link in links if position[link[1].name] < position[n]])
+            later[n] = _Inputs(el, [link for link in links if position[link[1].name] >= position[n]])
+            every[n] = _Inputs(el, links)
+
+        columns = ["time"]
+        all_outputs = [(n, o) for n in names for o in elements[n].output_names]
+        for n, o in all_outputs:
+            shared = sum(1 for _, other in all_outputs if other == o) > 1
+            columns.append(f"{n}.{o}" if shared else o)
+
+        steps = int(round((stop - experiment.start) / step))
+        rows = np.empty((steps + 1, len(columns)))
+        report_every = max(1, steps // 20)
+        diverged_at = None
+        ordered = [elements[n] for n in order]
+        for k in range(steps + 1):
+            t = experiment.start + k * step
+            for el in ordered:
+                if not scenario.jacobi:
+                    earlier[el.name].set()
+                s = el.slave
+                _check(s.fmi2GetReal(s.component, el.output_refs, len(el.output_names), el.outputs), f"{el.name} fmi2GetReal")
             rows[k, 0] = t
-            rows[k, 1:5] = q
-            rows[k, 5:13] = cv
-            if k == n:
-                break
-            forcing[0], forcing[1] = cv[0], cv[1]
-            forcing[2], forcing[3] = a * math.sin(t), a * math.cos(t)
-            _check(p.fmi2SetReal(p.component, plant_in, 4, forcing), "plant fmi2SetReal")
-            _check(p.fmi2DoStep(p.component, t, s.step, 1), "plant fmi2DoStep")
-            _check(c.fmi2DoStep(c.component, t, s.step, 1), "controller fmi2DoStep")
-            if not np.all(np.isfinite(rows[k])) or np.max(np.abs(rows[k, 5:7])) > 1e12:
+            column = 1
+            for n in names:
+                width = len(elements[n].output_names)
+                rows[k, column:column + width] = elements[n].outputs
+                column += width
+            if k < steps:
+                for el in ordered:
+                    (every if scenario.jacobi else later)[el.name].set()
+                for el in ordered:
+                    _check(el.slave.fmi2DoStep(el.slave.component, t, step, 1), f"{el.name} fmi2DoStep")
+            if not np.all(np.isfinite(rows[k])) or np.max(np.abs(rows[k])) > DIVERGED:
                 rows = rows[: k + 1]
+                diverged_at = t
                 break
             if progress is not None and k % report_every == 0:
-                progress(k / n)
+                progress(k / max(steps, 1))
         if progress is not None:
             progress(1.0)
-        return {name: rows[:, i] for i, name in enumerate(COLUMNS)}
+        result = {name: rows[:, i] for i, name in enumerate(columns)}
+        result["diverged_at"] = diverged_at
+        return result
     finally:
-        plant.close()
-        controller.close()
+        for el in elements.values():
+            el.close()
+        shutil.rmtree(directory, ignore_errors=True)
+
+
+def columns_of(result):
+    return [c for c in result if c != "diverged_at"]
 
 
 def write_csv(result, path):
-    data = np.column_stack([result[c] for c in COLUMNS])
-    np.savetxt(path, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.17g")
+    columns = columns_of(result)
+    data = np.column_stack([result[c] for c in columns])
+    np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--mode", type=int, default=FOSMC_STC, help="1 = FOSMC, 2 = FOSMC+STC")
-    parser.add_argument("--step", type=float, default=1e-4)
-    parser.add_argument("--stop", type=float, default=10.0)
-    parser.add_argument("--disturbance", type=float, default=0.0, help="amplitude a of E = a [sin t, cos t]")
-    parser.add_argument("--stiffness-scale", type=float, default=1.0)
-    parser.add_argument("--damping-scale", type=float, default=1.0)
+    parser.add_argument("--ssp", type=pathlib.Path, default=SSP)
+    parser.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
+                        help="parameter set of the SSP (resources/NAME.ssv); repeatable")
+    parser.add_argument("--set", action="append", default=[], metavar="ELEMENT.VARIABLE=VALUE")
+    parser.add_argument("--step", type=float, help="communication step (default: the SSP's)")
+    parser.add_argument("--stop", type=float, help="stop time (default: the SSP's)")
     parser.add_argument("--jacobi", action="store_true")
-    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="controller parameter")
-    parser.add_argument("--out", type=pathlib.Path, required=True, help="CSV file to write")
+    parser.add_argument("--list", action="store_true", help="list the SSP's parameter sets")
+    parser.add_argument("--out", type=pathlib.Path, help="CSV file to write")
     args = parser.parse_args(argv)
-    reals = {}
-    for pair in args.set:
-        name, value = pair.split("=", 1)
-        reals[name] = float(value)
-    scenario = Scenario("command line", mode=args.mode, step=args.step, stop=args.stop,
-                        disturbance_amplitude=args.disturbance, stiffness_scale=args.stiffness_scale,
-                        damping_scale=args.damping_scale, jacobi=args.jacobi, controller_reals=reals)
+    if args.list:
+        print("\n".join(parameter_set_names(args.ssp)))
+        return
+    if args.out is None:
+        parser.error("--out is required")
+    overrides = dict(pair.split("=", 1) for pair in args.set)
+    scenario = Scenario("command line", args.parameter_set, args.step, args.stop, args.jacobi, overrides)
 
     def progress(fraction):
         print(f"\r{100 * fraction:5.1f} %", end="", file=sys.stderr, flush=True)
 
-    result = run(scenario, progress=progress)
+    result = run(scenario, args.ssp, progress=progress)
     print(file=sys.stderr)
+    if result["diverged_at"] is not None:
+        print(f"stopped at t = {result['diverged_at']}: a value left the finite numbers or exceeded {DIVERGED:g}",
+              file=sys.stderr)
     write_csv(result, args.out)
 
 

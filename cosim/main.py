@@ -1,6 +1,6 @@
-"""The main job: both FMUs in closed loop with the paper's parameters, for both control laws, plus the
-robustness runs, an alternative gain set and a Jacobi master; CSV results, figures, the metrics table and
-docs/REPRODUCTION.md."""
+"""The main job: the loop of dist/GyroscopeLoop.ssp with the paper's parameters, for both control laws,
+plus the robustness runs, the alternative gains and a Jacobi master, each a combination of the SSP's
+parameter sets; CSV results, figures, the metrics table and docs/REPRODUCTION.md."""
 
 import argparse
 import concurrent.futures
@@ -11,38 +11,36 @@ import time
 
 import numpy as np
 
-from . import closed_loop, gains, metrics, report
-from .closed_loop import FOSMC, FOSMC_STC, Scenario
+from . import closed_loop, gains, metrics, report, surface_reference
+from .closed_loop import SSP, Scenario
 
 ROOT = closed_loop.ROOT
-ALTERNATIVE = {"alpha": 0.05, "beta": 10.0, "gamma": 2000.0}
+MODES = (("fosmc", "fosmc"), ("stc", "fosmc_stc"))
+VARIANTS = (
+    ("nominal", []),
+    ("disturbance", ["disturbance"]),
+    ("plus10", ["plant_plus10"]),
+    ("minus10", ["plant_minus10"]),
+    ("alternative", ["alternative_gains"]),
+    ("alternative_disturbance", ["alternative_gains", "disturbance"]),
+)
 
 
 def scenarios(step, stop):
-    runs = []
-    for mode in (FOSMC, FOSMC_STC):
-        tag = "fosmc" if mode == FOSMC else "stc"
-        runs += [
-            Scenario(f"{tag}_nominal", mode, step, stop),
-            Scenario(f"{tag}_disturbance", mode, step, stop, disturbance_amplitude=0.5),
-            Scenario(f"{tag}_plus10", mode, step, stop, stiffness_scale=1.1, damping_scale=1.1),
-            Scenario(f"{tag}_minus10", mode, step, stop, stiffness_scale=0.9, damping_scale=0.9),
-            Scenario(f"{tag}_alternative", mode, step, stop, controller_reals=dict(ALTERNATIVE)),
-            Scenario(f"{tag}_alternative_disturbance", mode, step, stop, disturbance_amplitude=0.5,
-                     controller_reals=dict(ALTERNATIVE)),
-        ]
-    runs.append(Scenario("stc_jacobi", FOSMC_STC, step, stop, jacobi=True))
+    runs = [Scenario(f"{tag}_{variant}", [mode] + sets, step, stop) for tag, mode in MODES for variant, sets in VARIANTS]
+    runs.append(Scenario("stc_jacobi", ["fosmc_stc"], step, stop, jacobi=True))
     return runs
 
 
-def run_one(scenario, out_dir):
+def run_one(scenario, out_dir, omega):
     started = time.perf_counter()
     result = closed_loop.run(scenario)
     seconds = time.perf_counter() - started
     closed_loop.write_csv(result, out_dir / f"{scenario.name}.csv")
-    m = metrics.compute(result)
-    m["completed"] = bool(abs(result["time"][-1] - scenario.stop) < 1e-9)
+    m = metrics.compute(result, omega)
+    m["completed"] = result["diverged_at"] is None and bool(abs(result["time"][-1] - scenario.stop) < 1e-9)
     m["seconds"] = seconds
+    m["max_E"] = float(max(np.max(np.abs(result["E_x"])), np.max(np.abs(result["E_y"]))))
     return scenario.name, m
 
 
@@ -51,47 +49,97 @@ def load(out_dir, name):
     return {n: data[n] for n in data.dtype.names}
 
 
+def gain_values(ssp_path, *sets):
+    """alpha, beta, gamma, K_s, mu and r/m after the SSD's bound set and the given ones."""
+    values = {}
+    for name in ("paper",) + sets:
+        values.update({k.split(".", 1)[1]: float(v) for k, (_, v) in closed_loop.parameter_set(ssp_path, name).items()
+                       if k.startswith("controller.")})
+    return values
+
+
+def surface_check(trace, g, horizon):
+    """The co-simulated FOSMC error against the independent Volterra solution of eq. (11) on s = s(0)
+    exp(-K_s t), x axis, over [0, horizon]."""
+    e0, w0 = float(trace["e_x"][0]), float(trace["s_x"][0])
+    t, e = surface_reference.solve(e0, w0, g["alpha"], g["beta"], g["gamma"], g["K_s"], g["mu"],
+                                   g["exponent_r"] / g["exponent_m"], horizon, 1e-3)
+    closed = np.interp(t, trace["time"], trace["e_x"])
+    return {"horizon": horizon, "deviation": float(np.max(np.abs(closed - e))), "peak": float(np.max(np.abs(e)))}
+
+
+def fmpy_simulate_ssp(ssp_path, stop, step, seidel):
+    """fmpy's own SSP master (simulate_ssp, Jacobi) on the same archive, against our Gauss-Seidel trace.
+    It applies no parameter binding of the SSD, so the SSD's bound set is passed to it."""
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssv
+    started = time.perf_counter()
+    paper = read_ssv(str(ssp_path), resource="resources/paper.ssv")
+    result = simulate_ssp(str(ssp_path), stop_time=stop, step_size=step, parameter_set=paper)
+    seconds = time.perf_counter() - started
+    # simulate_ssp records each row after the step from its time: row k holds the outputs at t_(k+1).
+    n = min(result.size, seidel["time"].size - 1)
+    out = {"stop": stop, "step": step, "seconds": seconds, "rows": int(result.size)}
+    for column in ("e_x", "e_y", "u_x", "u_y"):
+        theirs = result[f"controller.{column}"][:n]
+        ours = seidel[column][1:n + 1]
+        out[f"delta_{column}"] = float(np.max(np.abs(theirs - ours)))
+    out["first_u_x"] = float(result["controller.u_x"][0])
+    out["our_first_u_x"] = float(seidel["u_x"][1])
+    return out
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--step", type=float, default=1e-4)
-    parser.add_argument("--stop", type=float, default=10.0)
+    parser.add_argument("--step", type=float, help="communication step (default: the SSP's)")
+    parser.add_argument("--stop", type=float, help="stop time (default: the SSP's)")
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "results")
     parser.add_argument("--docs", type=pathlib.Path, default=ROOT / "docs")
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args(argv)
+    experiment = closed_loop.read_experiment(SSP)
+    step = args.step or experiment.step
+    stop = args.stop or experiment.stop
     args.out.mkdir(parents=True, exist_ok=True)
     (args.docs / "figures").mkdir(parents=True, exist_ok=True)
+    omega = metrics.plant_mode_frequency()
 
-    runs = scenarios(args.step, args.stop)
-    print(f"{len(runs)} closed-loop runs, T = {args.stop}, h = {args.step}, {args.jobs} at a time", flush=True)
+    runs = scenarios(step, stop)
+    print(f"{len(runs)} closed-loop runs of {SSP.name}, T = {stop}, h = {step}, {args.jobs} at a time", flush=True)
     results = {}
     started = time.perf_counter()
     with concurrent.futures.ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futures = {pool.submit(run_one, s, args.out): s for s in runs}
+        futures = {pool.submit(run_one, s, args.out, omega): s for s in runs}
         for done, future in enumerate(concurrent.futures.as_completed(futures), 1):
             name, m = future.result()
             results[name] = m
-            state = "completed" if m["completed"] else f"stopped at t = {m['stop']:.4g} (|u| > 1e12)"
+            state = "completed" if m["completed"] else f"stopped at t = {m['stop']:.4g} (diverged)"
             print(f"[{done:2d}/{len(runs)}] {name:32s} {state}, {m['seconds']:.1f} s "
                   f"(elapsed {time.perf_counter() - started:.0f} s)", flush=True)
 
     traces = {name: load(args.out, name) for name in results}
-    if "stc_jacobi" in traces:
-        jacobi, seidel = traces["stc_jacobi"], traces["stc_nominal"]
-        n = min(jacobi["time"].size, seidel["time"].size)
-        for column in ("e_x", "e_y", "u_x", "u_y"):
-            results["stc_jacobi"][f"delta_{column}"] = float(np.max(np.abs(jacobi[column][:n] - seidel[column][:n])))
+    jacobi, seidel = traces["stc_jacobi"], traces["stc_nominal"]
+    n = min(jacobi["time"].size, seidel["time"].size)
+    for column in ("e_x", "e_y", "u_x", "u_y"):
+        results["stc_jacobi"][f"delta_{column}"] = float(np.max(np.abs(jacobi[column][:n] - seidel[column][:n])))
     (args.out / "metrics.json").write_text(json.dumps(results, indent=2, sort_keys=True))
     table = report.metrics_table(results)
     (args.out / "metrics.md").write_text(table)
     report.figures(traces, args.docs / "figures")
-    analyses = {
-        "paper": gains.analyse(40.0, 50.0, 60.0, 2.5),
-        "alternative": gains.analyse(ALTERNATIVE["alpha"], ALTERNATIVE["beta"], ALTERNATIVE["gamma"], 2.5),
-    }
-    text = report.reproduction(results, table, analyses, ALTERNATIVE, args.step, args.stop,
-                               gains.describe(40.0, 50.0, 60.0, 2.5),
-                               gains.describe(ALTERNATIVE["alpha"], ALTERNATIVE["beta"], ALTERNATIVE["gamma"], 2.5))
+
+    paper = gain_values(SSP)
+    alternative = gain_values(SSP, "alternative_gains")
+    analyses = {name: gains.analyse(g["alpha"], g["beta"], g["gamma"], g["mu"]) for name, g in
+                (("paper", paper), ("alternative", alternative))}
+    texts = {name: gains.describe(g["alpha"], g["beta"], g["gamma"], g["mu"]) for name, g in
+             (("paper", paper), ("alternative", alternative))}
+    print("checking the surface against the independent reference", flush=True)
+    surface = surface_check(traces["fosmc_nominal"], paper, min(stop, 5.0))
+    print("running fmpy's simulate_ssp", flush=True)
+    fmpy_ssp = fmpy_simulate_ssp(SSP, min(stop, 1.0), step, seidel)
+    measured = {"surface": surface, "fmpy_simulate_ssp": fmpy_ssp, "plant_mode_frequency": omega}
+    (args.out / "checks.json").write_text(json.dumps(measured, indent=2, sort_keys=True))
+    text = report.reproduction(results, table, analyses, texts, paper, alternative, step, stop, measured)
     (args.docs / "REPRODUCTION.md").write_text(text)
     print(table)
     print(f"wrote {args.out}/*.csv, {args.out}/metrics.md, {args.docs}/figures/*.png, {args.docs}/REPRODUCTION.md")

@@ -2,16 +2,15 @@
 
 import numpy as np
 
-from .closed_loop import PLANT_STIFFNESS
-
-MASS, OMEGA_0 = 1.8e-7, 1000.0
+from .closed_loop import SSP, start_values
 
 
-def plant_mode_frequency():
-    """The highest undamped natural frequency of the nominal plant, rad per unit of model time."""
-    s = MASS * OMEGA_0 ** 2
-    K = np.array([[PLANT_STIFFNESS["k_xx"], PLANT_STIFFNESS["k_xy"]],
-                  [PLANT_STIFFNESS["k_xy"], PLANT_STIFFNESS["k_yy"]]]) / s
+def plant_mode_frequency(ssp_path=SSP):
+    """The highest undamped natural frequency of the plant with its start values (the paper's), rad per
+    unit of model time."""
+    p = start_values(ssp_path, "plant")
+    s = p["m"] * p["omega_0"] ** 2
+    K = np.array([[p["k_xx"], p["k_xy"]], [p["k_xy"], p["k_yy"]]]) / s
     return float(np.sqrt(np.max(np.linalg.eigvalsh(K))))
 
 
@@ -31,7 +30,7 @@ def after_first_crossing(e):
     return e[changes[0] + 1:] if changes.size else e[-1:]
 
 
-def compute(result):
+def compute(result, omega=None):
     """Per axis: RMS error over [1, T], max |e| after t = 0.5, overshoot (largest e above zero) and
     undershoot (largest e below zero) after the error first changes sign, max and RMS |u|, total
     variation of u per unit time, and the fraction of u's energy (over [1, T]) above the plant's
@@ -41,7 +40,7 @@ def compute(result):
     stop = t[-1]
     late = t >= 1.0
     settled = t > 0.5
-    omega = plant_mode_frequency()
+    omega = plant_mode_frequency() if omega is None else omega
     out = {"stop": float(stop)}
     for axis in ("x", "y"):
         e = result[f"e_{axis}"]

@@ -271,7 +271,7 @@ pub fn ssd(system: &System, descriptions: &[&ModelDescription]) -> Result<String
     x.close("ssd:System")?;
     let e = &system.experiment;
     x.open("ssd:DefaultExperiment", &[("startTime", &format_real(e.start_time)), ("stopTime", &format_real(e.stop_time))])?;
-    x.open("ssc:Annotations", &[])?;
+    x.open("ssd:Annotations", &[])?;
     x.open("ssc:Annotation", &[("type", MASTER_ANNOTATION)])?;
     let step = format_real(e.step);
     let mut master = vec![("xmlns", MASTER_NAMESPACE), ("algorithm", "GaussSeidel"), ("stepSize", step.as_str())];
@@ -280,7 +280,7 @@ pub fn ssd(system: &System, descriptions: &[&ModelDescription]) -> Result<String
     }
     x.empty("Master", &master)?;
     x.close("ssc:Annotation")?;
-    x.close("ssc:Annotations")?;
+    x.close("ssd:Annotations")?;
     x.close("ssd:DefaultExperiment")?;
     x.close("ssd:SystemStructureDescription")?;
     Ok(x.finish())
