@@ -80,10 +80,11 @@ def fmpy_simulate_ssp(ssp_path, stop, step, seidel):
     # simulate_ssp records each row after the step from its time: row k holds the outputs at t_(k+1).
     n = min(result.size, seidel["time"].size - 1)
     out = {"stop": stop, "step": step, "seconds": seconds, "rows": int(result.size)}
+    late = seidel["time"][1:n + 1] >= stop / 2
     for column in ("e_x", "e_y", "u_x", "u_y"):
-        theirs = result[f"controller.{column}"][:n]
-        ours = seidel[column][1:n + 1]
-        out[f"delta_{column}"] = float(np.max(np.abs(theirs - ours)))
+        difference = np.abs(result[f"controller.{column}"][:n] - seidel[column][1:n + 1])
+        out[f"delta_{column}"] = float(np.max(difference))
+        out[f"late_delta_{column}"] = float(np.max(difference[late]))
     out["first_u_x"] = float(result["controller.u_x"][0])
     out["our_first_u_x"] = float(seidel["u_x"][1])
     return out

@@ -200,6 +200,8 @@ def reproduction(results, table, analyses, gain_texts, paper, alternative, step,
         "fmpy_stop": f"{fmpy_ssp['stop']:g}", "fmpy_seconds": f"{fmpy_ssp['seconds']:.1f}",
         "fmpy_delta_e": f"{max(fmpy_ssp['delta_e_x'], fmpy_ssp['delta_e_y']):.2g}",
         "fmpy_delta_u": f"{max(fmpy_ssp['delta_u_x'], fmpy_ssp['delta_u_y']):.3g}",
+        "fmpy_late_delta_e": f"{max(fmpy_ssp['late_delta_e_x'], fmpy_ssp['late_delta_e_y']):.2g}",
+        "fmpy_late_delta_u": f"{max(fmpy_ssp['late_delta_u_x'], fmpy_ssp['late_delta_u_y']):.3g}",
         "fmpy_first_u": f"{fmpy_ssp['first_u_x']:.4g}", "our_first_u": f"{fmpy_ssp['our_first_u_x']:.4g}",
     }
     return string.Template(TEMPLATE.read_text()).substitute(values)

@@ -8,13 +8,13 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-import surface_reference
 from conftest import ROOT
-from cosim import closed_loop, gains
-from cosim.closed_loop import FOSMC, FOSMC_STC, Scenario
+from cosim import closed_loop, gains, surface_reference
+from cosim.closed_loop import Scenario
 from test_plant import open_slave, vrs
 
-RUST_LOOP = ROOT / "target" / "release" / "closed-loop"
+NATIVE_MASTER = ROOT / "target" / "release" / "cosim-master"
+FOSMC, FOSMC_STC = "fosmc", "fosmc_stc"
 
 
 def test_fmpy_validation_reports_no_problem(controller_fmu):
@@ -55,32 +55,32 @@ def read_csv(path):
     return {n: data[n] for n in data.dtype.names}
 
 
-@pytest.mark.parametrize("mode,extra", [(FOSMC, []), (FOSMC_STC, []), (FOSMC_STC, ["--disturbance", "0.5"]),
-                                        (FOSMC_STC, ["--stiffness-scale", "1.1", "--damping-scale", "0.9"])])
-def test_fmpy_cosimulation_agrees_with_the_pure_rust_loop(tmp_path, controller_fmu, plant_fmu, mode, extra):
-    assert RUST_LOOP.exists(), "cargo build --release -p closed-loop first (tests/run_all.sh does)"
-    rust_csv = tmp_path / "rust.csv"
-    subprocess.run([str(RUST_LOOP), "--mode", str(mode), "--step", "1e-4", "--stop", "1", "--out", str(rust_csv)]
-                   + extra, check=True)
-    rust = read_csv(rust_csv)
-    args = dict(zip(extra[::2], extra[1::2]))
-    scenario = Scenario("check", mode, 1e-4, 1.0,
-                        disturbance_amplitude=float(args.get("--disturbance", 0.0)),
-                        stiffness_scale=float(args.get("--stiffness-scale", 1.0)),
-                        damping_scale=float(args.get("--damping-scale", 1.0)))
-    fmpy_run = closed_loop.run(scenario)
-    assert fmpy_run["time"].size == rust["time"].size == 10001
-    for column in closed_loop.COLUMNS:
-        scale = max(1.0, np.max(np.abs(rust[column])))
-        assert np.max(np.abs(fmpy_run[column] - rust[column])) <= 1e-10 * scale, column
+@pytest.mark.parametrize("sets,jacobi", [([FOSMC], False), ([FOSMC_STC], False), ([FOSMC_STC, "disturbance"], False),
+                                         ([FOSMC_STC, "plant_plus10", "alternative_gains"], False), ([FOSMC_STC], True)])
+@pytest.mark.parametrize("backend", ["fmi", "direct"])
+def test_fmpy_runner_and_native_master_agree_bit_for_bit(tmp_path, sets, jacobi, backend):
+    """Two masters written apart, in Python over fmpy and in Rust over the C ABI or the models called
+    directly, run the same SSP to the same bits."""
+    assert NATIVE_MASTER.exists(), "cargo build --release -p cosim-master first (tests/run_all.sh does)"
+    native_csv = tmp_path / "native.csv"
+    command = [str(NATIVE_MASTER), "--ssp", str(closed_loop.SSP), "--backend", backend, "--stop", "1", "--out", str(native_csv)]
+    command += [a for name in sets for a in ("--parameter-set", name)] + (["--jacobi"] if jacobi else [])
+    subprocess.run(command, check=True, capture_output=True)
+    native = read_csv(native_csv)
+    fmpy_run = closed_loop.run(Scenario("check", sets, stop=1.0, jacobi=jacobi))
+    assert fmpy_run["time"].size == native["time"].size == 10001
+    assert closed_loop.columns_of(fmpy_run) == list(native)
+    for column in native:
+        assert np.array_equal(fmpy_run[column], native[column]), column
 
 
 @pytest.mark.parametrize("mode", [FOSMC, FOSMC_STC])
 @pytest.mark.parametrize("step", [1e-4, 1e-3])
 def test_both_laws_run_ten_time_units_without_blowing_up(mode, step):
-    result = closed_loop.run(Scenario("long", mode, step, 10.0))
+    result = closed_loop.run(Scenario("long", [mode], step, 10.0))
     assert abs(result["time"][-1] - 10.0) < 1e-9
-    for column in closed_loop.COLUMNS:
+    assert result["diverged_at"] is None
+    for column in closed_loop.columns_of(result):
         assert np.all(np.isfinite(result[column]))
     # Bounded: the control stays within a few times its initial transient, the error within the
     # surface mode's amplitude (see docs/REPRODUCTION.md).
@@ -90,7 +90,7 @@ def test_both_laws_run_ten_time_units_without_blowing_up(mode, step):
 def test_surface_error_matches_the_independent_volterra_reference():
     """FOSMC with the exact nominal model: the closed loop's error is the solution of eq. (11) with
     s = s(0) exp(-K_s t). The large error of the paper's gains is the law's, not the implementation's."""
-    result = closed_loop.run(Scenario("surface", FOSMC, 1e-4, 5.0))
+    result = closed_loop.run(Scenario("surface", [FOSMC], 1e-4, 5.0))
     for axis, amplitude, frequency in (("x", 1.0, 4.17), ("y", 1.2, 5.11)):
         w0 = -amplitude * frequency
         t, e = surface_reference.solve(0.5, w0, 40.0, 50.0, 60.0, 10.0, 2.5, 1.2, 5.0, 1e-3)
