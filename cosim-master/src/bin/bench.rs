@@ -237,7 +237,7 @@ fn main() {
     let _ = writeln!(md, "Each figure is the best of three windows of steps in a row. FullGl at n >= 1e5 is timed at checkpoints: the history is filled without evaluating, then windows of 200 steps are timed.\n");
     let _ = writeln!(md, "## The plant alone\n");
     let _ = writeln!(md, "GyroscopePlant through its C ABI, fmi2SetReal of u then fmi2DoStep, h = 1e-4, 1e6 steps, best of three: {plant_step:.0} ns per step.\n");
-    let _ = writeln!(md, "## Closed loop through the native master (both FMUs through the C ABI), FOSMC+STC, T = 10\n");
+    let _ = writeln!(md, "## Closed loop through the native master (dist/GyroscopeLoop.ssp: its three FMUs through the C ABI), FOSMC+STC, T = 10\n");
     let _ = writeln!(md, "SoeGl rows: best of three runs; FullGl at N = 1e5: one run.\n");
     let _ = writeln!(md, "| memory | N steps (h = 10/N) | ns per co-simulation step | |");
     let _ = writeln!(md, "|---|---|---|---|");
