@@ -167,18 +167,17 @@ class _Inputs:
 
     def __init__(self, element, links):
         self.element = element
-        self.links = links  # (source element, output index)
-        self.refs = refs([vr for vr, _, _ in links]) if links else None
+        self.sources = [(source, index) for _, source, index in links]  # (source element, output index)
+        self.refs = refs([vr for vr, _, _ in links])
         self.values = (ctypes.c_double * len(links))()
-        self.sources = [(source, index) for _, source, index in links]
 
     def set(self):
-        if not self.links:
+        if not self.sources:
             return
         for i, (source, index) in enumerate(self.sources):
             self.values[i] = source.outputs[index]
         s = self.element.slave
-        _check(s.fmi2SetReal(s.component, self.refs, len(self.links), self.values), f"{self.element.name} fmi2SetReal")
+        _check(s.fmi2SetReal(s.component, self.refs, len(self.sources), self.values), f"{self.element.name} fmi2SetReal")
 
 
 def run(scenario, ssp_path=SSP, progress=None):

@@ -45,10 +45,9 @@ pub struct ParameterSet {
     pub values: Vec<(String, Value)>,
 }
 
-impl ParameterSet {
-    pub fn resource(&self) -> String {
-        format!("resources/{}.ssv", self.name)
-    }
+/// Where the parameter set of this name lives in the archive.
+pub fn parameter_set_resource(name: &str) -> String {
+    format!("resources/{name}.ssv")
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -240,7 +239,7 @@ pub fn ssd(system: &System, descriptions: &[&ModelDescription]) -> Result<String
     if !system.bound.is_empty() {
         x.open("ssd:ParameterBindings", &[])?;
         for name in &system.bound {
-            x.empty("ssd:ParameterBinding", &[("source", &format!("resources/{name}.ssv"))])?;
+            x.empty("ssd:ParameterBinding", &[("source", &parameter_set_resource(name))])?;
         }
         x.close("ssd:ParameterBindings")?;
     }
@@ -318,7 +317,7 @@ pub fn write(description: &LoopDescription, fmus: &[(String, std::path::PathBuf)
     };
     entry("SystemStructure.ssd", ssd(system, &tables)?.as_bytes())?;
     for set in &description.parameter_sets {
-        entry(&set.resource(), ssv(set)?.as_bytes())?;
+        entry(&parameter_set_resource(&set.name), ssv(set)?.as_bytes())?;
     }
     for component in &system.components {
         let (_, path) = fmus
@@ -381,7 +380,7 @@ impl Ssp {
 
     /// The values of `resources/<name>.ssv`, as type and text.
     pub fn parameter_set(&mut self, name: &str) -> Result<Vec<(String, String, String)>, String> {
-        let bytes = self.entry(&format!("resources/{name}.ssv")).map_err(|e| {
+        let bytes = self.entry(&parameter_set_resource(name)).map_err(|e| {
             format!("{e} (parameter sets in this SSP: {})", self.parameter_set_names().join(", "))
         })?;
         parse_ssv(&String::from_utf8_lossy(&bytes))

@@ -7,7 +7,7 @@
 
 use crate::catalog;
 use crate::ssp::{Ssp, System};
-use crate::unit::{Fmu, Loaded, Unit};
+use crate::unit::{Fmu, Loaded, Unit, archive_description};
 use fmi2_framework::model_description::ParsedDescription;
 use std::rc::Rc;
 
@@ -162,16 +162,17 @@ impl Simulation {
         let system = ssp.system.clone();
         let mut units: Vec<Box<dyn Unit>> = Vec::new();
         for component in &system.components {
-            let bytes = ssp.entry(&component.source())?;
-            let fmu = Fmu::unpack(std::io::Cursor::new(bytes), &component.source())?;
+            let archive = std::io::Cursor::new(ssp.entry(&component.source())?);
             let unit: Box<dyn Unit> = match options.backend {
-                Backend::Fmi => Box::new(Loaded::new(Rc::new(fmu), &component.name)?),
+                Backend::Fmi => Box::new(Loaded::new(Rc::new(Fmu::unpack(archive, &component.source())?), &component.name)?),
                 Backend::Direct => {
+                    // Only the archive's GUID is needed: its binary is neither unpacked nor loaded.
+                    let guid = archive_description(archive, &component.source())?.guid;
                     let unit = (catalog::by_identifier(&component.model_identifier)?.direct)(&component.name)?;
-                    if unit.description().guid != fmu.description.guid {
+                    if unit.description().guid != guid {
                         return Err(format!(
-                            "{}: the SSP's FMU has GUID {}, the model linked into this master {}: they are different builds",
-                            component.source(), fmu.description.guid, unit.description().guid
+                            "{}: the SSP's FMU has GUID {guid}, the model linked into this master {}: they are different builds",
+                            component.source(), unit.description().guid
                         ));
                     }
                     unit
@@ -196,8 +197,7 @@ impl Simulation {
         let mut elements = Vec::new();
         for (i, unit) in units.into_iter().enumerate() {
             let d = unit.description();
-            let outputs: Vec<&str> = d.outputs().map(|v| v.name.as_str()).collect();
-            let output_vrs = outputs.iter().map(|n| d.value_reference(n)).collect::<Result<Vec<_>, _>>()?;
+            let output_vrs: Vec<u32> = d.outputs().map(|v| v.value_reference).collect();
             let mut inputs = Vec::new();
             for c in system.connections.iter().filter(|c| c.to.0 == system.components[i].name) {
                 let from = system.components.iter().position(|e| e.name == c.from.0).ok_or(format!("no element '{}'", c.from.0))?;

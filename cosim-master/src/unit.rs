@@ -112,6 +112,18 @@ impl Drop for TemporaryFolder {
     }
 }
 
+/// The `modelDescription.xml` of an `.fmu` archive, read without unpacking the archive.
+pub fn archive_description<R: std::io::Read + std::io::Seek>(reader: R, label: &str) -> Result<ParsedDescription, String> {
+    use std::io::Read;
+    let mut zip = zip::ZipArchive::new(reader).map_err(|e| format!("{label} is not a zip archive: {e}"))?;
+    let mut xml = String::new();
+    zip.by_name("modelDescription.xml")
+        .map_err(|e| format!("{label}: no modelDescription.xml: {e}"))?
+        .read_to_string(&mut xml)
+        .map_err(|e| format!("{label}: modelDescription.xml: {e}"))?;
+    parse_description(&xml)
+}
+
 /// An unpacked `.fmu` archive with its binary loaded, as any simulator loads it.
 pub struct Fmu {
     pub folder: TemporaryFolder,
