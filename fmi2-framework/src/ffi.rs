@@ -11,7 +11,6 @@ use model_description::BaseType;
 use std::any::TypeId;
 use std::collections::BTreeMap;
 use std::ffi::{CStr, CString};
-use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Mutex;
 
 /// The instances alive in this process, with their model type: a pointer the framework did not hand
@@ -23,12 +22,9 @@ fn registered<M: Model>(c: fmi2Component) -> bool {
     instances.get(&(c as usize)) == Some(&TypeId::of::<M>())
 }
 
-fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
-    payload
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "a panic without message".into())
+/// Empties the registry when the library unloads (no instance is alive then).
+pub(crate) fn forget_registry() {
+    drop(std::mem::take(&mut *INSTANCES.lock().unwrap_or_else(|poisoned| poisoned.into_inner())));
 }
 
 /// Runs `body` on a checked instance in an allowed state and turns its result into a status, logging
@@ -57,11 +53,10 @@ fn call<M: Model>(
     if instance.logger.wants_trace() {
         instance.logger.trace(&format!("{function} in state {}", state.name()));
     }
-    let outcome = catch_unwind(AssertUnwindSafe(|| body(&mut *instance)));
-    let failure = match outcome {
+    let failure = match crate::library::guarded(|| body(&mut *instance)) {
         Ok(Ok(())) => return fmi2Status::OK,
         Ok(Err(failure)) => failure,
-        Err(payload) => Failure::error(format!("internal error (panic): {}", panic_text(&*payload))),
+        Err(panic) => Failure::error(panic),
     };
     let message = format!("{function}: {}", failure.message);
     match failure.status {
@@ -157,7 +152,7 @@ pub unsafe fn instantiate<M: Model>(
     _visible: fmi2Boolean,
     logging_on: fmi2Boolean,
 ) -> fmi2Component {
-    let outcome = catch_unwind(AssertUnwindSafe(|| {
+    let outcome = crate::library::guarded(|| {
         if functions.is_null() {
             return std::ptr::null_mut();
         }
@@ -214,7 +209,7 @@ pub unsafe fn instantiate<M: Model>(
             .unwrap_or_else(|poisoned| poisoned.into_inner())
             .insert(pointer as usize, TypeId::of::<M>());
         pointer
-    }));
+    });
     outcome.unwrap_or(std::ptr::null_mut())
 }
 
@@ -226,14 +221,14 @@ pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
         instances.get(&(c as usize)) == Some(&TypeId::of::<M>()) && instances.remove(&(c as usize)).is_some()
     };
     if removed {
-        let _ = catch_unwind(AssertUnwindSafe(|| {
+        let _ = crate::library::guarded(|| {
             // SAFETY: the registry held this pointer from `Box::into_raw`; it is now removed.
             let instance = unsafe { Box::from_raw(c as *mut Instance<M>) };
             for &pointer in &instance.fmu_states {
                 // SAFETY: every registered FMU state came from `Box::into_raw` of a `Snapshot<M>`.
                 drop(unsafe { Box::from_raw(pointer as *mut Snapshot<M>) });
             }
-        }));
+        });
     }
 }
 
@@ -515,7 +510,7 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value
         }
         match kind {
             FMI2_DO_STEP_STATUS => unsafe { *value = inst.core.last_step_status },
-            _ => return Err(Failure::error(format!("status kind {kind} has no fmi2Status answer (fmi2DoStepStatus = 0 has)"))),
+            _ => return Err(Failure::discard(format!("status kind {kind} has no fmi2Status answer (fmi2DoStepStatus = 0 has)"))),
         }
         Ok(())
     })
@@ -530,7 +525,7 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, 
         }
         match kind {
             FMI2_LAST_SUCCESSFUL_TIME => unsafe { *value = inst.core.last_successful_time },
-            _ => return Err(Failure::error(format!("status kind {kind} has no real answer (fmi2LastSuccessfulTime = 2 has)"))),
+            _ => return Err(Failure::discard(format!("status kind {kind} has no real answer (fmi2LastSuccessfulTime = 2 has)"))),
         }
         Ok(())
     })
@@ -538,7 +533,7 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, 
 
 pub fn get_integer_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind) -> fmi2Status {
     call::<M>(c, "fmi2GetIntegerStatus", state::GET_STATUS, |_| {
-        Err(Failure::error(format!("status kind {kind}: FMI 2.0 defines no integer status")))
+        Err(Failure::discard(format!("status kind {kind}: FMI 2.0 defines no integer status")))
     })
 }
 
@@ -555,7 +550,7 @@ pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: fmi2StatusKin
                     || inst.core.stop_time.is_some_and(|stop| inst.time() >= stop - crate::instance::time_tolerance(stop, 0.0));
                 unsafe { *value = terminated as fmi2Boolean }
             }
-            _ => return Err(Failure::error(format!("status kind {kind} has no boolean answer (fmi2Terminated = 3 has)"))),
+            _ => return Err(Failure::discard(format!("status kind {kind} has no boolean answer (fmi2Terminated = 3 has)"))),
         }
         Ok(())
     })
@@ -563,6 +558,6 @@ pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: fmi2StatusKin
 
 pub fn get_string_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind) -> fmi2Status {
     call::<M>(c, "fmi2GetStringStatus", state::GET_STATUS, |_| {
-        Err(Failure::error(format!("status kind {kind}: no pending asynchronous step to describe")))
+        Err(Failure::discard(format!("status kind {kind}: no pending asynchronous step to describe")))
     })
 }

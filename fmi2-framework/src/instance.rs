@@ -5,7 +5,7 @@ use crate::logger::Logger;
 use crate::model::{Context, Failure, Model, Phase, StateContext, Values};
 use crate::snapshot::{self, StateReader, StateWriter};
 use crate::state::State;
-use crate::types::fmi2Status;
+use crate::types::{fmi2Status, number};
 use model_description::{BaseType, Causality, Kind, Variability, Variable};
 use std::collections::HashSet;
 use std::ffi::CString;
@@ -59,10 +59,25 @@ impl Core {
             2 => fmi2Status::Discard,
             other => return Err(format!("step status code {other} is not one a step leaves behind")),
         };
-        for (name, t) in [("start time", start_time), ("time", time), ("stop time", stop)] {
+        if state == State::Fatal {
+            return Err("the state machine state Fatal is not one an FMU state is taken in".into());
+        }
+        for (name, t) in [("start time", start_time), ("time", time), ("stop time", stop), ("last successful time", last_successful_time)] {
             if !t.is_finite() {
-                return Err(format!("{name} {t} is not finite"));
+                return Err(format!("{name} {} is not finite", number(t)));
             }
+        }
+        let tolerance = time_tolerance(time, 0.0);
+        if time < start_time - tolerance || last_successful_time < start_time - tolerance || last_successful_time > time + tolerance {
+            return Err(format!(
+                "times out of order: start {}, last successful {}, current {}",
+                number(start_time),
+                number(last_successful_time),
+                number(time)
+            ));
+        }
+        if stop_defined && (stop < start_time || time > stop + time_tolerance(stop, 0.0)) {
+            return Err(format!("stop time {} is before the start {} or the current time {}", number(stop), number(start_time), number(time)));
         }
         Ok(Core {
             state,
@@ -94,6 +109,12 @@ pub struct Instance<M: Model> {
     pub resource_location: Option<String>,
 }
 
+impl<M: Model> Drop for Instance<M> {
+    fn drop(&mut self) {
+        crate::library::instance_dropped();
+    }
+}
+
 /// How far a communication point may be from the instance's time and still be taken as the same point:
 /// masters send points such as `0.30000000000000004`.
 pub fn time_tolerance(t: f64, step: f64) -> f64 {
@@ -112,6 +133,7 @@ impl<M: Model> Instance<M> {
     pub fn new(logger: Logger, resource_location: Option<String>) -> Self {
         let values = Values::from_start(M::description());
         let model = M::new(&values);
+        crate::library::instance_created();
         Instance { logger, core: Core::new(), values, model, fmu_states: HashSet::new(), resource_location }
     }
 
@@ -125,16 +147,16 @@ impl<M: Model> Instance<M> {
 
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<(), Failure> {
         if !start.is_finite() {
-            return Err(Failure::error(format!("start time {start} is not finite")));
+            return Err(Failure::error(format!("start time {} is not finite", number(start))));
         }
         if let Some(tol) = tolerance {
             if !(tol.is_finite() && tol > 0.0) {
-                return Err(Failure::error(format!("tolerance {tol} is not a positive finite number")));
+                return Err(Failure::error(format!("tolerance {} is not a positive finite number", number(tol))));
             }
         }
         if let Some(stop) = stop {
             if !stop.is_finite() || stop < start {
-                return Err(Failure::error(format!("stop time {stop} is not a finite time at or after the start time {start}")));
+                return Err(Failure::error(format!("stop time {} is not a finite time at or after the start time {}", number(stop), number(start))));
             }
         }
         self.core.start_time = start;
@@ -156,7 +178,7 @@ impl<M: Model> Instance<M> {
         self.refresh()?;
         self.core.state = State::StepComplete;
         self.core.stale = true;
-        self.logger.event(&format!("initialized at t = {}", self.core.time));
+        self.logger.event(&format!("initialized at t = {}", number(self.core.time)));
         Ok(())
     }
 
@@ -259,9 +281,10 @@ impl<M: Model> Instance<M> {
     fn check_bounds(v: &Variable, x: f64) -> Result<(), Failure> {
         if v.min.is_some_and(|min| x < min) || v.max.is_some_and(|max| x > max) {
             return Err(Failure::error(format!(
-                "{x} is outside the range [{}, {}] of '{}'",
-                v.min.map_or("-inf".into(), |m| m.to_string()),
-                v.max.map_or("inf".into(), |m| m.to_string()),
+                "{} is outside the range [{}, {}] of '{}'",
+                number(x),
+                v.min.map_or("-inf".into(), number),
+                v.max.map_or("inf".into(), number),
                 v.name
             )));
         }
@@ -335,20 +358,27 @@ impl<M: Model> Instance<M> {
     pub fn do_step(&mut self, current: f64, step: f64) -> Result<(), Failure> {
         if !current.is_finite() || !step.is_finite() || step <= 0.0 {
             return Err(Failure::error(format!(
-                "communication point {current} and step {step}: the point must be finite and the step positive and finite"
+                "communication point {} and step {}: the point must be finite and the step positive and finite",
+                number(current),
+                number(step)
             )));
         }
         let time = self.core.time;
         if (current - time).abs() > time_tolerance(time, step) {
             return Err(Failure::error(format!(
-                "communication point {current} is not where the last step ended ({time})"
+                "communication point {} is not where the last step ended ({})",
+                number(current),
+                number(time)
             )));
         }
         if let Some(stop) = self.core.stop_time {
             if current + step > stop + time_tolerance(stop, step) {
                 return Err(Failure::error(format!(
-                    "the step from {current} by {step} ends at {} past the stop time {stop}",
-                    current + step
+                    "the step from {} by {} ends at {} past the stop time {}",
+                    number(current),
+                    number(step),
+                    number(current + step),
+                    number(stop)
                 )));
             }
         }
@@ -386,6 +416,58 @@ impl<M: Model> Instance<M> {
         self.model = snapshot.model.clone();
     }
 
+    /// Every value of a restored state is one a call could have set or the model computed: finite reals,
+    /// within the declared range, enumerations among their items.
+    fn check_values(values: &Values) -> Result<(), String> {
+        for (i, v) in M::description().variables.iter().enumerate() {
+            match v.kind.base_type() {
+                BaseType::Real => {
+                    let x = values.reals[i];
+                    if !x.is_finite() {
+                        return Err(format!("'{}' holds the non-finite value {x}", v.name));
+                    }
+                    Self::check_bounds(v, x).map_err(|f| f.message)?;
+                }
+                BaseType::Integer => {
+                    let k = values.integers[i];
+                    Self::check_bounds(v, k as f64).map_err(|f| f.message)?;
+                    if let Kind::Enumeration(t) = v.kind {
+                        if !t.items.iter().any(|item| item.value == k) {
+                            return Err(format!("{k} is no item of '{}'", v.name));
+                        }
+                    }
+                }
+                BaseType::Boolean | BaseType::String => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// Once initialized, the calculated parameters are what the model computes from the parameters:
+    /// recomputed here and compared bit for bit.
+    fn check_calculated(core: &Core, values: &Values) -> Result<(), String> {
+        let mut recomputed = values.clone();
+        let mut model = M::new(&recomputed);
+        let silent = Logger::new(None, std::ptr::null_mut(), "", false, &[]);
+        let mut ctx = Context { values: &mut recomputed, time: core.time, start_time: core.start_time, stop_time: core.stop_time, logger: &silent };
+        model.calculate(&mut ctx, Phase::Initialization).map_err(|f| format!("its parameters are refused: {}", f.message))?;
+        for (i, v) in M::description().variables.iter().enumerate() {
+            if v.causality != Causality::CalculatedParameter {
+                continue;
+            }
+            let same = match v.kind.base_type() {
+                BaseType::Real => values.reals[i].to_bits() == recomputed.reals[i].to_bits(),
+                BaseType::Integer => values.integers[i] == recomputed.integers[i],
+                BaseType::Boolean => values.booleans[i] == recomputed.booleans[i],
+                BaseType::String => values.strings[i] == recomputed.strings[i],
+            };
+            if !same {
+                return Err(format!("the calculated parameter '{}' does not follow from the parameters", v.name));
+            }
+        }
+        Ok(())
+    }
+
     pub fn serialize(snapshot: &Snapshot<M>) -> Vec<u8> {
         let description = M::description();
         let mut w = StateWriter::new();
@@ -402,6 +484,10 @@ impl<M: Model> Instance<M> {
         let mut r = StateReader::new(payload);
         let core = Core::read(&mut r)?;
         let values = Values::read(description, &mut r)?;
+        Self::check_values(&values)?;
+        if matches!(core.state, State::StepComplete | State::StepFailed | State::Terminated) {
+            Self::check_calculated(&core, &values)?;
+        }
         let mut model = M::new(&values);
         let ctx = StateContext { values: &values, start_time: core.start_time, stop_time: core.stop_time };
         model.read_state(&ctx, &mut r)?;

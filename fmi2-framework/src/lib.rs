@@ -6,13 +6,16 @@
 
 pub mod ffi;
 pub mod instance;
+pub mod library;
 pub mod logger;
 pub mod model;
 pub mod snapshot;
 pub mod state;
 pub use fmi2_types as types;
+pub use dtor;
 
 pub use instance::{Instance, Snapshot, time_tolerance};
+pub use library::LibraryStatic;
 pub use model::{Context, Failure, Model, Phase, StateContext, Values};
 pub use model_description;
 pub use snapshot::{StateReader, StateWriter};
@@ -80,6 +83,12 @@ macro_rules! export_fmi2 {
             use $crate::ffi;
             use $crate::types::*;
             type M = $model;
+
+            /// Frees what the library keeps when it is unloaded (see `fmi2_framework::library`).
+            #[$crate::dtor::dtor(unsafe, method = unload, crate_path = $crate::dtor)]
+            fn release_library() {
+                unsafe { $crate::library::release_at_unload() }
+            }
 
             #[unsafe(no_mangle)]
             pub extern "C" fn fmi2GetTypesPlatform() -> fmi2String { ffi::get_types_platform() }

@@ -7,8 +7,7 @@ pub struct Logger {
     callback: fmi2CallbackLogger,
     environment: fmi2ComponentEnvironment,
     instance_name: CString,
-    /// `loggingOn` of `fmi2Instantiate`/`fmi2SetDebugLogging`: gates the debug categories.
-    debug_logging: bool,
+    /// Each debug category and whether it is on; errors and warnings always reach the master.
     categories: Vec<(&'static str, bool)>,
 }
 
@@ -27,28 +26,32 @@ impl Logger {
         callback: fmi2CallbackLogger,
         environment: fmi2ComponentEnvironment,
         instance_name: &str,
-        debug_logging: bool,
+        logging_on: bool,
         categories: &[LogCategory],
     ) -> Self {
         Logger {
             callback,
             environment,
             instance_name: c_text(instance_name),
-            debug_logging,
-            categories: categories.iter().map(|c| (c.name, true)).collect(),
+            categories: categories.iter().map(|c| (c.name, logging_on)).collect(),
         }
     }
 
-    /// Applies `fmi2SetDebugLogging`; an unknown category changes nothing and is reported.
+    /// Applies `fmi2SetDebugLogging`. With no category named, every category takes `on`. Switching on a
+    /// list logs exactly the listed categories (the others go off), so that a list narrows what is
+    /// logged; switching off a list turns those off and leaves the others. An unknown category changes
+    /// nothing and is reported.
     pub fn set_debug_logging(&mut self, on: bool, names: &[String]) -> Result<(), String> {
         if let Some(unknown) = names.iter().find(|n| !self.categories.iter().any(|(c, _)| c == n)) {
             let known: Vec<&str> = self.categories.iter().map(|(c, _)| *c).collect();
             return Err(format!("unknown log category '{unknown}' (declared: {})", known.join(", ")));
         }
-        self.debug_logging = on;
         for (name, enabled) in &mut self.categories {
-            if names.is_empty() || names.iter().any(|n| n == name) {
+            let listed = names.iter().any(|n| n == name);
+            if names.is_empty() || listed {
                 *enabled = on;
+            } else if on {
+                *enabled = false;
             }
         }
         Ok(())
@@ -61,7 +64,7 @@ impl Logger {
     /// Errors and warnings always reach the master; the other categories only when switched on.
     pub fn log(&self, status: fmi2Status, category: &'static str, message: &str) {
         let always = matches!(category, CATEGORY_ERROR | CATEGORY_WARNING);
-        if !always && !(self.debug_logging && self.enabled(category)) {
+        if !always && !self.enabled(category) {
             return;
         }
         let Some(callback) = self.callback else { return };
@@ -93,7 +96,12 @@ impl Logger {
     }
 
     pub fn wants_trace(&self) -> bool {
-        self.debug_logging && self.enabled(CATEGORY_ALL)
+        self.enabled(CATEGORY_ALL)
+    }
+
+    /// The categories switched on, in declaration order.
+    pub fn enabled_categories(&self) -> Vec<&'static str> {
+        self.categories.iter().filter(|(_, on)| *on).map(|(c, _)| *c).collect()
     }
 }
 

@@ -78,3 +78,34 @@ pub struct fmi2CallbackFunctions {
     pub stepFinished: fmi2StepFinished,
     pub componentEnvironment: fmi2ComponentEnvironment,
 }
+
+/// A number as the FMUs' messages print it: plain between 1e-4 and 1e15 in magnitude, in exponent form
+/// outside (Rust's `{}` would print 1e300 with 301 digits), always the shortest text that reads back as
+/// the same f64.
+pub fn number(x: f64) -> String {
+    let magnitude = x.abs();
+    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&magnitude) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::number;
+
+    #[test]
+    fn numbers_print_short_and_read_back() {
+        assert_eq!(number(1e300), "1e300");
+        assert_eq!(number(-2.5e-300), "-2.5e-300");
+        assert_eq!(number(0.1), "0.1");
+        assert_eq!(number(1e6), "1000000");
+        assert_eq!(number(f64::INFINITY), "inf");
+        for x in [1e300, 1.2345678901234567e-200, 0.30000000000000004, 123456789012345680.0, f64::MIN_POSITIVE] {
+            let text = number(x);
+            assert!(text.len() <= 24, "{text}");
+            assert_eq!(text.parse::<f64>().unwrap(), x);
+        }
+    }
+}

@@ -187,13 +187,18 @@ impl Law {
             return Err(format!("sample_period = {h} must be positive"));
         }
         let q = settings.gains.mu - 2.0;
-        let d = Discretization::new(settings.nominal, settings.nominal_omega_z, h);
+        let d = Discretization::new(settings.nominal, settings.nominal_omega_z, h)
+            .map_err(|why| format!("nominal model (nominal_* parameters, nominal_Omega_z, sample_period): {why}"))?;
         let velocity_map = d.velocity_rows();
         let scale = h.powf(-q);
+        if !scale.is_finite() {
+            return Err(format!("sample_period = {} is too short: h^-(mu-2) overflows", fmi2_framework::types::number(h)));
+        }
         let system = Matrix2::identity() + velocity_map.1 * (settings.gains.alpha * scale / h);
         let solve = system
             .try_inverse()
-            .ok_or_else(|| "the implicit solve I + alpha h^-q Gamma_v/h is singular for these gains".to_string())?;
+            .filter(|inverse| inverse.iter().all(|x| x.is_finite()))
+            .ok_or_else(|| "the implicit solve I + alpha h^-q Gamma_v/h is singular or not finite for these gains".to_string())?;
         if factory.order != q || factory.choice != settings.memory {
             return Err("the memory factory was made for other settings".into());
         }

@@ -3,12 +3,13 @@
 pub mod law;
 
 use fmi2_framework::model_description::{DefaultExperiment, EnumItem, EnumType, ModelDescription, Unit, Variable};
-use fmi2_framework::{Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, variable_table};
+use fmi2_framework::types::number;
+use fmi2_framework::{Context, Failure, LibraryStatic, Model, Phase, StateContext, StateReader, StateWriter, Values, variable_table};
 use gyroscope_dynamics::{Coefficients, PhysicalParameters, paper};
 use fractional::{MemoryChoice, MemoryFactory};
 use law::{Gains, Law, Measurement, Mode, Reference, Sample, Settings};
 use nalgebra::Vector2;
-use std::sync::OnceLock;
+use std::sync::Mutex;
 
 pub const MODEL_IDENTIFIER: &str = "FosmcStcController";
 
@@ -67,9 +68,9 @@ variable_table! {
             .described("Memory of the fractional operators: 1 = FullGl, 2 = SoeGl (default), 3 = ShortMemory"),
         MemoryTolerance => Variable::parameter("memory_tolerance", "1", 1e-9).bounded(Some(1e-15), Some(1e-2))
             .described("SoeGl: l1 error of the GL weights over the horizon, which bounds |D - D_full| by h^-alpha tolerance max|input|"),
-        MemoryHorizon => Variable::integer_parameter("memory_horizon", 1_000_000).bounded(Some(1.0), Some(1e9))
+        MemoryHorizon => Variable::integer_parameter("memory_horizon", 1_000_000).bounded(Some(1.0), Some(MAX_DESIGN_HORIZON as f64))
             .described("SoeGl: samples the design covers when fmi2SetupExperiment defines no stop time"),
-        MemoryLength => Variable::integer_parameter("memory_length", 10_000).bounded(Some(1.0), Some(1e9))
+        MemoryLength => Variable::integer_parameter("memory_length", 10_000).bounded(Some(1.0), Some(MAX_SHORT_LENGTH as f64))
             .described("ShortMemory: window in samples"),
         MemoryModes => Variable::calculated_integer("memory_modes")
             .described("SoeGl: number K of exponential modes of the design (0 for the other memories)")
@@ -113,7 +114,7 @@ solved for u. u therefore depends directly on the inputs at t_k (direct feedthro
 sample. Integrals use the trapezoid rule. sig(e)^p = sign(e)|e|^p.</p>"#;
 
 pub fn description() -> &'static ModelDescription {
-    static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
+    static DESCRIPTION: fmi2_framework::LibraryStatic<ModelDescription> = fmi2_framework::LibraryStatic::new();
     DESCRIPTION.get_or_init(|| {
         let info = fmi2_framework::model_info!(
             identifier: MODEL_IDENTIFIER,
@@ -127,21 +128,72 @@ pub fn description() -> &'static ModelDescription {
     })
 }
 
-/// The memory for the settings; the SoeGl horizon is the experiment's length when a stop time is defined.
+/// The longest horizon, in samples, that an exponential-sum design covers. The design measures its
+/// weight error at every lag, about 50 ns a lag, so that no design takes more than about half a second;
+/// a longer experiment runs on, with the accuracy bound stated up to this horizon only.
+pub const MAX_DESIGN_HORIZON: usize = 10_000_000;
+/// FullGl keeps every sample and sums them all at every step: at this many samples a step costs about
+/// 1 ms and the six memories hold about 150 MB. A longer experiment is refused; SoeGl has no such limit.
+pub const MAX_FULL_SAMPLES: usize = 1_000_000;
+/// ShortMemory keeps its window and the window's weights: six memories of this length hold about 100 MB.
+pub const MAX_SHORT_LENGTH: usize = 1_000_000;
+
+/// The samples from the start to the stop time, counted in f64 so that no size overflows.
+fn experiment_samples(h: f64, start: f64, stop: f64) -> f64 {
+    ((stop - start) / h).ceil() + 2.0
+}
+
+/// The memory for the settings; the SoeGl horizon is the experiment's length when a stop time is
+/// defined, at most [`MAX_DESIGN_HORIZON`].
 pub fn memory_choice(v: &Values, start: f64, stop: Option<f64>) -> Result<MemoryChoice, String> {
     let h = v.real(Var::SamplePeriod);
+    let samples = stop.filter(|_| h > 0.0).map(|stop| experiment_samples(h, start, stop));
     match v.integer(Var::MemoryMode) {
-        1 => Ok(MemoryChoice::Full),
+        1 => match samples {
+            Some(n) if n > MAX_FULL_SAMPLES as f64 => Err(format!(
+                "memory = 1 (FullGl) keeps every sample, at most {MAX_FULL_SAMPLES}; the experiment from {} to the stop time {} \
+                 at sample_period = {} has {}: use memory = 2 (SoeGl)",
+                number(start),
+                number(stop.unwrap_or(start)),
+                number(h),
+                number(n)
+            )),
+            _ => Ok(MemoryChoice::Full),
+        },
         2 => {
-            let horizon = match stop {
-                Some(stop) if h > 0.0 => ((stop - start) / h).ceil() as usize + 2,
-                _ => v.integer(Var::MemoryHorizon) as usize,
+            let horizon = match samples {
+                Some(n) => n.min(MAX_DESIGN_HORIZON as f64) as usize,
+                None => v.integer(Var::MemoryHorizon) as usize,
             };
             Ok(MemoryChoice::SumOfExponentials { tolerance: v.real(Var::MemoryTolerance), horizon })
         }
         3 => Ok(MemoryChoice::Short { length: v.integer(Var::MemoryLength) as usize }),
         other => Err(format!("memory {other} is not 1 (FullGl), 2 (SoeGl) or 3 (ShortMemory)")),
     }
+}
+
+/// The memory factories made so far in this library, newest last: a design is computed once per
+/// distinct order and memory setting and then shared by every instance, initialization and restore.
+static FACTORIES: LibraryStatic<Mutex<Vec<MemoryFactory>>> = LibraryStatic::new();
+const CACHED_FACTORIES: usize = 16;
+
+pub fn memory_factory(settings: &Settings) -> Result<MemoryFactory, String> {
+    let order = settings.gains.mu - 2.0;
+    let cache = FACTORIES.get_or_init(|| Mutex::new(Vec::new()));
+    let lock = || cache.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let fits = |f: &MemoryFactory| f.order.to_bits() == order.to_bits() && f.choice == settings.memory;
+    if let Some(found) = lock().iter().find(|f| fits(f)) {
+        return Ok(found.clone());
+    }
+    let made = Law::factory(settings)?;
+    let mut factories = lock();
+    if !factories.iter().any(fits) {
+        if factories.len() == CACHED_FACTORIES {
+            factories.remove(0);
+        }
+        factories.push(made.clone());
+    }
+    Ok(made)
 }
 
 pub fn settings(v: &Values, start: f64, stop: Option<f64>) -> Result<Settings, String> {
@@ -195,12 +247,31 @@ fn measurement(v: &Values) -> Measurement {
 #[derive(Clone, Debug)]
 pub struct FosmcStcController {
     law: Option<Law>,
-    /// The memory factory of the last settings, kept so that a new law does not redesign its memory.
-    factory: Option<MemoryFactory>,
     /// `Values::parameter_generation` when the law's settings were last checked.
     generation: Option<u64>,
     /// The sample evaluated for the current inputs and time, committed by the next fmi2DoStep.
     pending: Option<(f64, Sample)>,
+}
+
+/// What the experiment asks of the memory beyond its design: the time from which its bound is no
+/// longer guaranteed, for the log.
+fn horizon_note(settings: &Settings, start: f64, stop: Option<f64>) -> Option<String> {
+    let MemoryChoice::SumOfExponentials { horizon, .. } = settings.memory else { return None };
+    let h = settings.sample_period;
+    let covered = start + horizon as f64 * h;
+    match stop {
+        Some(stop) if experiment_samples(h, start, stop) <= horizon as f64 => None,
+        Some(stop) => Some(format!(
+            "the experiment to the stop time {} is longer than the longest design ({MAX_DESIGN_HORIZON} samples): \
+             the memory's error bound holds to t = {} only",
+            number(stop),
+            number(covered)
+        )),
+        None => Some(format!(
+            "no stop time: the memory is designed for memory_horizon = {horizon} samples; its error bound holds to t = {} only",
+            number(covered)
+        )),
+    }
 }
 
 impl FosmcStcController {
@@ -212,23 +283,28 @@ impl FosmcStcController {
         self.generation = Some(generation);
         let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
         if self.law.as_ref().is_none_or(|law| law.settings != wanted) {
-            let order = wanted.gains.mu - 2.0;
-            let factory = match self.factory.take() {
-                Some(f) if f.order == order && f.choice == wanted.memory => f,
-                _ => {
-                    let f = Law::factory(&wanted)?;
-                    ctx.log_event(&f.describe(wanted.sample_period));
-                    f
-                }
-            };
+            let factory = memory_factory(&wanted)?;
+            ctx.log_event(&factory.describe(wanted.sample_period));
+            if let Some(note) = horizon_note(&wanted, ctx.start_time, ctx.stop_time) {
+                ctx.log_event(&note);
+            }
             let capacity = match (wanted.memory, ctx.stop_time) {
-                (MemoryChoice::Full, Some(stop)) => ((stop - ctx.start_time) / wanted.sample_period).ceil() as usize + 2,
+                (MemoryChoice::Full, Some(stop)) => experiment_samples(wanted.sample_period, ctx.start_time, stop) as usize,
                 _ => 0,
             };
-            self.factory = Some(factory.clone());
             self.law = Some(Law::new(wanted, factory, capacity)?);
         }
         Ok(self.law.as_mut().expect("just set"))
+    }
+
+    /// A sample whose every output is a finite number.
+    fn checked(sample: Sample, time: f64) -> Result<Sample, Failure> {
+        for (name, x) in [("u", sample.u), ("s", sample.s), ("e", sample.e), ("q_d", sample.q_d)] {
+            if !x.iter().all(|c| c.is_finite()) {
+                return Err(Failure::error(format!("{name} left the finite numbers at t = {}", number(time))));
+            }
+        }
+        Ok(sample)
     }
 
     fn write_outputs(v: &mut Values, sample: &Sample) {
@@ -253,7 +329,7 @@ impl Model for FosmcStcController {
     }
 
     fn new(_values: &Values) -> Self {
-        FosmcStcController { law: None, factory: None, generation: None, pending: None }
+        FosmcStcController { law: None, generation: None, pending: None }
     }
 
     fn calculate(&mut self, ctx: &mut Context, phase: Phase) -> Result<(), Failure> {
@@ -267,9 +343,7 @@ impl Model for FosmcStcController {
         let law = self.law(ctx)?;
         let sample = law.evaluate(time, &m);
         let (modes, weight_error) = (law.memory().modes(), law.memory().weight_error());
-        if !sample.u.iter().all(|x| x.is_finite()) {
-            return Err(Failure::error(format!("u left the finite numbers at t = {time}")));
-        }
+        let sample = Self::checked(sample, time)?;
         let v = &mut *ctx.values;
         Self::write_outputs(v, &sample);
         v.set_integer(Var::MemoryModes, modes as i32);
@@ -290,10 +364,24 @@ impl Model for FosmcStcController {
             _ => {
                 let m = measurement(ctx.values);
                 let time = ctx.time;
-                self.law(ctx)?.evaluate(time, &m)
+                Self::checked(self.law(ctx)?.evaluate(time, &m), time)?
             }
         };
-        self.law(ctx)?.commit(&sample);
+        let law = self.law(ctx)?;
+        if law.settings.memory == MemoryChoice::Full && law.samples() >= MAX_FULL_SAMPLES as u64 {
+            return Err(Failure::discard(format!(
+                "memory = 1 (FullGl) holds its limit of {MAX_FULL_SAMPLES} samples; use memory = 2 (SoeGl) for longer runs"
+            )));
+        }
+        law.commit(&sample);
+        if let MemoryChoice::SumOfExponentials { horizon, .. } = law.settings.memory {
+            if law.samples() == horizon as u64 + 1 {
+                ctx.log_event(&format!(
+                    "t = {}: past the memory design's horizon of {horizon} samples; its error bound is no longer guaranteed",
+                    number(ctx.time + step)
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -314,11 +402,7 @@ impl Model for FosmcStcController {
             return Ok(());
         }
         let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
-        let factory = match self.factory.take() {
-            Some(f) if f.order == wanted.gains.mu - 2.0 && f.choice == wanted.memory => f,
-            _ => Law::factory(&wanted)?,
-        };
-        self.factory = Some(factory.clone());
+        let factory = memory_factory(&wanted)?;
         let mut law = Law::new(wanted, factory, 0)?;
         law.read_state(input)?;
         self.law = Some(law);

@@ -29,7 +29,7 @@ struct Run {
 /// The law against the exact zero-order-hold plant, stopped early if u leaves 1e12.
 fn simulate(settings: Settings, stop: f64) -> Run {
     let h = settings.sample_period;
-    let plant = Discretization::new(PhysicalParameters::PAPER.nondimensional(), 0.1, h);
+    let plant = Discretization::new(PhysicalParameters::PAPER.nondimensional(), 0.1, h).unwrap();
     let mut law = law(settings, (stop / h) as usize + 1).unwrap();
     let mut z = Vector4::new(0.5, 0.5, 0.0, 0.0);
     let mut run = Run { t: vec![], e: vec![], s: vec![], u: vec![] };

@@ -6,7 +6,6 @@ use fmi2_framework::model_description::{DefaultExperiment, EnumItem, EnumType, M
 use fmi2_framework::{Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, variable_table};
 use gyroscope_dynamics::paper;
 use rand_core::{RngCore, SeedableRng};
-use std::sync::OnceLock;
 
 pub const MODEL_IDENTIFIER: &str = "GyroscopeExcitation";
 
@@ -104,7 +103,7 @@ of t: the same seed gives the same signal whatever the master's steps. Outputs a
 communication point itself; there are no inputs.</p>"#;
 
 pub fn description() -> &'static ModelDescription {
-    static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
+    static DESCRIPTION: fmi2_framework::LibraryStatic<ModelDescription> = fmi2_framework::LibraryStatic::new();
     DESCRIPTION.get_or_init(|| {
         let info = fmi2_framework::model_info!(
             identifier: MODEL_IDENTIFIER,

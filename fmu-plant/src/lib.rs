@@ -4,7 +4,6 @@ use fmi2_framework::model_description::{DefaultExperiment, ModelDescription, Uni
 use fmi2_framework::{Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, variable_table};
 use gyroscope_dynamics::{Coefficients, Discretization, PhysicalParameters, paper};
 use nalgebra::{Vector2, Vector4};
-use std::sync::OnceLock;
 
 pub const MODEL_IDENTIFIER: &str = "GyroscopePlant";
 
@@ -66,7 +65,7 @@ The matrix exponential is recomputed only when h, Omega_z or a parameter changes
 <p>Time in this FMU is the nondimensional time &omega;<sub>0</sub>t: one unit is 1/&omega;<sub>0</sub> = 1 ms at the default &omega;<sub>0</sub>.</p>"#;
 
 pub fn description() -> &'static ModelDescription {
-    static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
+    static DESCRIPTION: fmi2_framework::LibraryStatic<ModelDescription> = fmi2_framework::LibraryStatic::new();
     DESCRIPTION.get_or_init(|| {
         let info = fmi2_framework::model_info!(
             identifier: MODEL_IDENTIFIER,
@@ -140,6 +139,11 @@ impl Model for GyroscopePlant {
         let physical = physical_parameters(v);
         physical.check()?;
         let c = physical.nondimensional();
+        c.check_finite()?;
+        let force_scale = physical.force_scale();
+        if !force_scale.is_finite() {
+            return Err(Failure::error(format!("force_scale = m omega_0^2 q_0 = {} is not finite", fmi2_framework::types::number(force_scale))));
+        }
         for (var, x) in [
             (Var::OmegaX2, c.omega_x2),
             (Var::OmegaY2, c.omega_y2),
@@ -147,7 +151,7 @@ impl Model for GyroscopePlant {
             (Var::DnXx, c.d_xx),
             (Var::DnYy, c.d_yy),
             (Var::DnXy, c.d_xy),
-            (Var::ForceScale, physical.force_scale()),
+            (Var::ForceScale, force_scale),
             (Var::X, v.real(Var::X0)),
             (Var::Y, v.real(Var::Y0)),
             (Var::Vx, v.real(Var::Vx0)),
@@ -166,7 +170,8 @@ impl Model for GyroscopePlant {
         let d = match current {
             Some(d) => d,
             None => {
-                let d = Discretization::new(c, omega_z, step);
+                // A step the exact map cannot take leaves the state as it was: the master may retry shorter.
+                let d = Discretization::new(c, omega_z, step).map_err(Failure::discard)?;
                 self.discretization = Some(d);
                 d
             }

@@ -114,8 +114,8 @@ fn one_long_step_equals_many_short_ones() {
     let c = PhysicalParameters::PAPER.nondimensional();
     let z0 = Vector4::new(0.5, 0.5, 0.0, 0.0);
     let f = Vector2::new(1.0, -0.5);
-    let long = Discretization::new(c, 0.1, 0.5).advance(&z0, &f);
-    let short = Discretization::new(c, 0.1, 0.005);
+    let long = Discretization::new(c, 0.1, 0.5).unwrap().advance(&z0, &f);
+    let short = Discretization::new(c, 0.1, 0.005).unwrap();
     let mut z = z0;
     for _ in 0..100 {
         z = short.advance(&z, &f);

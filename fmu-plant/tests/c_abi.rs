@@ -65,7 +65,7 @@ fn outputs_follow_the_discretized_model() {
     use gyroscope_dynamics::{Discretization, PhysicalParameters};
     let s = subject().slave();
     s.initialize(0.0, None, &[(Var::X0.into(), 0.2), (Var::Vy0.into(), -1.0)]).unwrap();
-    let d = Discretization::new(PhysicalParameters::PAPER.nondimensional(), 0.1, 0.01);
+    let d = Discretization::new(PhysicalParameters::PAPER.nondimensional(), 0.1, 0.01).unwrap();
     let mut z = nalgebra::Vector4::new(0.2, 0.5, 0.0, -1.0);
     for k in 0..100 {
         assert_eq!(s.do_step(k as f64 * 0.01, 0.01), fmi2_types::fmi2Status::OK);

@@ -94,6 +94,28 @@ impl Coefficients {
         Matrix2::new(self.d_xx, self.d_xy - 2.0 * omega_z, self.d_xy + 2.0 * omega_z, self.d_yy)
     }
 
+    /// The largest magnitude among the coefficients, for messages.
+    pub fn largest(&self) -> f64 {
+        [self.omega_x2, self.omega_y2, self.omega_xy, self.d_xx, self.d_yy, self.d_xy].iter().fold(0.0, |m, x| m.max(x.abs()))
+    }
+
+    /// Every coefficient finite, or the name of the first that is not.
+    pub fn check_finite(&self) -> Result<(), String> {
+        for (name, x) in [
+            ("omega_x2", self.omega_x2),
+            ("omega_y2", self.omega_y2),
+            ("omega_xy", self.omega_xy),
+            ("dn_xx", self.d_xx),
+            ("dn_yy", self.d_yy),
+            ("dn_xy", self.d_xy),
+        ] {
+            if !x.is_finite() {
+                return Err(format!("{name} = {x} is not finite: a parameter is too large for the scales m omega_0^2 and m omega_0"));
+            }
+        }
+        Ok(())
+    }
+
     /// Scales stiffness and damping by the given factors, for mismatch studies.
     pub fn scaled(&self, stiffness: f64, damping: f64) -> Coefficients {
         Coefficients {
@@ -136,22 +158,41 @@ pub struct Discretization {
     pub gamma: Matrix4x2<f64>,
 }
 
+/// The largest 1-norm of A h for which a step is integrated. Scaling and squaring then takes at most
+/// log2(1e6 / 5.4) = 18 squarings, and its rounding stays near 1e6 eps = 2e-10 relative; beyond that the
+/// map is refused rather than computed: at a norm that overflows, the number of squarings becomes so large
+/// that the exponential never returns.
+pub const MAX_STEP_NORM: f64 = 1e6;
+
 impl Discretization {
     /// Psi = integral_0^h exp(A s) ds is the top-right block of exp([[A h, I h], [0, 0]]); then
-    /// Phi - I = A Psi and Gamma = Psi B.
-    pub fn new(coefficients: Coefficients, omega_z: f64, step: f64) -> Self {
+    /// Phi - I = A Psi and Gamma = Psi B. Refused when A h is not finite or its norm exceeds
+    /// [`MAX_STEP_NORM`].
+    pub fn new(coefficients: Coefficients, omega_z: f64, step: f64) -> Result<Self, String> {
         let a = coefficients.state_matrix(omega_z);
+        let scaled = a * step;
+        let norm = (0..4).map(|j| scaled.column(j).iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max);
+        if !(norm.is_finite() && norm <= MAX_STEP_NORM) {
+            return Err(format!(
+                "the step map is not computed: ||A h||_1 = {} exceeds {} (Omega_z = {}, h = {}, largest coefficient {})",
+                fmi2_types::number(norm),
+                fmi2_types::number(MAX_STEP_NORM),
+                fmi2_types::number(omega_z),
+                fmi2_types::number(step),
+                fmi2_types::number(coefficients.largest())
+            ));
+        }
         let mut augmented = SMatrix::<f64, 8, 8>::zeros();
-        augmented.fixed_view_mut::<4, 4>(0, 0).copy_from(&(a * step));
+        augmented.fixed_view_mut::<4, 4>(0, 0).copy_from(&scaled);
         augmented.fixed_view_mut::<4, 4>(0, 4).copy_from(&(Matrix4::identity() * step));
         let psi: Matrix4<f64> = augmented.exp().fixed_view::<4, 4>(0, 4).into_owned();
-        Discretization {
+        Ok(Discretization {
             step,
             omega_z,
             coefficients,
             phi_minus_identity: a * psi,
             gamma: psi.fixed_view::<4, 2>(0, 2).into_owned(),
-        }
+        })
     }
 
     pub fn fits(&self, coefficients: &Coefficients, omega_z: f64, step: f64) -> bool {
