@@ -1,6 +1,8 @@
 //! Checks of the FMI 2.0 rules every FMU of the project must meet, run through the C ABI against a built
 //! binary. Each FMU's integration tests call these with its own variables.
 
+pub mod hardening;
+
 use fmi2_host::{Binary, Slave, callbacks};
 use fmi2_types::*;
 use std::ffi::CString;
@@ -10,6 +12,8 @@ use std::sync::{Arc, Mutex};
 pub struct Subject {
     pub binary: Arc<Binary>,
     pub guid: String,
+    /// The FMU's model description, for the layout of its FMU state and its declared ranges.
+    pub description: &'static model_description::ModelDescription,
     /// A Real input and a value it may take.
     pub input: (u32, f64),
     /// A Real output.
@@ -357,8 +361,11 @@ pub fn bad_arguments(subject: &Subject) {
     let s = fresh();
     unsafe {
         assert_eq!((s.f().cancel_step)(s.component), ERROR);
+    }
+    let s = fresh();
+    unsafe {
         let mut k = 0;
-        assert_eq!((s.f().get_integer_status)(s.component, FMI2_LAST_SUCCESSFUL_TIME, &mut k), ERROR);
+        assert_eq!((s.f().get_integer_status)(s.component, FMI2_LAST_SUCCESSFUL_TIME, &mut k), fmi2Status::Discard);
     }
 }
 
@@ -548,6 +555,26 @@ macro_rules! conformance_tests {
         #[test]
         fn fmu_state() {
             $crate::fmu_state(&$subject(), $steps);
+        }
+
+        #[test]
+        fn status_queries_discard() {
+            $crate::hardening::status_queries_discard(&$subject());
+        }
+
+        #[test]
+        fn logging_categories() {
+            $crate::hardening::logging_categories(&$subject());
+        }
+
+        #[test]
+        fn state_meaning() {
+            $crate::hardening::state_meaning(&$subject());
+        }
+
+        #[test]
+        fn messages_print_numbers_short() {
+            $crate::hardening::messages_print_numbers_short(&$subject());
         }
     };
 }

@@ -76,6 +76,7 @@ functions! {
 /// A loaded binary.
 pub struct Binary {
     pub functions: Functions,
+    pub path: std::path::PathBuf,
     _library: libloading::Library,
 }
 
@@ -84,7 +85,7 @@ impl Binary {
         // SAFETY: loading runs the library's initializers; an FMU binary has no others than Rust's.
         let library = unsafe { libloading::Library::new(path) }.map_err(|e| format!("cannot load {}: {e}", path.display()))?;
         let functions = unsafe { Functions::resolve(&library)? };
-        Ok(Arc::new(Binary { functions, _library: library }))
+        Ok(Arc::new(Binary { functions, path: path.to_path_buf(), _library: library }))
     }
 }
 
@@ -145,6 +146,10 @@ pub struct Slave {
     log: Box<Log>,
     _callbacks: Box<fmi2CallbackFunctions>,
 }
+
+// SAFETY: an instance may be moved to another thread between calls: FMI 2.0 asks only that one instance
+// is not called from two threads at once, which `&self` methods on one thread at a time respect.
+unsafe impl Send for Slave {}
 
 impl Slave {
     pub fn instantiate(binary: &Arc<Binary>, name: &str, guid: &str, resources: Option<&str>, logging_on: bool) -> Result<Slave, String> {

@@ -177,13 +177,20 @@ pub fn memory_choice(v: &Values, start: f64, stop: Option<f64>) -> Result<Memory
 static FACTORIES: LibraryStatic<Mutex<Vec<MemoryFactory>>> = LibraryStatic::new();
 const CACHED_FACTORIES: usize = 16;
 
-pub fn memory_factory(settings: &Settings) -> Result<MemoryFactory, String> {
+/// Whether a memory factory was designed by this call or taken from the library's cache.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Provenance {
+    Designed,
+    Reused,
+}
+
+pub fn memory_factory(settings: &Settings) -> Result<(MemoryFactory, Provenance), String> {
     let order = settings.gains.mu - 2.0;
     let cache = FACTORIES.get_or_init(|| Mutex::new(Vec::new()));
     let lock = || cache.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let fits = |f: &MemoryFactory| f.order.to_bits() == order.to_bits() && f.choice == settings.memory;
     if let Some(found) = lock().iter().find(|f| fits(f)) {
-        return Ok(found.clone());
+        return Ok((found.clone(), Provenance::Reused));
     }
     let made = Law::factory(settings)?;
     let mut factories = lock();
@@ -193,7 +200,7 @@ pub fn memory_factory(settings: &Settings) -> Result<MemoryFactory, String> {
         }
         factories.push(made.clone());
     }
-    Ok(made)
+    Ok((made, Provenance::Designed))
 }
 
 pub fn settings(v: &Values, start: f64, stop: Option<f64>) -> Result<Settings, String> {
@@ -283,8 +290,12 @@ impl FosmcStcController {
         self.generation = Some(generation);
         let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
         if self.law.as_ref().is_none_or(|law| law.settings != wanted) {
-            let factory = memory_factory(&wanted)?;
-            ctx.log_event(&factory.describe(wanted.sample_period));
+            let (factory, provenance) = memory_factory(&wanted)?;
+            let how = match provenance {
+                Provenance::Designed => "designed now",
+                Provenance::Reused => "reused: designed once for these settings in this process",
+            };
+            ctx.log_event(&format!("{} ({how})", factory.describe(wanted.sample_period)));
             if let Some(note) = horizon_note(&wanted, ctx.start_time, ctx.stop_time) {
                 ctx.log_event(&note);
             }
@@ -402,7 +413,7 @@ impl Model for FosmcStcController {
             return Ok(());
         }
         let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
-        let factory = memory_factory(&wanted)?;
+        let (factory, _) = memory_factory(&wanted)?;
         let mut law = Law::new(wanted, factory, 0)?;
         law.read_state(input)?;
         self.law = Some(law);

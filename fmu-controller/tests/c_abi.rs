@@ -1,26 +1,12 @@
 //! The built `FosmcStcController` binary driven through its C ABI: the framework's rules, and what is
 //! particular to a sampled-data law with direct feedthrough.
 
-use fmi2_types::fmi2Status::{Error as ERROR, OK};
-use fmi2_conformance::{Reached, Subject};
-use fmi2_conformance::built_library;
-use fmi2_host::Binary;
-use fmu_controller::{Var, description};
+mod common;
+use common::subject;
 
-fn subject() -> Subject {
-    Subject {
-        binary: Binary::load(&built_library("fmu-controller")).expect("the controller cdylib is built with the tests"),
-        guid: description().guid().to_string(),
-        input: (Var::Qx.into(), 0.6),
-        output: Var::Ux.into(),
-        fixed_parameter: (Var::Alpha.into(), 30.0),
-        calculated: None,
-        integer: Some(Var::ControlMode.into()),
-        boolean: Some(Var::Implicit.into()),
-        unknown: Var::ALL.len() as u32,
-        step: 1e-4,
-    }
-}
+use fmi2_types::fmi2Status::{Error as ERROR, OK};
+use fmi2_conformance::Reached;
+use fmu_controller::Var;
 
 fmi2_conformance::conformance_tests!(subject, steps = 300);
 

@@ -1,24 +1,10 @@
 //! The built `GyroscopePlant` binary driven through its C ABI, as a simulator drives it.
 
-use fmi2_conformance::Subject;
-use fmi2_conformance::built_library;
-use fmi2_host::{Binary, FUNCTION_NAMES};
-use fmu_plant::{Var, description};
+mod common;
+use common::subject;
 
-fn subject() -> Subject {
-    Subject {
-        binary: Binary::load(&built_library("fmu-plant")).expect("the plant cdylib is built with the tests"),
-        guid: description().guid().to_string(),
-        input: (Var::Ux.into(), 2.0),
-        output: Var::X.into(),
-        fixed_parameter: (Var::Kxx.into(), 60.0),
-        calculated: Some(Var::OmegaX2.into()),
-        integer: None,
-        boolean: None,
-        unknown: Var::ALL.len() as u32,
-        step: 1e-3,
-    }
-}
+use fmi2_host::FUNCTION_NAMES;
+use fmu_plant::Var;
 
 #[test]
 fn exports_all_34_functions() {

@@ -42,8 +42,9 @@ fn nodes(order: f64, du: f64, u_min: f64, u_max: f64) -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
-/// sum over j in (WINDOW, horizon] of |g_j - approximation|, every lag counted.
-fn measured_error(order: f64, horizon: usize, modes: &[(f64, f64, f64)]) -> f64 {
+/// sum over j in (WINDOW, horizon] of |g_j - approximation|, every lag counted; the sum only grows, so
+/// the count stops once it passes `give_up_above` (the design is refused then anyway).
+fn measured_error(order: f64, horizon: usize, modes: &[(f64, f64, f64)], give_up_above: f64) -> f64 {
     const LANES: usize = 4;
     let k = modes.len().div_ceil(LANES) * LANES;
     let mut lambda = vec![0.0; k];
@@ -76,12 +77,26 @@ fn measured_error(order: f64, horizon: usize, modes: &[(f64, f64, f64)]) -> f64 
         }
         let approximation = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
         error += (exact - approximation).abs();
+        if error > give_up_above {
+            break;
+        }
     }
     error
 }
 
 /// Lags over which the node spacing is searched; the chosen design is then measured over its horizon.
 const SEARCH_HORIZON: usize = 20_000;
+
+/// The most exponential modes a design may have: it bounds the cost of a step and, with
+/// [`MAX_NARROWINGS`], the cost of the design, which measures its error at every lag of the horizon.
+pub const MAX_MODES: usize = 256;
+
+/// How many times the spacing found on the first lags may be narrowed for the whole horizon.
+const MAX_NARROWINGS: usize = 4;
+
+fn node_count(du: f64, u_min: f64, u_max: f64) -> f64 {
+    ((u_max - u_min) / du).ceil() + 1.0
+}
 
 impl SoeDesign {
     /// The design with the fewest modes (halving the node spacing) whose measured l1 weight error over
@@ -108,18 +123,25 @@ impl SoeDesign {
         let search = horizon.min(SEARCH_HORIZON);
         let design = |du: f64| {
             let modes = nodes(order, du, u_min, u_max);
-            let weight_error = measured_error(order, search, &modes);
+            let weight_error = measured_error(order, search, &modes, tolerance);
             (modes, weight_error)
         };
         // Halve the node spacing until the tolerance is met, then widen it again by bisection: the
         // error falls geometrically with the spacing, so halving alone overshoots by orders of magnitude.
+        let too_many = |du: f64| node_count(du, u_min, u_max) > MAX_MODES as f64;
+        let unreachable = |best: f64| {
+            format!(
+                "no design of at most {MAX_MODES} modes reaches memory_tolerance = {tolerance:e} for order {order} over {horizon} lags \
+                 (the error passed {best:.3e}): a larger tolerance is needed"
+            )
+        };
         let (mut fine, mut coarse) = (1.0, 2.0);
         let mut best = design(fine);
         while best.1 > tolerance {
             coarse = fine;
             fine /= 2.0;
-            if fine < 1e-3 {
-                return Err(format!("no design reaches tolerance {tolerance} (best {:e})", best.1));
+            if too_many(fine) {
+                return Err(unreachable(best.1));
             }
             best = design(fine);
         }
@@ -136,18 +158,19 @@ impl SoeDesign {
         // The search saw the first lags only; the exposed error counts every lag of the horizon, and the
         // spacing narrows until that meets the tolerance too.
         let mut spacing = fine;
-        let (mut modes, _) = best;
-        loop {
-            let weight_error = measured_error(order, horizon, &modes);
+        let (mut modes, mut weight_error) = best;
+        for _ in 0..=MAX_NARROWINGS {
+            weight_error = measured_error(order, horizon, &modes, tolerance);
             if weight_error <= tolerance {
                 return Ok(SoeDesign { order, tolerance, horizon, exact, modes, weight_error });
             }
             spacing *= 0.8;
-            if spacing < 1e-3 {
-                return Err(format!("no design reaches tolerance {tolerance} over {horizon} lags (best {weight_error:e})"));
+            if too_many(spacing) {
+                break;
             }
             modes = nodes(order, spacing, u_min, u_max);
         }
+        Err(unreachable(weight_error))
     }
 
     /// The a-priori bound on |SoeGl - FullGl| for D^alpha in split form: h^-alpha times the l1 weight
