@@ -2,6 +2,7 @@
 //! binary. Each FMU's integration tests call these with its own variables.
 
 pub mod hardening;
+pub mod random_calls;
 
 use fmi2_host::{Binary, Slave, callbacks};
 use fmi2_types::*;

@@ -42,9 +42,8 @@ impl Model for Panicking {
     }
 }
 
-#[test]
-fn a_panic_becomes_fmi2error_and_a_message() {
-    std::panic::set_hook(Box::new(|_| {})); // keep the expected panic off the test output
+/// Drives the panicking model through the C entry points; returns the logged texts.
+fn panic_through_the_ffi() -> Vec<String> {
     let log: Mutex<Vec<fmi2_host::LogMessage>> = Mutex::new(Vec::new());
     let callbacks = fmi2_host::callbacks(&log as *const _ as *const std::ffi::c_void);
     let name = CString::new("panicking").unwrap();
@@ -56,10 +55,41 @@ fn a_panic_becomes_fmi2error_and_a_message() {
         assert_eq!(ffi::enter_initialization_mode::<Panicking>(c), fmi2Status::OK);
         assert_eq!(ffi::exit_initialization_mode::<Panicking>(c), fmi2Status::OK);
         assert_eq!(ffi::do_step::<Panicking>(c, 0.0, 0.1, 1), fmi2Status::Error);
-        let texts: Vec<String> = log.lock().unwrap().iter().map(|m| m.text.clone()).collect();
-        assert!(texts.iter().any(|t| t.contains("fmi2DoStep: internal error (panic)") && t.contains("index out of bounds")), "{texts:?}");
         assert_eq!(ffi::do_step::<Panicking>(c, 0.0, 0.1, 1), fmi2Status::Error, "the instance is in Error now");
         assert_eq!(ffi::reset::<Panicking>(c), fmi2Status::OK);
         ffi::free_instance::<Panicking>(c);
     }
+    let texts = log.lock().unwrap().iter().map(|m| m.text.clone()).collect();
+    texts
+}
+
+#[test]
+fn a_panic_becomes_fmi2error_and_a_message_with_its_place() {
+    let texts = panic_through_the_ffi();
+    let expected = format!("(at {}:", file!());
+    assert!(
+        texts.iter().any(|t| t.contains("fmi2DoStep: internal error (panic)") && t.contains("index out of bounds") && t.contains(&expected)),
+        "{texts:?}"
+    );
+}
+
+/// A caught panic reaches the master's logger only: this test runs itself again in a child process,
+/// output uncaptured, and reads the child's stderr. A panic outside an FMU call still prints.
+#[test]
+fn a_caught_panic_prints_nothing_to_stderr() {
+    if std::env::var_os("PANIC_CHILD").is_some() {
+        panic_through_the_ffi();
+        let outside = std::panic::catch_unwind(|| panic!("a panic outside any FMU call"));
+        assert!(outside.is_err());
+        return;
+    }
+    let child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "a_caught_panic_prints_nothing_to_stderr", "--nocapture", "--test-threads=1"])
+        .env("PANIC_CHILD", "1")
+        .output()
+        .unwrap();
+    assert!(child.status.success(), "{child:?}");
+    let stderr = String::from_utf8_lossy(&child.stderr);
+    assert!(!stderr.contains("index out of bounds"), "the caught panic printed: {stderr}");
+    assert!(stderr.contains("a panic outside any FMU call"), "the host's own panics still print: {stderr}");
 }
