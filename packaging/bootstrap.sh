@@ -7,6 +7,8 @@ cd "$(dirname "$0")/.."
 need_apt=()
 command -v cc >/dev/null 2>&1 || need_apt+=(gcc libc6-dev)
 python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || need_apt+=(python3-venv)
+command -v valgrind >/dev/null 2>&1 || need_apt+=(valgrind)
+command -v c++ >/dev/null 2>&1 || need_apt+=(g++)  # libFuzzer, built by cargo fuzz
 if ((${#need_apt[@]})); then
     echo "bootstrap: installing ${need_apt[*]}"
     apt-get update -qq && apt-get install -y -qq "${need_apt[@]}"

@@ -1,0 +1,84 @@
+//! Drives FMUs through their whole life again and again, for valgrind: per FMU, `--cycles` times
+//! instantiate, initialize, step, read every Real, get / serialize / deserialize / set / free FMU states,
+//! reset, initialize again, step, terminate and free; then `--loads` times load the binary, instantiate,
+//! initialize, step, free and unload it.
+//!
+//!     valgrind --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=1 \
+//!         target/release/lifecycle dist/GyroscopePlant.fmu dist/FosmcStcController.fmu
+
+use clap::Parser;
+use cosim_master::unit::Fmu;
+use fmi2_host::{Binary, Slave};
+use fmi2_types::{fmi2FMUstate, fmi2Status};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(about = "Instantiate-to-free and load-to-unload cycles of FMUs, for memory checkers")]
+struct Arguments {
+    /// The .fmu archives.
+    fmus: Vec<PathBuf>,
+    #[arg(long, default_value_t = 1000)]
+    cycles: usize,
+    #[arg(long, default_value_t = 100)]
+    loads: usize,
+}
+
+/// The communication step: the controller's sample period, which the other FMUs accept too.
+const STEP: f64 = 1e-4;
+
+fn ok(s: &Slave, call: &str, status: fmi2Status) -> Result<(), String> {
+    if status == fmi2Status::OK { Ok(()) } else { Err(format!("{call}: {} ({})", status.name(), s.last_message())) }
+}
+
+fn initialize_and_step(s: &Slave, stop: f64, steps: usize) -> Result<(), String> {
+    ok(s, "fmi2SetupExperiment", s.setup_experiment(0.0, Some(stop)))?;
+    ok(s, "fmi2EnterInitializationMode", s.enter_initialization_mode())?;
+    ok(s, "fmi2ExitInitializationMode", s.exit_initialization_mode())?;
+    for k in 0..steps {
+        ok(s, "fmi2DoStep", s.do_step(k as f64 * STEP, STEP))?;
+    }
+    Ok(())
+}
+
+fn life(binary: &std::sync::Arc<Binary>, guid: &str, reals: &[u32]) -> Result<(), String> {
+    let s = Slave::instantiate(binary, "lifecycle", guid, None, true)?;
+    initialize_and_step(&s, 1.0, 3)?;
+    let mut values = vec![0.0; reals.len()];
+    ok(&s, "fmi2GetReal", s.get_real(reals, &mut values))?;
+    let mut saved: fmi2FMUstate = std::ptr::null_mut();
+    ok(&s, "fmi2GetFMUstate", s.get_fmu_state(&mut saved))?;
+    let bytes = s.serialize(saved).map_err(|status| format!("fmi2SerializeFMUstate: {}", status.name()))?;
+    let mut restored: fmi2FMUstate = std::ptr::null_mut();
+    ok(&s, "fmi2DeSerializeFMUstate", s.deserialize(&bytes, &mut restored))?;
+    ok(&s, "fmi2SetFMUstate", s.set_fmu_state(restored))?;
+    ok(&s, "fmi2FreeFMUstate", s.free_fmu_state(&mut restored))?;
+    ok(&s, "fmi2DoStep", s.do_step(3.0 * STEP, STEP))?;
+    ok(&s, "fmi2SetFMUstate", s.set_fmu_state(saved))?;
+    ok(&s, "fmi2FreeFMUstate", s.free_fmu_state(&mut saved))?;
+    ok(&s, "fmi2Reset", s.reset())?;
+    initialize_and_step(&s, 1.0, 1)?;
+    ok(&s, "fmi2Terminate", s.terminate())?;
+    Ok(())
+}
+
+fn main() -> Result<(), String> {
+    let arguments = Arguments::parse();
+    for archive in &arguments.fmus {
+        let Fmu { folder, description, binary } = Fmu::open(archive)?;
+        let reals: Vec<u32> = description.variables.iter().filter(|v| v.type_name == "Real").map(|v| v.value_reference).collect();
+        for _ in 0..arguments.cycles {
+            life(&binary, &description.guid, &reals)?;
+        }
+        let path = binary.path.clone();
+        drop(binary);
+        for _ in 0..arguments.loads {
+            let binary = Binary::load(&path)?;
+            let s = Slave::instantiate(&binary, "load", &description.guid, None, false)?;
+            // A short experiment: the controller designs its memory once per load.
+            initialize_and_step(&s, 0.01, 2)?;
+        }
+        println!("{}: {} lives, {} loads", description.model_identifier, arguments.cycles, arguments.loads);
+        drop(folder);
+    }
+    Ok(())
+}
