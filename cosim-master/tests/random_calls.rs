@@ -41,6 +41,7 @@ fn subject(package: &str, description: &'static ModelDescription, step: f64) -> 
         boolean: of_type(BaseType::Boolean),
         unknown: description.variables.len() as u32,
         step,
+        step_parameter: description.variables.iter().find(|v| v.name == "sample_period").map(|v| v.value_reference),
     }
 }
 

@@ -323,3 +323,30 @@ pub fn state_of_package(package: &str, guid: &str, step: f64) -> Vec<u8> {
     assert_eq!(s.free_fmu_state(&mut state), OK);
     bytes
 }
+
+/// The declared minimum and maximum of every parameter are values that work: each, with the other
+/// parameters at their start values, initializes and takes a step of the subject's size.
+pub fn declared_extremes_work(subject: &Subject) {
+    for v in &subject.description.variables {
+        if v.causality != Causality::Parameter {
+            continue;
+        }
+        for x in [v.min, v.max].into_iter().flatten() {
+            let s = subject.slave_in(Reached::Instantiated);
+            assert_eq!(s.setup_experiment(0.0, Some(10.0)), OK);
+            assert_eq!(s.enter_initialization_mode(), OK);
+            let status = match v.kind.base_type() {
+                BaseType::Real => s.set_real(&[v.value_reference], &[x]),
+                BaseType::Integer => s.set_integer(&[v.value_reference], &[x as i32]),
+                _ => continue,
+            };
+            assert_eq!(status, OK, "'{}' = {x}: {}", v.name, s.last_message());
+            assert_eq!(s.exit_initialization_mode(), OK, "'{}' = {x} is declared but refused: {}", v.name, s.last_message());
+            let step = if subject.step_parameter == Some(v.value_reference) { x } else { subject.step };
+            assert_eq!(s.do_step(0.0, step), OK, "'{}' = {x} is declared but its step fails: {}", v.name, s.last_message());
+            let mut y = [0.0];
+            assert_eq!(s.get_real(&[subject.output], &mut y), OK);
+            assert!(y[0].is_finite(), "'{}' = {x}", v.name);
+        }
+    }
+}

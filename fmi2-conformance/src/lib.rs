@@ -31,6 +31,8 @@ pub struct Subject {
     pub unknown: u32,
     /// A communication step the FMU accepts.
     pub step: f64,
+    /// The parameter that the communication step must follow, if any (the controller's sample period).
+    pub step_parameter: Option<u32>,
 }
 
 const OK: fmi2Status = fmi2Status::OK;
@@ -571,6 +573,11 @@ macro_rules! conformance_tests {
         #[test]
         fn state_meaning() {
             $crate::hardening::state_meaning(&$subject());
+        }
+
+        #[test]
+        fn declared_extremes_work() {
+            $crate::hardening::declared_extremes_work(&$subject());
         }
 
         #[test]

@@ -18,6 +18,7 @@
 //! - The integrals of sig(e)^(r/m) and sign(e) use the trapezoid rule over the samples.
 
 use fractional::{GlMemory, Memory, MemoryChoice, MemoryFactory};
+use fmi2_framework::types::number;
 use fmi2_framework::{StateReader, StateWriter};
 use gyroscope_dynamics::{Coefficients, Discretization};
 use nalgebra::{Matrix2, Matrix2x4, Vector2, Vector4};
@@ -74,14 +75,14 @@ impl Gains {
 
     pub fn check(&self) -> Result<(), String> {
         if !(self.mu > 2.0 && self.mu < 3.0) {
-            return Err(format!("mu = {} must lie in (2, 3): the surface uses D^(mu-1) and D^(mu-2) with 0 < mu - 2 < 1", self.mu));
+            return Err(format!("mu = {} must lie in (2, 3): the surface uses D^(mu-1) and D^(mu-2) with 0 < mu - 2 < 1", number(self.mu)));
         }
         if !(self.exponent_r > 0.0 && self.exponent_m > 0.0) {
-            return Err(format!("exponent_r = {} and exponent_m = {} must be positive", self.exponent_r, self.exponent_m));
+            return Err(format!("exponent_r = {} and exponent_m = {} must be positive", number(self.exponent_r), number(self.exponent_m)));
         }
         for (name, g) in [("alpha", self.alpha), ("beta", self.beta), ("gamma", self.gamma), ("K_s", self.k_s), ("k_1", self.k_1), ("k_2", self.k_2)] {
             if g < 0.0 {
-                return Err(format!("{name} = {g} must not be negative"));
+                return Err(format!("{name} = {} must not be negative", number(g)));
             }
         }
         Ok(())
@@ -184,7 +185,7 @@ impl Law {
         settings.gains.check()?;
         let h = settings.sample_period;
         if !(h > 0.0 && h.is_finite()) {
-            return Err(format!("sample_period = {h} must be positive"));
+            return Err(format!("sample_period = {} must be positive", number(h)));
         }
         let q = settings.gains.mu - 2.0;
         let d = Discretization::new(settings.nominal, settings.nominal_omega_z, h)
@@ -192,7 +193,7 @@ impl Law {
         let velocity_map = d.velocity_rows();
         let scale = h.powf(-q);
         if !scale.is_finite() {
-            return Err(format!("sample_period = {} is too short: h^-(mu-2) overflows", fmi2_framework::types::number(h)));
+            return Err(format!("sample_period = {} is too short: h^-(mu-2) overflows", number(h)));
         }
         let system = Matrix2::identity() + velocity_map.1 * (settings.gains.alpha * scale / h);
         let solve = system
@@ -349,7 +350,7 @@ impl Law {
     fn restore(&mut self, scalars: &[f64], histories: [Vec<f64>; 6]) -> Result<(), String> {
         let samples = *scalars.first().ok_or("no sample count")?;
         if !(samples >= 0.0 && samples.fract() == 0.0 && samples < 1e15) {
-            return Err(format!("sample count {samples} is not a count"));
+            return Err(format!("sample count {} is not a count", number(samples)));
         }
         let k = samples as usize;
         let expected_scalars = if k == 0 { 1 } else { 1 + 5 + 10 };

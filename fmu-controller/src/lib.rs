@@ -41,32 +41,32 @@ variable_table! {
     pub enum Var {
         ControlMode => Variable::enumeration_parameter("mode", &CONTROL_LAW, Mode::FosmcStc as i32)
             .described("Control law: 1 = FOSMC (eq. 15), 2 = FOSMC+STC (eq. 22)"),
-        Alpha => Variable::parameter("alpha", "1", G.alpha).described("Sliding-surface gain of D^(mu-1) e, eq. (11)").bounded(Some(0.0), None),
-        Beta => Variable::parameter("beta", "1", G.beta).described("Sliding-surface gain of D^(mu-2) e, eq. (11)").bounded(Some(0.0), None),
-        Gamma => Variable::parameter("gamma", "1", G.gamma).described("Sliding-surface gain of the integral of sig(e)^(r/m), eq. (11)").bounded(Some(0.0), None),
-        Ks => Variable::parameter("K_s", "1", G.k_s).described("Reaching-law gain, eq. (16)").bounded(Some(0.0), None),
-        Mu => Variable::parameter("mu", "1", G.mu).described("Fractional order of the surface, 2 < mu < 3").bounded(Some(2.0), Some(3.0)),
-        ExponentR => Variable::parameter("exponent_r", "1", G.exponent_r).described("Numerator of the exponent r/m of sig(e)^(r/m)").bounded(Some(0.0), None),
-        ExponentM => Variable::parameter("exponent_m", "1", G.exponent_m).described("Denominator of the exponent r/m of sig(e)^(r/m)").bounded(Some(0.0), None),
-        K1 => Variable::parameter("k_1", "1", G.k_1).described("Super-twisting proportional gain, eq. (23)").bounded(Some(0.0), None),
-        K2 => Variable::parameter("k_2", "1", G.k_2).described("Super-twisting integral gain, eq. (23)").bounded(Some(0.0), None),
-        XdAmplitude => Variable::parameter("x_d_amplitude", "1", R.x_amplitude).described("Amplitude of x_d = A sin(w t)"),
-        XdFrequency => Variable::parameter("x_d_frequency", "1", R.x_frequency).described("Angular frequency of x_d (per unit of model time)"),
-        YdAmplitude => Variable::parameter("y_d_amplitude", "1", R.y_amplitude).described("Amplitude of y_d = A sin(w t)"),
-        YdFrequency => Variable::parameter("y_d_frequency", "1", R.y_frequency).described("Angular frequency of y_d (per unit of model time)"),
-        NominalOmegaX2 => Variable::parameter("nominal_omega_x2", "1", nominal_plant().omega_x2).described("Nominal plant: omega_x^2 used by u_eq and the prediction"),
-        NominalOmegaY2 => Variable::parameter("nominal_omega_y2", "1", nominal_plant().omega_y2).described("Nominal plant: omega_y^2"),
-        NominalOmegaXy => Variable::parameter("nominal_omega_xy", "1", nominal_plant().omega_xy).described("Nominal plant: omega_xy"),
-        NominalDxx => Variable::parameter("nominal_d_xx", "1", nominal_plant().d_xx).described("Nominal plant: nondimensional d_xx"),
-        NominalDyy => Variable::parameter("nominal_d_yy", "1", nominal_plant().d_yy).described("Nominal plant: nondimensional d_yy"),
-        NominalDxy => Variable::parameter("nominal_d_xy", "1", nominal_plant().d_xy).described("Nominal plant: nondimensional d_xy"),
-        NominalOmegaZ => Variable::parameter("nominal_Omega_z", "1", paper::OMEGA_Z).described("Nominal nondimensional angular rate in M = D + 2 Omega"),
-        SamplePeriod => Variable::parameter("sample_period", "1", paper::SAMPLE_PERIOD).described("Sample period of the law; every fmi2DoStep must use it").bounded(Some(0.0), None),
+        Alpha => Variable::parameter("alpha", "1", G.alpha).described("Sliding-surface gain of D^(mu-1) e, eq. (11)").bounded(Some(0.0), Some(MAX_GAIN)),
+        Beta => Variable::parameter("beta", "1", G.beta).described("Sliding-surface gain of D^(mu-2) e, eq. (11)").bounded(Some(0.0), Some(MAX_GAIN)),
+        Gamma => Variable::parameter("gamma", "1", G.gamma).described("Sliding-surface gain of the integral of sig(e)^(r/m), eq. (11)").bounded(Some(0.0), Some(MAX_GAIN)),
+        Ks => Variable::parameter("K_s", "1", G.k_s).described("Reaching-law gain, eq. (16)").bounded(Some(0.0), Some(MAX_GAIN)),
+        Mu => Variable::parameter("mu", "1", G.mu).described("Fractional order of the surface, 2 < mu < 3").bounded(Some(2.000001), Some(2.999999)),
+        ExponentR => Variable::parameter("exponent_r", "1", G.exponent_r).described("Numerator of the exponent r/m of sig(e)^(r/m)").bounded(Some(0.01), Some(100.0)),
+        ExponentM => Variable::parameter("exponent_m", "1", G.exponent_m).described("Denominator of the exponent r/m of sig(e)^(r/m)").bounded(Some(0.01), Some(100.0)),
+        K1 => Variable::parameter("k_1", "1", G.k_1).described("Super-twisting proportional gain, eq. (23)").bounded(Some(0.0), Some(MAX_GAIN)),
+        K2 => Variable::parameter("k_2", "1", G.k_2).described("Super-twisting integral gain, eq. (23)").bounded(Some(0.0), Some(MAX_GAIN)),
+        XdAmplitude => Variable::parameter("x_d_amplitude", "1", R.x_amplitude).described("Amplitude of x_d = A sin(w t)").bounded(Some(-1e6), Some(1e6)),
+        XdFrequency => Variable::parameter("x_d_frequency", "1", R.x_frequency).described("Angular frequency of x_d (per unit of model time)").bounded(Some(-1e6), Some(1e6)),
+        YdAmplitude => Variable::parameter("y_d_amplitude", "1", R.y_amplitude).described("Amplitude of y_d = A sin(w t)").bounded(Some(-1e6), Some(1e6)),
+        YdFrequency => Variable::parameter("y_d_frequency", "1", R.y_frequency).described("Angular frequency of y_d (per unit of model time)").bounded(Some(-1e6), Some(1e6)),
+        NominalOmegaX2 => Variable::parameter("nominal_omega_x2", "1", nominal_plant().omega_x2).described("Nominal plant: omega_x^2 used by u_eq and the prediction").bounded(Some(-1e6), Some(1e6)),
+        NominalOmegaY2 => Variable::parameter("nominal_omega_y2", "1", nominal_plant().omega_y2).described("Nominal plant: omega_y^2").bounded(Some(-1e6), Some(1e6)),
+        NominalOmegaXy => Variable::parameter("nominal_omega_xy", "1", nominal_plant().omega_xy).described("Nominal plant: omega_xy").bounded(Some(-1e6), Some(1e6)),
+        NominalDxx => Variable::parameter("nominal_d_xx", "1", nominal_plant().d_xx).described("Nominal plant: nondimensional d_xx").bounded(Some(-1e3), Some(1e6)),
+        NominalDyy => Variable::parameter("nominal_d_yy", "1", nominal_plant().d_yy).described("Nominal plant: nondimensional d_yy").bounded(Some(-1e3), Some(1e6)),
+        NominalDxy => Variable::parameter("nominal_d_xy", "1", nominal_plant().d_xy).described("Nominal plant: nondimensional d_xy").bounded(Some(-1e3), Some(1e3)),
+        NominalOmegaZ => Variable::parameter("nominal_Omega_z", "1", paper::OMEGA_Z).described("Nominal nondimensional angular rate in M = D + 2 Omega").bounded(Some(-1e6), Some(1e6)),
+        SamplePeriod => Variable::parameter("sample_period", "1", paper::SAMPLE_PERIOD).described("Sample period of the law; every fmi2DoStep must use it").bounded(Some(1e-12), Some(10.0)),
         Implicit => Variable::boolean_parameter("implicit_top_order", true)
             .described("Solve the top-order term D^mu e implicitly with the nominal model (true), or from past samples only (false: diverges)"),
         MemoryMode => Variable::enumeration_parameter("memory", &MEMORY_KIND, 2)
             .described("Memory of the fractional operators: 1 = FullGl, 2 = SoeGl (default), 3 = ShortMemory"),
-        MemoryTolerance => Variable::parameter("memory_tolerance", "1", 1e-9).bounded(Some(1e-15), Some(1e-2))
+        MemoryTolerance => Variable::parameter("memory_tolerance", "1", 1e-9).bounded(Some(1e-12), Some(1e-2))
             .described("SoeGl: l1 error of the GL weights over the horizon, which bounds |D - D_full| by h^-alpha tolerance max|input|"),
         MemoryHorizon => Variable::integer_parameter("memory_horizon", 1_000_000).bounded(Some(1.0), Some(MAX_DESIGN_HORIZON as f64))
             .described("SoeGl: samples the design covers when fmi2SetupExperiment defines no stop time"),
@@ -137,6 +137,9 @@ pub const MAX_DESIGN_HORIZON: usize = 10_000_000;
 pub const MAX_FULL_SAMPLES: usize = 1_000_000;
 /// ShortMemory keeps its window and the window's weights: six memories of this length hold about 100 MB.
 pub const MAX_SHORT_LENGTH: usize = 1_000_000;
+
+/// The largest gain declared: with the other settings at their defaults u stays far from overflowing.
+pub const MAX_GAIN: f64 = 1e12;
 
 /// The samples from the start to the stop time, counted in f64 so that no size overflows.
 fn experiment_samples(h: f64, start: f64, stop: f64) -> f64 {
@@ -367,7 +370,9 @@ impl Model for FosmcStcController {
         let period = ctx.values.real(Var::SamplePeriod);
         if (step - period).abs() > 1e-9 * period {
             return Err(Failure::error(format!(
-                "communication step {step} differs from sample_period = {period}: the law is a sampled-data law of that period"
+                "communication step {} differs from sample_period = {}: the law is a sampled-data law of that period",
+                number(step),
+                number(period)
             )));
         }
         let sample = match self.pending.take() {

@@ -48,8 +48,13 @@ fn u_follows_the_inputs_at_the_same_communication_point() {
 
 #[test]
 fn invalid_law_settings_are_refused_at_initialization() {
+    // mu = 2 leaves no fractional order: outside the declared range, refused when set.
     let s = subject().slave_in(Reached::InitializationMode);
-    assert_eq!(s.set_real(&[Var::Mu.into()], &[2.0]), OK, "2 is the bound itself");
+    assert_eq!(s.set_real(&[Var::Mu.into()], &[2.0]), ERROR);
+    assert!(s.last_message().contains("of 'mu'"), "{}", s.last_message());
+    // Values each in range but together beyond the law: the implicit solve's inverse overflows.
+    let s = subject().slave_in(Reached::InitializationMode);
+    assert_eq!(s.set_real(&[Var::SamplePeriod.into(), Var::NominalDxx.into()], &[10.0, -1e3]), OK);
     assert_eq!(s.exit_initialization_mode(), ERROR);
-    assert!(s.last_message().contains("mu"), "{}", s.last_message());
+    assert!(s.last_message().contains("nominal"), "{}", s.last_message());
 }

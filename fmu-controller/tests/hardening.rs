@@ -38,11 +38,16 @@ fn initialize(stop: Option<f64>, reals: Vec<(Var, f64)>, integers: Vec<(Var, i32
     })
 }
 
+/// nominal_Omega_z = 1e50 hung fmi2ExitInitializationMode in the matrix exponential. It is now outside
+/// the declared range; within the ranges, a step map too large to compute is refused, not hung.
 #[test]
 fn a_huge_nominal_angular_rate_is_refused_not_hung() {
-    let (outcome, _) = initialize(Some(1.0), vec![(Var::NominalOmegaZ, 1e50)], vec![]);
+    let s = slave();
+    assert_eq!(s.set_real(&[Var::NominalOmegaZ.into()], &[1e50]), fmi2Status::Error);
+    assert!(s.last_message().contains("of 'nominal_Omega_z'"), "{}", s.last_message());
+    let (outcome, _) = initialize(Some(100.0), vec![(Var::NominalOmegaZ, 1e6), (Var::SamplePeriod, 10.0)], vec![]);
     let message = outcome.unwrap_err();
-    assert!(message.contains("nominal_Omega_z") && message.contains("Omega_z = 1e50"), "{message}");
+    assert!(message.contains("nominal_Omega_z") && message.contains("||A h||_1 = 20000010.12 exceeds 1000000"), "{message}");
 }
 
 #[test]

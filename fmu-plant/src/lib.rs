@@ -11,19 +11,19 @@ const P: PhysicalParameters = PhysicalParameters::PAPER;
 
 variable_table! {
     pub enum Var {
-        Mass => Variable::parameter("m", "kg", P.mass).described("Proof mass").bounded(Some(0.0), None),
-        Kxx => Variable::parameter("k_xx", "N/m", P.k_xx).described("Spring constant of the x axis"),
-        Kyy => Variable::parameter("k_yy", "N/m", P.k_yy).described("Spring constant of the y axis"),
-        Kxy => Variable::parameter("k_xy", "N/m", P.k_xy).described("Cross-coupling spring constant (fabrication imperfection)"),
-        Dxx => Variable::parameter("d_xx", "N.s/m", P.d_xx).described("Damping of the x axis"),
-        Dyy => Variable::parameter("d_yy", "N.s/m", P.d_yy).described("Damping of the y axis"),
-        Dxy => Variable::parameter("d_xy", "N.s/m", P.d_xy).described("Cross-coupling damping (fabrication imperfection)"),
-        Omega0 => Variable::parameter("omega_0", "rad/s", P.omega_0).described("Reference frequency: model time is omega_0 times physical time").bounded(Some(0.0), None),
-        Q0 => Variable::parameter("q_0", "m", P.q_0).described("Reference length: positions are in units of q_0").bounded(Some(0.0), None),
-        X0 => Variable::parameter("x0", "1", 0.5).described("Initial x position (nondimensional)"),
-        Y0 => Variable::parameter("y0", "1", 0.5).described("Initial y position (nondimensional)"),
-        Vx0 => Variable::parameter("v_x0", "1", 0.0).described("Initial x velocity (nondimensional)"),
-        Vy0 => Variable::parameter("v_y0", "1", 0.0).described("Initial y velocity (nondimensional)"),
+        Mass => Variable::parameter("m", "kg", P.mass).described("Proof mass").bounded(Some(1e-12), Some(1e3)),
+        Kxx => Variable::parameter("k_xx", "N/m", P.k_xx).described("Spring constant of the x axis").bounded(Some(-1e8), Some(1e8)),
+        Kyy => Variable::parameter("k_yy", "N/m", P.k_yy).described("Spring constant of the y axis").bounded(Some(-1e8), Some(1e8)),
+        Kxy => Variable::parameter("k_xy", "N/m", P.k_xy).described("Cross-coupling spring constant (fabrication imperfection)").bounded(Some(-1e8), Some(1e8)),
+        Dxx => Variable::parameter("d_xx", "N.s/m", P.d_xx).described("Damping of the x axis").bounded(Some(-10.0), Some(1e3)),
+        Dyy => Variable::parameter("d_yy", "N.s/m", P.d_yy).described("Damping of the y axis").bounded(Some(-10.0), Some(1e3)),
+        Dxy => Variable::parameter("d_xy", "N.s/m", P.d_xy).described("Cross-coupling damping (fabrication imperfection)").bounded(Some(-10.0), Some(10.0)),
+        Omega0 => Variable::parameter("omega_0", "rad/s", P.omega_0).described("Reference frequency: model time is omega_0 times physical time").bounded(Some(1.0), Some(1e9)),
+        Q0 => Variable::parameter("q_0", "m", P.q_0).described("Reference length: positions are in units of q_0").bounded(Some(1e-15), Some(1.0)),
+        X0 => Variable::parameter("x0", "1", 0.5).described("Initial x position (nondimensional)").bounded(Some(-1e6), Some(1e6)),
+        Y0 => Variable::parameter("y0", "1", 0.5).described("Initial y position (nondimensional)").bounded(Some(-1e6), Some(1e6)),
+        Vx0 => Variable::parameter("v_x0", "1", 0.0).described("Initial x velocity (nondimensional)").bounded(Some(-1e6), Some(1e6)),
+        Vy0 => Variable::parameter("v_y0", "1", 0.0).described("Initial y velocity (nondimensional)").bounded(Some(-1e6), Some(1e6)),
         OmegaX2 => Variable::calculated("omega_x2", "1").described("omega_x^2 = k_xx / (m omega_0^2), eq. (7)")
             .initially_from(&[Mass.into(), Kxx.into(), Omega0.into()]),
         OmegaY2 => Variable::calculated("omega_y2", "1").described("omega_y^2 = k_yy / (m omega_0^2), eq. (7)")
@@ -179,7 +179,7 @@ impl Model for GyroscopePlant {
         let force = Vector2::new(v.real(Var::Ux) + v.real(Var::DisturbanceX), v.real(Var::Uy) + v.real(Var::DisturbanceY));
         let z = d.advance(&state_vector(v), &force);
         if !z.iter().all(|x| x.is_finite()) {
-            return Err(Failure::discard(format!("the state left the finite numbers at t = {}", ctx.time + step)));
+            return Err(Failure::discard(format!("the state left the finite numbers at t = {}", fmi2_framework::types::number(ctx.time + step))));
         }
         for (var, x) in [Var::X, Var::Y, Var::Vx, Var::Vy].into_iter().zip(z.iter()) {
             v.set_real(var, *x);

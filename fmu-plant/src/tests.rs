@@ -129,9 +129,14 @@ fn invalid_parameters_are_refused_at_initialization() {
     p.setup_experiment(None, 0.0, None).unwrap();
     p.enter_initialization().unwrap();
     assert!(p.set_reals(&[Var::Mass.into()], &[-1.0]).is_err(), "a negative mass is outside the declared range");
-    set(&mut p, &[(Var::Omega0, 0.0)]);
-    let err = p.exit_initialization().unwrap_err();
-    assert!(err.message.contains("omega_0"), "{}", err.message);
+    let err = p.set_reals(&[Var::Omega0.into()], &[0.0]).unwrap_err();
+    assert!(err.message.contains("of 'omega_0'"), "{}", err.message);
+    // Within the ranges, the smallest mass with the stiffest spring initializes; the step that its
+    // ||A h|| forbids is discarded (see tests/hardening.rs).
+    set(&mut p, &[(Var::Mass, 1e-12), (Var::Kxx, 1e8)]);
+    p.exit_initialization().unwrap();
+    let err = p.do_step(0.0, 1e-4).unwrap_err();
+    assert_eq!(err.status, fmi2_framework::types::fmi2Status::Discard, "{}", err.message);
 }
 
 #[test]

@@ -38,18 +38,33 @@ fn huge_angular_rates_are_discarded_not_hung() {
     assert_eq!(status, fmi2Status::Discard, "{message}");
 }
 
+/// d_xx = 1e45 hung the step. It is outside the declared range now; within it, the most damping on a long
+/// step is discarded with the reason, not hung.
 #[test]
 fn huge_damping_is_discarded_not_hung() {
-    let (status, message) = step_with(vec![(Var::Dxx, 1e45)], 0.1, 1e-4);
+    let s = slave();
+    assert_eq!(s.set_real(&[Var::Dxx.into()], &[1e45]), fmi2Status::Error);
+    assert!(s.last_message().contains("of 'd_xx'"), "{}", s.last_message());
+    let (status, message) = step_with(vec![(Var::Dxx, 1e3)], 0.1, 100.0);
     assert_eq!(status, fmi2Status::Discard, "{message}");
-    assert!(message.contains("largest coefficient"), "{message}");
+    assert!(message.contains("largest coefficient 5555555.5"), "{message}");
 }
 
+/// A stiffness that overflows the scales is outside the declared range, when set and in an FMU state.
 #[test]
-fn a_parameter_that_overflows_the_scales_is_refused_at_initialization() {
+fn a_parameter_that_overflows_the_scales_is_refused() {
     let s = slave();
-    assert!(s.initialize(0.0, None, &[(Var::Kxx.into(), 1.7e308)]).is_err());
-    assert!(s.last_message().contains("omega_x2 = inf"), "{}", s.last_message());
+    assert_eq!(s.set_real(&[Var::Kxx.into()], &[1.7e308]), fmi2Status::Error);
+    assert!(s.last_message().contains("1.7e308 is outside the range [-100000000, 100000000] of 'k_xx'"), "{}", s.last_message());
+    let s = slave();
+    s.initialize(0.0, None, &[]).unwrap();
+    let mut state = std::ptr::null_mut();
+    assert_eq!(s.get_fmu_state(&mut state), fmi2Status::OK);
+    let bytes = s.serialize(state).unwrap();
+    let crafted = StateBytes::open(description(), &bytes).set_real(Var::Kxx.into(), 1.7e308).seal();
+    let mut restored = std::ptr::null_mut();
+    assert_eq!(s.deserialize(&crafted, &mut restored), fmi2Status::Error);
+    assert!(s.last_message().contains("of 'k_xx'"), "{}", s.last_message());
 }
 
 /// Below the norm limit the map is computed and right: one step of h equals 64 steps of h / 64 (the

@@ -46,7 +46,7 @@ impl ShortMemory {
         let mut memory = ShortMemory::new(order, length);
         let (&count, samples) = numbers.split_first().ok_or("no sample count")?;
         if !(count >= 0.0 && count.fract() == 0.0) || samples.len() != (count as usize).min(memory.length()) {
-            return Err(format!("{} samples for a count of {count} and a window of {}", samples.len(), memory.length()));
+            return Err(format!("{} samples for a count of {count:e} and a window of {}", samples.len(), memory.length()));
         }
         for &x in samples {
             memory.push(x);

@@ -106,7 +106,7 @@ impl SoeDesign {
             return Err(format!("the exponential-sum memory takes a kernel order in (0, 1), not {order}"));
         }
         if !(tolerance > 0.0 && tolerance < 1.0) {
-            return Err(format!("tolerance {tolerance} must lie in (0, 1)"));
+            return Err(format!("tolerance {tolerance:e} must lie in (0, 1)"));
         }
         let horizon = horizon.max(WINDOW + 1);
         let sine = (std::f64::consts::PI * order).sin() / std::f64::consts::PI;
@@ -261,7 +261,7 @@ impl SoeGl {
         }
         let count = numbers[0];
         if !(count >= 0.0 && count.fract() == 0.0) {
-            return Err(format!("sample count {count} is not a count"));
+            return Err(format!("sample count {count:e} is not a count"));
         }
         memory.count = count as usize;
         memory.window[..WINDOW].copy_from_slice(&numbers[1..=WINDOW]);

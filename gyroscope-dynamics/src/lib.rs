@@ -46,7 +46,7 @@ impl PhysicalParameters {
     pub fn check(&self) -> Result<(), String> {
         for (name, x) in [("m", self.mass), ("omega_0", self.omega_0), ("q_0", self.q_0)] {
             if !(x > 0.0) {
-                return Err(format!("{name} = {x} must be positive"));
+                return Err(format!("{name} = {} must be positive", fmi2_types::number(x)));
             }
         }
         Ok(())
@@ -186,13 +186,22 @@ impl Discretization {
         augmented.fixed_view_mut::<4, 4>(0, 0).copy_from(&scaled);
         augmented.fixed_view_mut::<4, 4>(0, 4).copy_from(&(Matrix4::identity() * step));
         let psi: Matrix4<f64> = augmented.exp().fixed_view::<4, 4>(0, 4).into_owned();
-        Ok(Discretization {
+        let d = Discretization {
             step,
             omega_z,
             coefficients,
             phi_minus_identity: a * psi,
             gamma: psi.fixed_view::<4, 2>(0, 2).into_owned(),
-        })
+        };
+        if !(d.phi_minus_identity.iter().chain(d.gamma.iter()).all(|x| x.is_finite())) {
+            return Err(format!(
+                "the step map overflows: an unstable mode grows past the largest number over h = {} (Omega_z = {}, largest coefficient {})",
+                fmi2_types::number(step),
+                fmi2_types::number(omega_z),
+                fmi2_types::number(coefficients.largest())
+            ));
+        }
+        Ok(d)
     }
 
     pub fn fits(&self, coefficients: &Coefficients, omega_z: f64, step: f64) -> bool {

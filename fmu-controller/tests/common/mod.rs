@@ -17,5 +17,6 @@ pub fn subject() -> Subject {
         boolean: Some(Var::Implicit.into()),
         unknown: Var::ALL.len() as u32,
         step: 1e-4,
+        step_parameter: Some(Var::SamplePeriod.into()),
     }
 }

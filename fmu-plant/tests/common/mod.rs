@@ -17,5 +17,6 @@ pub fn subject() -> Subject {
         boolean: None,
         unknown: Var::ALL.len() as u32,
         step: 1e-3,
+        step_parameter: None,
     }
 }
