@@ -236,16 +236,20 @@ pub fn state_meaning(subject: &Subject) {
         );
     }
     for v in &description.variables {
-        let outside = match (v.kind.base_type(), v.causality, v.min, v.max) {
-            (_, Causality::Parameter | Causality::Input, Some(min), _) => Some(min - 1.0 - min.abs()),
-            (_, Causality::Parameter | Causality::Input, None, Some(max)) => Some(max + 1.0 + max.abs()),
-            _ => None,
-        };
-        let Some(x) = outside else { continue };
-        match v.kind.base_type() {
-            BaseType::Real => refused(&|s| { s.set_real(v.value_reference, x); }, &format!("of '{}'", v.name)),
-            BaseType::Integer => refused(&|s| { s.set_integer(v.value_reference, x as i32); }, &format!("'{}'", v.name)),
-            _ => {}
+        if !matches!(v.causality, Causality::Parameter | Causality::Input) {
+            continue;
+        }
+        // Just below the minimum and just above the maximum (a huge memory length, say).
+        let below = v.min.map(|min| min - 1.0 - min.abs());
+        let above = v.max.map(|max| max + 1.0 + max.abs());
+        for x in [below, above].into_iter().flatten() {
+            match v.kind.base_type() {
+                BaseType::Real => refused(&|s| { s.set_real(v.value_reference, x); }, &format!("of '{}'", v.name)),
+                BaseType::Integer if x.abs() < i32::MAX as f64 => {
+                    refused(&|s| { s.set_integer(v.value_reference, x as i32); }, &format!("'{}'", v.name))
+                }
+                _ => {}
+            }
         }
     }
 }

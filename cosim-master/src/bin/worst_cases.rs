@@ -81,7 +81,8 @@ fn main() {
     writeln!(md, "| q | tolerance | seconds | modes K | measured l1 error |\n|---|---|---|---|---|").unwrap();
     let mut worst: f64 = 0.0;
     for q in [1e-6, 0.01, 0.5, 0.99, 0.999999] {
-        for tolerance in [1e-15, 1e-12, 1e-9, 1e-6, 1e-2] {
+        // The declared range of memory_tolerance; q spans the declared range of mu - 2.
+        for tolerance in [1e-12, 1e-9, 1e-6, 1e-2] {
             let (design, time) = seconds(|| fractional::SoeDesign::new(q, tolerance, MAX_DESIGN_HORIZON));
             worst = worst.max(time);
             match design {
@@ -116,7 +117,7 @@ fn main() {
         let (time, size) = restore(fmu, 10_000);
         writeln!(md, "| {name} | 10,000 steps | {size} | {:.3} |", time * 1e3).unwrap();
     }
-    writeln!(md, "\nBefore the design cache, each restore of the controller redesigned its memory (53 ms at the defaults).").unwrap();
+    writeln!(md, "\nBefore the design cache, each restore of the controller redesigned its memory (53 ms at the defaults, as issue 10 measured).").unwrap();
     std::fs::write("benchmarks/WORST_CASES.md", &md).unwrap();
     print!("{md}");
 }
