@@ -44,6 +44,23 @@ class Scenario:
     stop: float = None
     jacobi: bool = False
     overrides: dict = dataclasses.field(default_factory=dict)
+    # "grid": t_k = t_start + k h; "summed": t += h with the last step clamped to the stop time, as
+    # OMSimulator's fixed-step master steps.
+    clock: str = "grid"
+    announce_stop: bool = True
+
+
+def communication_points(start, stop, step, clock):
+    """The master's communication points from start to stop."""
+    if clock == "grid":
+        return [start + k * step for k in range(int(round((stop - start) / step)) + 1)]
+    if clock != "summed":
+        raise ValueError(f"clock {clock!r} is neither 'grid' nor 'summed'")
+    points = [start]
+    while points[-1] < stop:
+        t = points[-1]
+        points.append(stop if t + step > stop else t + step)
+    return points
 
 
 @dataclasses.dataclass
@@ -208,7 +225,7 @@ def run(scenario, ssp_path=SSP, progress=None):
             assignments.append((experiment.step_parameter, repr(step)))
 
         for n in names:
-            elements[n].slave.setupExperiment(startTime=experiment.start, stopTime=stop)
+            elements[n].slave.setupExperiment(startTime=experiment.start, stopTime=stop if scenario.announce_stop else None)
             elements[n].slave.enterInitializationMode()
         for name, text in assignments:
             element, variable = name.split(".", 1)
@@ -234,13 +251,14 @@ def run(scenario, ssp_path=SSP, progress=None):
             shared = sum(1 for _, other in all_outputs if other == o) > 1
             columns.append(f"{n}.{o}" if shared else o)
 
-        steps = int(round((stop - experiment.start) / step))
+        points = communication_points(experiment.start, stop, step, scenario.clock)
+        steps = len(points) - 1
         rows = np.empty((steps + 1, len(columns)))
         report_every = max(1, steps // 20)
         diverged_at = None
         ordered = [elements[n] for n in order]
         for k in range(steps + 1):
-            t = experiment.start + k * step
+            t = points[k]
             for el in ordered:
                 if not scenario.jacobi:
                     earlier[el.name].set()
@@ -255,8 +273,10 @@ def run(scenario, ssp_path=SSP, progress=None):
             if k < steps:
                 for el in ordered:
                     (every if scenario.jacobi else later)[el.name].set()
+                # The summing master's clamped last step is what is left to the stop time.
+                h = stop - t if scenario.clock == "summed" and t + step > stop else step
                 for el in ordered:
-                    _check(el.slave.fmi2DoStep(el.slave.component, t, step, 1), f"{el.name} fmi2DoStep")
+                    _check(el.slave.fmi2DoStep(el.slave.component, t, h, 1), f"{el.name} fmi2DoStep")
             if not np.all(np.isfinite(rows[k])) or np.max(np.abs(rows[k])) > DIVERGED:
                 rows = rows[: k + 1]
                 diverged_at = t

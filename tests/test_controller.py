@@ -30,7 +30,7 @@ def test_direct_feedthrough_is_declared(controller_fmu):
     assert [v.name for v in outputs["x_d"].dependencies] == []
     variables = {v.name: v for v in md.modelVariables}
     assert variables["mode"].type == "Enumeration" and variables["mode"].start == "2"
-    assert not md.coSimulation.canHandleVariableCommunicationStepSize
+    assert md.coSimulation.canHandleVariableCommunicationStepSize, "the controller owns its sample grid"
 
 
 def test_u_follows_inputs_set_at_the_same_point(controller_fmu):
@@ -45,8 +45,13 @@ def test_u_follows_inputs_set_at_the_same_point(controller_fmu):
     after = slave.getReal(u)
     assert after[0] != before[0]
     slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-4)
-    with pytest.raises(Exception):
-        slave.doStep(currentCommunicationPoint=1e-4, communicationStepSize=1e-3)
+    # Between grid instants u holds; a step of 10 periods then takes 10 samples.
+    slave.doStep(currentCommunicationPoint=1e-4, communicationStepSize=0.5e-4)
+    held = slave.getReal(u)
+    slave.setReal(x, [0.7])
+    assert slave.getReal(u) == held, "off the grid, u holds whatever the inputs"
+    slave.doStep(currentCommunicationPoint=1.5e-4, communicationStepSize=1e-3)
+    assert slave.getReal(u) != held
     slave.freeInstance()
 
 
@@ -122,3 +127,30 @@ def test_gain_analysis_of_the_papers_gains():
     slow = max(a.modes, key=lambda m: m.real)
     assert -0.07 < slow.real < -0.05 and 0.9 < abs(slow.imag) < 1.05
     assert 0 < a.margin_degrees() < 3
+
+
+@pytest.mark.parametrize("stop", [0.5, 1.0, 5.0])
+def test_a_summing_master_without_stop_time_matches_the_grid(stop):
+    """OMSimulator's fixed-step pattern, played through fmpy: t += h, the last step clamped (9.4e-14 at
+    stop 1), no stop time announced. It completes and equals the exact-grid run to 1e-9 in e."""
+    sets = ["fosmc_stc", "disturbance"]
+    summed = closed_loop.run(Scenario("summed", sets, stop=stop, clock="summed", announce_stop=False))
+    grid = closed_loop.run(Scenario("grid", sets, stop=stop, announce_stop=False))
+    assert summed["diverged_at"] is None and summed["time"][-1] == stop
+    assert len(summed["time"]) >= len(grid["time"])
+    nearest = np.abs(summed["time"][:, None] - grid["time"][None, :]).argmin(axis=0) if stop <= 1.0 else None
+    if nearest is None:
+        # Row k of both runs is the same grid instant up to the summing drift, except the clamped extra.
+        nearest = np.arange(len(grid["time"]))
+    assert np.max(np.abs(summed["e_x"][nearest] - grid["e_x"])) <= 1e-9
+
+
+def test_fmpy_simulates_the_controller_alone_with_its_default_output_interval(controller_fmu):
+    """fmpy's simulate_fmu picks its own output interval (0.0128 here, 128 sample periods): every step
+    takes its samples with the inputs held, and the run completes."""
+    from fmpy import simulate_fmu
+    result = simulate_fmu(controller_fmu, fmi_type="CoSimulation")
+    assert result["time"][-1] == pytest.approx(10.0)
+    assert np.min(np.diff(result["time"])) > 10 * 1e-4, "fmpy steps coarsely"
+    for name in ["u_x", "u_y", "e_x", "s_x"]:
+        assert np.all(np.isfinite(result[name])), name

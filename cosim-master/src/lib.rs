@@ -7,5 +7,5 @@ pub mod ssp;
 pub mod system;
 pub mod unit;
 
-pub use system::{Backend, Coupling, Options, Simulation, Trace};
+pub use system::{Backend, Clock, Coupling, Options, Simulation, Trace};
 pub use unit::{Fmu, Unit};

@@ -27,9 +27,25 @@ pub enum Coupling {
     Jacobi,
 }
 
+/// How the master advances its time: the patterns of other tools' masters, played by this one.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Clock {
+    /// t_k = t_start + k h, exactly the points of the grid.
+    Grid,
+    /// t += h at every step and the last step clamped to the stop time, as OMSimulator's fixed-step master.
+    Summed,
+    /// The given steps in turn, cycled, the last clamped to the stop time: a variable-step master.
+    Steps(Vec<f64>),
+}
+
 /// What a run chooses on top of the SSP.
 #[derive(Clone, Debug)]
 pub struct Options {
+    /// How the communication points follow each other; `step` stays the nominal step (the one the SSP's
+    /// step parameter follows).
+    pub clock: Clock,
+    /// Whether fmi2SetupExperiment announces the stop time (OMSimulator does not).
+    pub announce_stop: bool,
     pub backend: Backend,
     pub coupling: Coupling,
     /// Parameter sets of the SSP applied after the ones it binds, in this order.
@@ -42,7 +58,16 @@ pub struct Options {
 
 impl Options {
     pub fn new(backend: Backend) -> Options {
-        Options { backend, coupling: Coupling::GaussSeidel, parameter_sets: Vec::new(), overrides: Vec::new(), step: None, stop: None }
+        Options {
+            clock: Clock::Grid,
+            announce_stop: true,
+            backend,
+            coupling: Coupling::GaussSeidel,
+            parameter_sets: Vec::new(),
+            overrides: Vec::new(),
+            step: None,
+            stop: None,
+        }
     }
 
     pub fn with_sets(mut self, sets: &[&str]) -> Options {
@@ -102,6 +127,11 @@ pub struct Simulation {
     step: f64,
     steps: usize,
     k: usize,
+    clock: Clock,
+    stop: f64,
+    /// The current communication point.
+    time: f64,
+    done: bool,
 }
 
 fn value_of(description: &ParsedDescription, element: &str, variable: &str, text: &str) -> Result<Typed, String> {
@@ -240,9 +270,23 @@ impl Simulation {
         let position = |i: usize| order.iter().position(|&o| o == i).expect("every element is ordered");
         let earlier = (0..elements.len()).map(|i| (0..elements.len()).map(|j| position(j) < position(i)).collect()).collect();
         let mut simulation =
-            Simulation { elements, order, earlier, coupling: options.coupling, columns, start: e.start_time, step, steps: ((stop - e.start_time) / step).round() as usize, k: 0 };
+            Simulation {
+                elements,
+                order,
+                earlier,
+                coupling: options.coupling,
+                columns,
+                start: e.start_time,
+                step,
+                steps: ((stop - e.start_time) / step).round() as usize,
+                k: 0,
+                clock: options.clock.clone(),
+                stop,
+                time: e.start_time,
+                done: false,
+            };
         for el in &mut simulation.elements {
-            el.unit.setup_experiment(e.start_time, Some(stop))?;
+            el.unit.setup_experiment(e.start_time, options.announce_stop.then_some(stop))?;
             el.unit.enter_initialization()?;
         }
         for (name, text) in &assignments {
@@ -306,8 +350,29 @@ impl Simulation {
 
     /// Exchanges the values at the current communication point and writes its row; then, unless it is
     /// the last point, steps every element.
+    /// Whether the last communication point (the stop time) has been advanced.
+    pub fn finished(&self) -> bool {
+        self.done
+    }
+
+    /// The communication step from the current point, and the point it leads to.
+    fn next_step(&self) -> (f64, f64) {
+        let t = self.time;
+        match &self.clock {
+            Clock::Grid => (self.step, self.start + (self.k + 1) as f64 * self.step),
+            Clock::Summed | Clock::Steps(_) => {
+                let wanted = match &self.clock {
+                    Clock::Steps(steps) => steps[self.k % steps.len()],
+                    _ => self.step,
+                };
+                let step = if t + wanted > self.stop { self.stop - t } else { wanted };
+                (step, if step == wanted { t + step } else { self.stop })
+            }
+        }
+    }
+
     pub fn advance(&mut self, row: &mut [f64]) -> Result<(), String> {
-        let t = self.start + self.k as f64 * self.step;
+        let t = self.time;
         let n = self.elements.len();
         match self.coupling {
             Coupling::GaussSeidel => {
@@ -329,7 +394,11 @@ impl Simulation {
             row[column..column + el.outputs.len()].copy_from_slice(&el.outputs);
             column += el.outputs.len();
         }
-        if self.k < self.steps {
+        let last = match self.clock {
+            Clock::Grid => self.k >= self.steps,
+            Clock::Summed | Clock::Steps(_) => t >= self.stop,
+        };
+        if !last {
             for position in 0..n {
                 let i = self.order[position];
                 match self.coupling {
@@ -338,12 +407,15 @@ impl Simulation {
                     Coupling::Jacobi => self.set_inputs(i, Sources::All)?,
                 }
             }
+            let (step, next) = self.next_step();
             for position in 0..n {
                 let i = self.order[position];
-                self.elements[i].unit.do_step(t, self.step)?;
+                self.elements[i].unit.do_step(t, step)?;
             }
+            self.time = next;
         }
         self.k += 1;
+        self.done = last;
         Ok(())
     }
 
@@ -351,7 +423,7 @@ impl Simulation {
     pub fn run(&mut self) -> Result<Trace, String> {
         let mut rows = Vec::with_capacity(self.steps + 1);
         let mut diverged_at = None;
-        for _ in 0..=self.steps {
+        while !self.finished() {
             let mut row = vec![0.0; self.columns.len()];
             self.advance(&mut row)?;
             let diverged = row.iter().any(|x| !x.is_finite() || x.abs() > 1e12);

@@ -19,17 +19,22 @@ fn digest(trace: &cosim_master::Trace) -> String {
     hash.finalize()[..16].iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Digests of the traces of the pure-Rust `closed-loop` command of commit 70963e6, the loop as it was
-/// written before the SSP (T = 1, h = 1e-4 unless said; E injected by the driver as 0.5 [sin t, cos t]).
+/// Digests of the loop's traces (T = 1, h = 1e-4 unless said). Until commit 3ab1c53 they were those of the
+/// pure-Rust `closed-loop` command of commit 70963e6, the loop before the SSP. They changed once, when the
+/// controller came to take its samples at its own grid t_0 + k h (issue 8): before, the u a master read
+/// was evaluated at the framework's time (the previous point plus the step, a floating-point sum) while the
+/// committed sample used t_0 + k h, so the two could differ by an ulp of t. Against commit 3ab1c53 that
+/// moved e by at most 7.3e-14 and u by 6.7e-10 (2e-13 relative) over T = 10 (FOSMC; FOSMC+STC with the
+/// disturbance: 4.3e-14 and 6.6e-10).
 const BEFORE: [(&str, &[&str], Option<f64>, Option<f64>, bool, &str); 8] = [
-    ("fosmc", &["fosmc"], None, Some(1.0), false, "d851a3ca650c4e67d47f7860b767759e"),
-    ("stc", &["fosmc_stc"], None, Some(1.0), false, "d23ec94356209183048259c8d886e96e"),
-    ("stc, disturbance", &["fosmc_stc", "disturbance"], None, Some(1.0), false, "bca7a0f11acd3e539084d92a32155619"),
-    ("fosmc, k and d +10 %", &["fosmc", "plant_plus10"], None, Some(1.0), false, "5a1c92ec196e6b1a9e34e70d05ece14b"),
-    ("stc, k and d -10 %", &["fosmc_stc", "plant_minus10"], None, Some(1.0), false, "bc6d0ebdc548612937212903c4d974ca"),
-    ("stc, alternative gains", &["fosmc_stc", "alternative_gains"], None, Some(1.0), false, "9af5f8256457c707a7959f3901477049"),
-    ("stc, Jacobi", &["fosmc_stc"], None, Some(1.0), true, "2701704bad9f3b18f32075e6e125fcf4"),
-    ("fosmc, h = 1e-3, T = 10", &["fosmc"], Some(1e-3), Some(10.0), false, "48b4a2725ca6eef682097dd16185b3a9"),
+    ("fosmc", &["fosmc"], None, Some(1.0), false, "08dde68c833525dacaf22242ebed6dea"),
+    ("stc", &["fosmc_stc"], None, Some(1.0), false, "8c6f4effabaf81705cd76ad43bdea395"),
+    ("stc, disturbance", &["fosmc_stc", "disturbance"], None, Some(1.0), false, "6cd9c310a483cae11fc625d79797b7c1"),
+    ("fosmc, k and d +10 %", &["fosmc", "plant_plus10"], None, Some(1.0), false, "8238c9d9b386e122a56c6e424213a499"),
+    ("stc, k and d -10 %", &["fosmc_stc", "plant_minus10"], None, Some(1.0), false, "627e0824ff476412792d5e7a7512f533"),
+    ("stc, alternative gains", &["fosmc_stc", "alternative_gains"], None, Some(1.0), false, "dd9d3d2a6121b56af6c7a33a62e3ad36"),
+    ("stc, Jacobi", &["fosmc_stc"], None, Some(1.0), true, "b74d3299487ed56871794a58b702e2fd"),
+    ("fosmc, h = 1e-3, T = 10", &["fosmc"], Some(1e-3), Some(10.0), false, "c626533d297d53199681077214867240"),
 ];
 
 #[test]

@@ -61,7 +61,7 @@ variable_table! {
         NominalDyy => Variable::parameter("nominal_d_yy", "1", nominal_plant().d_yy).described("Nominal plant: nondimensional d_yy").bounded(Some(-1e3), Some(1e6)),
         NominalDxy => Variable::parameter("nominal_d_xy", "1", nominal_plant().d_xy).described("Nominal plant: nondimensional d_xy").bounded(Some(-1e3), Some(1e3)),
         NominalOmegaZ => Variable::parameter("nominal_Omega_z", "1", paper::OMEGA_Z).described("Nominal nondimensional angular rate in M = D + 2 Omega").bounded(Some(-1e6), Some(1e6)),
-        SamplePeriod => Variable::parameter("sample_period", "1", paper::SAMPLE_PERIOD).described("Sample period of the law; every fmi2DoStep must use it").bounded(Some(1e-12), Some(10.0)),
+        SamplePeriod => Variable::parameter("sample_period", "1", paper::SAMPLE_PERIOD).described("Sample period of the law: it samples at t_start + k sample_period whatever steps the master takes").bounded(Some(1e-12), Some(10.0)),
         Implicit => Variable::boolean_parameter("implicit_top_order", true)
             .described("Solve the top-order term D^mu e implicitly with the nominal model (true), or from past samples only (false: diverges)"),
         MemoryMode => Variable::enumeration_parameter("memory", &MEMORY_KIND, 2)
@@ -111,7 +111,11 @@ with the memory the <code>memory</code> parameter chooses (full memory, or the e
 the current acceleration, which depends on u: it is predicted with the nominal plant over one sample period
 (exact zero-order hold), corrected by the last observed one-step prediction error, and the 2x2 system is
 solved for u. u therefore depends directly on the inputs at t_k (direct feedthrough); fmi2DoStep commits the
-sample. Integrals use the trapezoid rule. sig(e)^p = sign(e)|e|^p.</p>"#;
+sample. Integrals use the trapezoid rule. sig(e)^p = sign(e)|e|^p.</p>
+<p>The grid t_k belongs to the controller, whatever steps the master takes: a communication point within 1 %
+of a period of t_k is that sample; between grid instants the outputs hold; a step that passes grid instants
+takes their samples with the inputs held since the step began (logged once under logEvents); a step shorter
+than the tolerance changes nothing.</p>"#;
 
 pub fn description() -> &'static ModelDescription {
     static DESCRIPTION: fmi2_framework::LibraryStatic<ModelDescription> = fmi2_framework::LibraryStatic::new();
@@ -119,7 +123,7 @@ pub fn description() -> &'static ModelDescription {
         let info = fmi2_framework::model_info!(
             identifier: MODEL_IDENTIFIER,
             description: "Fractional-order sliding mode (FOSMC) and FOSMC + super-twisting controller of a MEMS gyroscope (Rahmani, eqs. 11-23), sampled data",
-            variable_steps: false,
+            variable_steps: true,
             units: vec![Unit::si("1", 0, 0, 0, 0)],
             experiment: DefaultExperiment::fixed_step(paper::STOP_TIME, paper::SAMPLE_PERIOD),
             equations: EQUATIONS,
@@ -259,8 +263,27 @@ pub struct FosmcStcController {
     law: Option<Law>,
     /// `Values::parameter_generation` when the law's settings were last checked.
     generation: Option<u64>,
-    /// The sample evaluated for the current inputs and time, committed by the next fmi2DoStep.
-    pending: Option<(f64, Sample)>,
+    /// The sample evaluated at grid instant k with the current inputs, committed by the next fmi2DoStep.
+    pending: Option<(u64, Sample)>,
+    /// Whether the master's stepping off the grid has been logged.
+    coarse_logged: bool,
+}
+
+/// How far a communication point may be from a grid instant and still be that instant, relative to the
+/// sample period: a master that sums a step of 1e-4 for 1e7 steps drifts by 1.8e-3 periods (measured),
+/// five times less, and a master's clamped last step (9e-14 at stop 1) is far below it.
+pub const GRID_TOLERANCE: f64 = 0.01;
+
+/// The most samples one fmi2DoStep takes (about 0.1 s of work with SoeGl): a longer step is discarded.
+pub const MAX_SAMPLES_PER_STEP: u64 = 1_000_000;
+
+/// The law's k-th sample time t_0 + k h: the grid is the controller's, whatever steps the master takes.
+fn grid_instant(start: f64, k: u64, h: f64) -> f64 {
+    start + k as f64 * h
+}
+
+fn on_grid(time: f64, instant: f64, h: f64) -> bool {
+    (time - instant).abs() <= GRID_TOLERANCE * h
 }
 
 /// What the experiment asks of the memory beyond its design: the time from which its bound is no
@@ -343,60 +366,98 @@ impl Model for FosmcStcController {
     }
 
     fn new(_values: &Values) -> Self {
-        FosmcStcController { law: None, generation: None, pending: None }
+        FosmcStcController { law: None, generation: None, pending: None, coarse_logged: false }
     }
 
     fn calculate(&mut self, ctx: &mut Context, phase: Phase) -> Result<(), Failure> {
-        let time = ctx.time;
         if phase == Phase::Initialization {
             // The settings are final only at the end of initialization: start from an empty memory.
             self.law = None;
             self.generation = None;
+            self.coarse_logged = false;
         }
         let m = measurement(ctx.values);
+        let (time, start) = (ctx.time, ctx.start_time);
         let law = self.law(ctx)?;
-        let sample = law.evaluate(time, &m);
         let (modes, weight_error) = (law.memory().modes(), law.memory().weight_error());
-        let sample = Self::checked(sample, time)?;
+        let k = law.samples();
+        let instant = grid_instant(start, k, law.settings.sample_period);
+        if phase == Phase::Simulation && !on_grid(time, instant, law.settings.sample_period) {
+            // Between grid instants the outputs hold those of the last sample.
+            return Ok(());
+        }
+        let sample = Self::checked(law.evaluate(instant, &m), instant)?;
         let v = &mut *ctx.values;
         Self::write_outputs(v, &sample);
         v.set_integer(Var::MemoryModes, modes as i32);
         v.set_real(Var::MemoryWeightError, weight_error);
-        self.pending = Some((time, sample));
+        self.pending = Some((k, sample));
         Ok(())
     }
 
+    /// Takes every grid instant from the current time up to the end of the step (the end excluded: its
+    /// sample follows the inputs set there). The instant at the current time uses the sample evaluated
+    /// with the inputs set there; the others, which a coarse or off-grid step passes, the inputs held since
+    /// the step began.
     fn do_step(&mut self, ctx: &mut Context, step: f64) -> Result<(), Failure> {
-        let period = ctx.values.real(Var::SamplePeriod);
-        if (step - period).abs() > 1e-9 * period {
-            return Err(Failure::error(format!(
-                "communication step {} differs from sample_period = {}: the law is a sampled-data law of that period",
-                number(step),
-                number(period)
-            )));
-        }
-        let sample = match self.pending.take() {
-            Some((t, sample)) if t == ctx.time => sample,
-            _ => {
-                let m = measurement(ctx.values);
-                let time = ctx.time;
-                Self::checked(self.law(ctx)?.evaluate(time, &m), time)?
-            }
-        };
+        let pending = self.pending.take();
+        let held = measurement(ctx.values);
+        let (time, start) = (ctx.time, ctx.start_time);
+        let end = time + step;
         let law = self.law(ctx)?;
-        if law.settings.memory == MemoryChoice::Full && law.samples() >= MAX_FULL_SAMPLES as u64 {
+        let h = law.settings.sample_period;
+        let passed = (end - grid_instant(start, law.samples(), h)) / h;
+        if passed > MAX_SAMPLES_PER_STEP as f64 {
             return Err(Failure::discard(format!(
-                "memory = 1 (FullGl) holds its limit of {MAX_FULL_SAMPLES} samples; use memory = 2 (SoeGl) for longer runs"
+                "the step from {} by {} passes {} sample instants of sample_period = {}, more than {MAX_SAMPLES_PER_STEP} in one call: \
+                 take shorter steps",
+                number(time),
+                number(step),
+                number(passed.floor()),
+                number(h)
             )));
         }
-        law.commit(&sample);
-        if let MemoryChoice::SumOfExponentials { horizon, .. } = law.settings.memory {
-            if law.samples() == horizon as u64 + 1 {
-                ctx.log_event(&format!(
-                    "t = {}: past the memory design's horizon of {horizon} samples; its error bound is no longer guaranteed",
-                    number(ctx.time + step)
-                ));
+        let mut taken = 0u64;
+        let mut off_grid = false;
+        loop {
+            let k = law.samples();
+            let instant = grid_instant(start, k, h);
+            if instant >= end - GRID_TOLERANCE * h {
+                break;
             }
+            let sample = match pending {
+                Some((j, sample)) if j == k && on_grid(time, instant, h) => sample,
+                _ => {
+                    off_grid = true;
+                    Self::checked(law.evaluate(instant, &held), instant)?
+                }
+            };
+            if law.settings.memory == MemoryChoice::Full && law.samples() >= MAX_FULL_SAMPLES as u64 {
+                return Err(Failure::discard(format!(
+                    "memory = 1 (FullGl) holds its limit of {MAX_FULL_SAMPLES} samples; use memory = 2 (SoeGl) for longer runs"
+                )));
+            }
+            law.commit(&sample);
+            Self::write_outputs(ctx.values, &sample);
+            taken += 1;
+            if let MemoryChoice::SumOfExponentials { horizon, .. } = law.settings.memory {
+                if law.samples() == horizon as u64 + 1 {
+                    ctx.log_event(&format!(
+                        "t = {}: past the memory design's horizon of {horizon} samples; its error bound is no longer guaranteed",
+                        number(instant)
+                    ));
+                }
+            }
+        }
+        if off_grid && !self.coarse_logged {
+            self.coarse_logged = true;
+            ctx.log_event(&format!(
+                "the master steps off the law's grid of sample_period = {}: the step from {} by {} takes {taken} samples, \
+                 those after its start with the inputs held since the step began (logged once)",
+                number(h),
+                number(time),
+                number(step)
+            ));
         }
         Ok(())
     }

@@ -10,13 +10,33 @@ use fmu_controller::Var;
 
 fmi2_conformance::conformance_tests!(subject, steps = 300);
 
+/// The controller owns its grid: off-grid points hold u, a coarse step takes every sample it passes, a
+/// step shorter than the tolerance changes nothing.
 #[test]
-fn a_step_other_than_the_sample_period_is_refused() {
+fn steps_of_any_size_follow_the_law_grid() {
     let s = subject().slave_in(Reached::StepComplete);
-    assert_eq!(s.do_step(0.0, 2e-4), ERROR);
-    assert!(s.last_message().contains("sample_period"), "{}", s.last_message());
-    let s = subject().slave_in(Reached::StepComplete);
+    let u = [Var::Ux.into(), Var::Uy.into()];
+    let mut at_start = [0.0; 2];
+    assert_eq!(s.get_real(&u, &mut at_start), OK);
     assert_eq!(s.do_step(0.0, 1e-4 * (1.0 + 1e-12)), OK, "rounding of the step is tolerated");
+    let mut tiny_before = [0.0; 2];
+    s.get_real(&u, &mut tiny_before);
+    assert_eq!(s.do_step(1e-4, 9.4e-14), OK, "a master's clamped last step");
+    let mut tiny_after = [0.0; 2];
+    s.get_real(&u, &mut tiny_after);
+    assert_eq!(tiny_before.map(f64::to_bits), tiny_after.map(f64::to_bits), "a tiny step changes nothing");
+    assert_eq!(s.do_step(1e-4 + 9.4e-14, 0.4e-4), OK);
+    let mut held = [0.0; 2];
+    s.get_real(&u, &mut held);
+    assert_eq!(s.set_real(&[Var::Qx.into()], &[0.9]), OK);
+    let mut still = [0.0; 2];
+    s.get_real(&u, &mut still);
+    assert_eq!(held.map(f64::to_bits), still.map(f64::to_bits), "between grid instants u holds");
+    assert_eq!(s.do_step(1.4e-4 + 9.4e-14, 2e-3), OK, "a coarse step of 20 periods");
+    let endless = subject().slave();
+    endless.initialize(0.0, None, &[]).unwrap();
+    assert_eq!(endless.do_step(0.0, 1e3), fmi2_types::fmi2Status::Discard, "more than 1e6 samples in one call");
+    assert!(endless.last_message().contains("more than 1000000"), "{}", endless.last_message());
 }
 
 #[test]

@@ -104,7 +104,7 @@ fn without_a_stop_time_the_horizon_is_logged_and_its_crossing_too() {
     }
     let crossed: Vec<String> = events(&s).into_iter().filter(|e| e.contains("past the memory design's horizon")).collect();
     assert_eq!(crossed.len(), 1, "logged once: {crossed:?}");
-    assert!(crossed[0].starts_with("t = 0.0041"), "{crossed:?}");
+    assert!(crossed[0].starts_with("t = 0.004:"), "the 41st sample, at t = 40 h: {crossed:?}");
 }
 
 /// The same settings are designed once per library, whatever the number of instances.
