@@ -51,6 +51,7 @@ fn a_summing_master_with_a_clamped_last_step_matches_the_grid() {
         let last_step = t[t.len() - 1] - t[t.len() - 2];
         assert!(summed.diverged_at.is_none());
         let difference = max_error_difference(&summed, &exact);
+        eprintln!("summed, stop {stop}: max |delta e| = {difference:e}, last step {last_step:e}");
         assert!(difference <= 1e-9, "stop {stop}: max |delta e| = {difference:e} (last step {last_step:e})");
     }
 }
