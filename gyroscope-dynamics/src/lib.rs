@@ -220,3 +220,51 @@ impl Discretization {
         (phi, self.gamma.fixed_view::<2, 2>(2, 0).into_owned())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Eqs. (1)-(2) of the paper written out term by term in physical units, then scaled as eqs. (4)-(7):
+    /// an independent reference for every entry of A, the Coriolis signs among them
+    /// (m x'' = ... + 2 m Omega_z y', m y'' = ... - 2 m Omega_z x').
+    fn paper_acceleration(p: &PhysicalParameters, omega_z: f64, z: [f64; 4], u: [f64; 2]) -> [f64; 2] {
+        let (x, y, vx, vy) = (z[0] * p.q_0, z[1] * p.q_0, z[2] * p.q_0 * p.omega_0, z[3] * p.q_0 * p.omega_0);
+        let (ux, uy) = (u[0] * p.force_scale(), u[1] * p.force_scale());
+        let rate = omega_z * p.omega_0;
+        let ax = (ux + 2.0 * p.mass * rate * vy - p.d_xx * vx - p.d_xy * vy - p.k_xx * x - p.k_xy * y) / p.mass;
+        let ay = (uy - 2.0 * p.mass * rate * vx - p.d_xy * vx - p.d_yy * vy - p.k_xy * x - p.k_yy * y) / p.mass;
+        let scale = p.q_0 * p.omega_0 * p.omega_0;
+        [ax / scale, ay / scale]
+    }
+
+    #[test]
+    fn the_state_matrix_is_the_papers_equations() {
+        let p = PhysicalParameters { k_xy: 20.0, d_xy: 7e-7, ..PhysicalParameters::PAPER };
+        let c = p.nondimensional();
+        for omega_z in [0.1, -0.7, 3.0] {
+            let a = c.state_matrix(omega_z);
+            for (z, u) in [([0.3, -0.2, 1.5, -2.5], [4.0, -1.0]), ([-1.0, 2.0, -0.5, 0.25], [0.0, 3.0])] {
+                let zv = Vector4::from(z);
+                let dz = a * zv + Matrix4x2::from_fn(|i, j| if i == j + 2 { 1.0 } else { 0.0 }) * Vector2::from(u);
+                let reference = paper_acceleration(&p, omega_z, z, u);
+                assert_eq!([dz[0], dz[1]], [z[2], z[3]], "positions integrate the velocities");
+                for i in 0..2 {
+                    let tolerance = 1e-12 * (1.0 + reference[i].abs());
+                    assert!((dz[2 + i] - reference[i]).abs() <= tolerance, "Omega_z {omega_z}, axis {i}: {} vs {}", dz[2 + i], reference[i]);
+                }
+            }
+        }
+    }
+
+    /// The Coriolis term alone: with no stiffness or damping, a velocity along x accelerates y by
+    /// -2 Omega_z v_x and a velocity along y accelerates x by +2 Omega_z v_y (eqs. 1-2).
+    #[test]
+    fn the_coriolis_term_has_the_papers_sign() {
+        let free = Coefficients { omega_x2: 0.0, omega_y2: 0.0, omega_xy: 0.0, d_xx: 0.0, d_yy: 0.0, d_xy: 0.0 };
+        let a = free.acceleration(0.5, Vector2::zeros(), Vector2::new(2.0, 0.0), Vector2::zeros());
+        assert_eq!(a, Vector2::new(0.0, -2.0));
+        let a = free.acceleration(0.5, Vector2::zeros(), Vector2::new(0.0, 2.0), Vector2::zeros());
+        assert_eq!(a, Vector2::new(2.0, 0.0));
+    }
+}
