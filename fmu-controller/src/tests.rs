@@ -52,7 +52,7 @@ fn simulate(settings: Settings, stop: f64) -> Run {
 }
 
 #[test]
-fn sig_keeps_the_sign() {
+fn the_first_samples_s_is_the_velocity_error() {
     let s = Reference::PAPER.at(0.0);
     assert_eq!(s[0], Vector2::zeros());
     let law = law(settings(Mode::Fosmc, 1e-3), 0).unwrap();
@@ -124,4 +124,42 @@ fn the_paper_gains_are_checked() {
     let mut s = settings(Mode::Fosmc, 1e-4);
     s.sample_period = 0.0;
     assert!(law(s, 0).is_err());
+}
+
+/// The super-twisting terms of eq. (23) against hand-computed values. With the explicit top order,
+/// u = rest - alpha D^mu e, and rest holds -k_1 sig(e)^(r/(2m)) - k_2 int sign(e) dt: for the same
+/// measurements, switching k_1 or k_2 on changes u by exactly those terms. e_y < 0 exercises sig on a
+/// negative error; the trapezoid integral of a constant sign from the first sample is n h sign(e).
+#[test]
+fn stc_terms_match_hand_computed_values() {
+    let h = 1e-3;
+    let run = |k_1: f64, k_2: f64| {
+        let mut s = settings(Mode::FosmcStc, h);
+        s.implicit = false;
+        s.gains.k_1 = k_1;
+        s.gains.k_2 = k_2;
+        let mut law = law(s, 16).unwrap();
+        let m = Measurement { q: Vector2::new(3.0, -3.0), v: Vector2::new(0.5, -0.25), disturbance: Vector2::zeros() };
+        (0..6)
+            .map(|k| {
+                let sample = law.evaluate(k as f64 * h, &m);
+                law.commit(&sample);
+                sample
+            })
+            .collect::<Vec<_>>()
+    };
+    let (base, with_k1, with_k2) = (run(0.0, 0.0), run(20.0, 0.0), run(0.0, 20.0));
+    let half_exponent = 1.5 / 1.25 / 2.0;
+    for n in 0..6 {
+        let e = base[n].e;
+        assert!(e[0] > 0.0 && e[1] < 0.0, "{e:?}");
+        let k1_term = Vector2::new(-20.0 * e[0].powf(half_exponent), 20.0 * (-e[1]).powf(half_exponent));
+        let k2_term = Vector2::new(-20.0 * n as f64 * h, 20.0 * n as f64 * h);
+        for (got, expected, what) in [(with_k1[n].u - base[n].u, k1_term, "k_1"), (with_k2[n].u - base[n].u, k2_term, "k_2")] {
+            for i in 0..2 {
+                let tolerance = 1e-12 * (1.0 + base[n].u[i].abs());
+                assert!((got[i] - expected[i]).abs() <= tolerance, "sample {n}, {what}, axis {i}: {} vs {}", got[i], expected[i]);
+            }
+        }
+    }
 }

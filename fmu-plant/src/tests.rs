@@ -154,3 +154,50 @@ fn the_table_gives_the_xml_and_reads_back() {
         assert!(names.contains(&required), "{required} missing");
     }
 }
+
+/// Eqs. (1)-(2) in nondimensional scalar form, integrated by classical Runge-Kutta: a reference written
+/// apart from the plant's matrix exponential.
+fn runge_kutta(c: &Coefficients, omega_z: f64, force: [f64; 2], z: [f64; 4], h: f64, steps: usize) -> [f64; 4] {
+    let f = |z: [f64; 4]| {
+        let [x, y, vx, vy] = z;
+        let ax = force[0] + 2.0 * omega_z * vy - c.d_xx * vx - c.d_xy * vy - c.omega_x2 * x - c.omega_xy * y;
+        let ay = force[1] - 2.0 * omega_z * vx - c.d_xy * vx - c.d_yy * vy - c.omega_xy * x - c.omega_y2 * y;
+        [vx, vy, ax, ay]
+    };
+    let add = |a: [f64; 4], b: [f64; 4], s: f64| [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2], a[3] + s * b[3]];
+    let mut z = z;
+    for _ in 0..steps {
+        let k1 = f(z);
+        let k2 = f(add(z, k1, h / 2.0));
+        let k3 = f(add(z, k2, h / 2.0));
+        let k4 = f(add(z, k3, h));
+        for i in 0..4 {
+            z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    }
+    z
+}
+
+/// Omega_z, u and E changed during a run each reach the next step (a cached step map that ignored
+/// Omega_z moved the state by 3.6 against scipy); checked against the Runge-Kutta reference.
+#[test]
+fn inputs_changed_mid_run_reach_the_dynamics() {
+    let mut p = initialized(&[]);
+    let c = PhysicalParameters::PAPER.nondimensional();
+    let segments = [(0.1, [0.0, 0.0], [0.0, 0.0]), (1.0, [2.0, -1.0], [0.0, 0.0]), (-0.4, [2.0, -1.0], [0.5, 0.25])];
+    let mut z = [0.5, 0.5, 0.0, 0.0];
+    let h = 1e-3;
+    let mut t = 0.0;
+    for (omega_z, u, e) in segments {
+        set(&mut p, &[(Var::OmegaZ, omega_z), (Var::Ux, u[0]), (Var::Uy, u[1]), (Var::DisturbanceX, e[0]), (Var::DisturbanceY, e[1])]);
+        for _ in 0..300 {
+            p.do_step(t, h).unwrap();
+            t += h;
+        }
+        z = runge_kutta(&c, omega_z, [u[0] + e[0], u[1] + e[1]], z, 1e-5, 30_000);
+        let got = read(&mut p, &[Var::X, Var::Y, Var::Vx, Var::Vy]);
+        for i in 0..4 {
+            assert!((got[i] - z[i]).abs() <= 1e-9, "Omega_z {omega_z}, component {i}: {} vs {}", got[i], z[i]);
+        }
+    }
+}
