@@ -418,14 +418,14 @@ pub fn stepping(subject: &Subject) {
 /// Reset gives back a fresh instance: the same outputs as a new one after the same steps.
 pub fn reset_reproduces_a_fresh_instance(subject: &Subject, steps: usize) {
     let run = |s: &Slave| -> Vec<u64> {
-        s.set_real(&[subject.input.0], &[subject.input.1]);
+        assert_eq!(s.set_real(&[subject.input.0], &[subject.input.1]), OK, "{}", s.last_message());
         let mut t = 0.0;
         let mut trace = Vec::new();
         for _ in 0..steps {
             assert_eq!(s.do_step(t, subject.step), OK, "{}", s.last_message());
             t += subject.step;
             let mut y = [0.0];
-            s.get_real(&[subject.output], &mut y);
+            assert_eq!(s.get_real(&[subject.output], &mut y), OK, "{}", s.last_message());
             trace.push(y[0].to_bits());
         }
         trace
@@ -439,7 +439,7 @@ pub fn reset_reproduces_a_fresh_instance(subject: &Subject, steps: usize) {
     assert_eq!(reused.enter_initialization_mode(), OK);
     assert_eq!(reused.exit_initialization_mode(), OK);
     let mut input = [0.0];
-    reused.get_real(&[subject.input.0], &mut input);
+    assert_eq!(reused.get_real(&[subject.input.0], &mut input), OK);
     assert_ne!(input[0], subject.input.1, "reset restores the input's start value");
     assert_eq!(run(&reused), expected);
 }
@@ -447,7 +447,7 @@ pub fn reset_reproduces_a_fresh_instance(subject: &Subject, steps: usize) {
 /// FMU state: saving, restoring and serializing reproduce a run bit for bit; damaged bytes are refused.
 pub fn fmu_state(subject: &Subject, steps: usize) {
     let s = subject.slave_in(Reached::StepComplete);
-    s.set_real(&[subject.input.0], &[subject.input.1]);
+    assert_eq!(s.set_real(&[subject.input.0], &[subject.input.1]), OK, "{}", s.last_message());
     let mut t = 0.0;
     let advance = |t: &mut f64, n: usize| -> Vec<u64> {
         let mut trace = Vec::new();
@@ -455,7 +455,7 @@ pub fn fmu_state(subject: &Subject, steps: usize) {
             assert_eq!(s.do_step(*t, subject.step), OK, "{}", s.last_message());
             *t += subject.step;
             let mut y = [0.0];
-            s.get_real(&[subject.output], &mut y);
+            assert_eq!(s.get_real(&[subject.output], &mut y), OK, "{}", s.last_message());
             trace.push(y[0].to_bits());
         }
         trace

@@ -58,7 +58,7 @@ fn outputs_follow_the_discretized_model() {
         z = d.advance(&z, &nalgebra::Vector2::zeros());
     }
     let mut out = [0.0; 4];
-    s.get_real(&[Var::X.into(), Var::Y.into(), Var::Vx.into(), Var::Vy.into()], &mut out);
+    assert_eq!(s.get_real(&[Var::X.into(), Var::Y.into(), Var::Vx.into(), Var::Vy.into()], &mut out), fmi2_types::fmi2Status::OK);
     for (got, expected) in out.iter().zip(z.iter()) {
         assert!((got - expected).abs() <= 1e-12 * expected.abs().max(1.0), "{got} vs {expected}");
     }

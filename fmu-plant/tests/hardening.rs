@@ -79,7 +79,7 @@ fn long_steps_below_the_limit_are_exact() {
             assert_eq!(s.do_step(k as f64 * h, h), fmi2Status::OK, "{}", s.last_message());
         }
         let mut z = [0.0; 4];
-        s.get_real(&[Var::X.into(), Var::Y.into(), Var::Vx.into(), Var::Vy.into()], &mut z);
+        assert_eq!(s.get_real(&[Var::X.into(), Var::Y.into(), Var::Vx.into(), Var::Vy.into()], &mut z), fmi2_types::fmi2Status::OK);
         z
     };
     let one = run(1, 100.0);
