@@ -257,6 +257,41 @@ mod tests {
         }
     }
 
+    #[test]
+    fn physical_parameters_must_be_positive_where_they_scale() {
+        assert_eq!(PhysicalParameters::PAPER.check(), Ok(()));
+        for (name, broken) in [
+            ("m", PhysicalParameters { mass: 0.0, ..PhysicalParameters::PAPER }),
+            ("omega_0", PhysicalParameters { omega_0: -1.0, ..PhysicalParameters::PAPER }),
+            ("q_0", PhysicalParameters { q_0: f64::NAN, ..PhysicalParameters::PAPER }),
+        ] {
+            let why = broken.check().unwrap_err();
+            assert!(why.starts_with(&format!("{name} = ")) && why.ends_with("must be positive"), "{why}");
+        }
+        assert!(PhysicalParameters { mass: 1e-300, ..PhysicalParameters::PAPER }.check().is_ok(), "tiny but positive");
+    }
+
+    /// The step map is computed up to ||A h||_1 = 1e6 and refused beyond, and when its result overflows.
+    #[test]
+    fn the_step_map_has_its_stated_limits() {
+        let c = PhysicalParameters::PAPER.nondimensional();
+        // ||A||_1 is the largest column sum: column 3 holds 1 + |d_xx| + |d_xy + 2 Omega_z|.
+        let norm = |omega_z: f64| {
+            let a = c.state_matrix(omega_z);
+            (0..4).map(|j| a.column(j).iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max)
+        };
+        let h = 1.0;
+        let at_limit = (MAX_STEP_NORM - 1.0 - c.d_xx.abs()) / 2.0 - c.d_xy;
+        assert!(norm(at_limit) * h <= MAX_STEP_NORM);
+        assert!(Discretization::new(c, at_limit, h).is_ok(), "at the limit the map is computed");
+        let beyond = Discretization::new(c, at_limit * (1.0 + 1e-9) + 1.0, h).unwrap_err();
+        assert!(beyond.contains("exceeds 1000000"), "{beyond}");
+        assert!(Discretization::new(c, f64::INFINITY, h).is_err());
+        let unstable = Coefficients { d_xx: -1e3, ..c };
+        let overflow = Discretization::new(unstable, 0.0, 1.0).unwrap_err();
+        assert!(overflow.contains("overflows"), "{overflow}");
+    }
+
     /// The Coriolis term alone: with no stiffness or damping, a velocity along x accelerates y by
     /// -2 Omega_z v_x and a velocity along y accelerates x by +2 Omega_z v_y (eqs. 1-2).
     #[test]
