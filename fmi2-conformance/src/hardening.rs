@@ -267,12 +267,6 @@ pub fn messages_print_numbers_short(subject: &Subject) {
     assert!(message.contains(&fmi2_types::number(x)) && message.len() < 200, "'{message}'");
 }
 
-/// The bytes the C heap holds, from glibc's allocator statistics (a Rust FMU allocates through malloc).
-fn heap_in_use() -> usize {
-    // SAFETY: mallinfo2 only reads the allocator's counters.
-    unsafe { libc::mallinfo2() }.uordblks
-}
-
 /// Loading, using and unloading the library again and again loses no memory: the library frees its
 /// statics when it unloads. Run alone in its test binary, so that no other test holds the library
 /// loaded or allocates meanwhile; the subject's own handle is dropped first. Returns the bytes lost per
@@ -304,11 +298,11 @@ pub fn load_unload_loses_no_memory(subject: Subject, cycles: usize) -> f64 {
     for _ in 0..3 {
         cycle();
     }
-    let before = heap_in_use();
+    let before = fmi2_host::heap_in_use();
     for _ in 0..cycles {
         cycle();
     }
-    let after = heap_in_use();
+    let after = fmi2_host::heap_in_use();
     after.saturating_sub(before) as f64 / cycles as f64
 }
 

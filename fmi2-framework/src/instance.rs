@@ -291,6 +291,19 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
+    /// An integer within the declared range and, for an enumeration, one of its items: what a call may
+    /// set and a restored state may hold.
+    fn check_integer(v: &Variable, k: i32) -> Result<(), Failure> {
+        Self::check_bounds(v, k as f64)?;
+        if let Kind::Enumeration(t) = v.kind {
+            if !t.items.iter().any(|item| item.value == k) {
+                let items: Vec<String> = t.items.iter().map(|i| format!("{} = {}", i.value, i.name)).collect();
+                return Err(Failure::error(format!("{k} is no item of '{}' ({})", v.name, items.join(", "))));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks every value before any is taken, so that a refused call changes nothing.
     pub fn set_reals(&mut self, vrs: &[u32], xs: &[f64]) -> Result<(), Failure> {
         for (&vr, &x) in vrs.iter().zip(xs) {
@@ -313,13 +326,7 @@ impl<M: Model> Instance<M> {
         for (&vr, &k) in vrs.iter().zip(ks) {
             let v = self.variable(vr, BaseType::Integer)?;
             self.check_settable(v)?;
-            Self::check_bounds(v, k as f64)?;
-            if let Kind::Enumeration(t) = v.kind {
-                if !t.items.iter().any(|item| item.value == k) {
-                    let items: Vec<String> = t.items.iter().map(|i| format!("{} = {}", i.value, i.name)).collect();
-                    return Err(Failure::error(format!("{k} is no item of '{}' ({})", v.name, items.join(", "))));
-                }
-            }
+            Self::check_integer(v, k)?;
         }
         for (&vr, &k) in vrs.iter().zip(ks) {
             self.values.integers[vr as usize] = k;
@@ -428,15 +435,7 @@ impl<M: Model> Instance<M> {
                     }
                     Self::check_bounds(v, x).map_err(|f| f.message)?;
                 }
-                BaseType::Integer => {
-                    let k = values.integers[i];
-                    Self::check_bounds(v, k as f64).map_err(|f| f.message)?;
-                    if let Kind::Enumeration(t) = v.kind {
-                        if !t.items.iter().any(|item| item.value == k) {
-                            return Err(format!("{k} is no item of '{}'", v.name));
-                        }
-                    }
-                }
+                BaseType::Integer => Self::check_integer(v, values.integers[i]).map_err(|f| f.message)?,
                 BaseType::Boolean | BaseType::String => {}
             }
         }

@@ -98,11 +98,6 @@ impl Logger {
     pub fn wants_trace(&self) -> bool {
         self.enabled(CATEGORY_ALL)
     }
-
-    /// The categories switched on, in declaration order.
-    pub fn enabled_categories(&self) -> Vec<&'static str> {
-        self.categories.iter().filter(|(_, on)| *on).map(|(c, _)| *c).collect()
-    }
 }
 
 /// The log categories of every FMU of this framework; `fmi2SetDebugLogging` accepts only these.

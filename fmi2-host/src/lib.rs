@@ -299,3 +299,11 @@ impl Drop for Slave {
         unsafe { (self.f().free_instance)(self.component) }
     }
 }
+
+/// The bytes the C heap holds, from glibc's allocator statistics (a Rust FMU allocates through malloc):
+/// the blocks in its arenas and those it maps apart because they are large.
+pub fn heap_in_use() -> usize {
+    // SAFETY: mallinfo2 only reads the allocator's counters.
+    let info = unsafe { libc::mallinfo2() };
+    info.uordblks + info.hblkhd
+}

@@ -432,7 +432,7 @@ impl Model for FosmcStcController {
                     Self::checked(law.evaluate(instant, &held), instant)?
                 }
             };
-            if law.settings.memory == MemoryChoice::Full && law.samples() >= MAX_FULL_SAMPLES as u64 {
+            if law.settings.memory == MemoryChoice::Full && k >= MAX_FULL_SAMPLES as u64 {
                 return Err(Failure::discard(format!(
                     "memory = 1 (FullGl) holds its limit of {MAX_FULL_SAMPLES} samples; use memory = 2 (SoeGl) for longer runs"
                 )));

@@ -4,7 +4,7 @@
 //! `cargo run --release -p packaging`: `cargo run --release -p cosim-master --bin worst_cases`.
 
 use cosim_master::unit::Fmu;
-use fmi2_host::Slave;
+use fmi2_host::{Slave, heap_in_use};
 use fmi2_types::{fmi2FMUstate, fmi2Status};
 use fmu_controller::{MAX_DESIGN_HORIZON, MAX_FULL_SAMPLES, MAX_SHORT_LENGTH};
 use std::fmt::Write as _;
@@ -14,12 +14,6 @@ fn seconds<T>(f: impl FnOnce() -> T) -> (T, f64) {
     let start = Instant::now();
     let value = f();
     (value, start.elapsed().as_secs_f64())
-}
-
-fn heap_in_use() -> usize {
-    // SAFETY: reads the allocator's counters only. Large blocks are mapped apart (hblkhd).
-    let info = unsafe { libc::mallinfo2() };
-    info.uordblks + info.hblkhd
 }
 
 fn check(s: &Slave, what: &str, status: fmi2Status) {
