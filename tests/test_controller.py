@@ -101,7 +101,9 @@ def test_surface_error_matches_the_independent_volterra_reference():
         t, e = surface_reference.solve(0.5, w0, 40.0, 50.0, 60.0, 10.0, 2.5, 1.2, 5.0, 1e-3)
         closed = np.interp(t, result["time"], result[f"e_{axis}"])
         assert np.max(np.abs(e)) > 4.0, "the paper's gains let the error grow to several units"
-        assert np.max(np.abs(closed - e)) < 2e-3 * np.max(np.abs(e)), axis
+        # Measured 9.3e-5 and 1.2e-4 of the peak: the loop samples at 1e-4 with the zero-order hold, the
+        # reference steps eq. (11) at 1e-3 by product trapezoids.
+        assert np.max(np.abs(closed - e)) < 3e-4 * np.max(np.abs(e)), axis
 
 
 def test_matignon_verdicts_agree_with_time_domain_solutions():

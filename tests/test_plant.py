@@ -58,6 +58,11 @@ def held_reference(times, z0, omega_z, force_at):
     return np.array(states)
 
 
+# The exact steps against DOP853 at rtol 1e-12: measured 4.5e-11 over 200 intervals (the reference's own
+# error, accumulated); a wrong term of eq. (10) misses by more than 1e-3.
+SCIPY_TOLERANCE = 2e-10
+
+
 def states(result):
     return np.column_stack([result[name] for name in OUTPUTS])
 
@@ -65,14 +70,14 @@ def states(result):
 def test_free_response_matches_scipy(plant_fmu):
     result = simulate_fmu(plant_fmu, stop_time=2.0, output_interval=1e-2, output=OUTPUTS)
     reference = held_reference(result["time"], Z0, 0.1, lambda t: np.zeros(2))
-    assert np.max(np.abs(states(result) - reference)) < 1e-9
+    assert np.max(np.abs(states(result) - reference)) < SCIPY_TOLERANCE
 
 
 def test_constant_force_matches_scipy(plant_fmu):
     start = {"u_x": 1.5, "u_y": -0.75, "Omega_z": 0.3}
     result = simulate_fmu(plant_fmu, stop_time=2.0, output_interval=1e-2, output=OUTPUTS, start_values=start)
     reference = held_reference(result["time"], Z0, 0.3, lambda t: np.array([1.5, -0.75]))
-    assert np.max(np.abs(states(result) - reference)) < 1e-9
+    assert np.max(np.abs(states(result) - reference)) < SCIPY_TOLERANCE
 
 
 def test_sinusoidal_disturbance_input_matches_scipy(plant_fmu):
@@ -88,7 +93,7 @@ def test_sinusoidal_disturbance_input_matches_scipy(plant_fmu):
         return np.array([np.interp(t0, signal["time"], signal["E_x"]), np.interp(t0, signal["time"], signal["E_y"])])
 
     reference = held_reference(result["time"], Z0, 0.1, held)
-    assert np.max(np.abs(states(result) - reference)) < 1e-9
+    assert np.max(np.abs(states(result) - reference)) < SCIPY_TOLERANCE
     # The disturbance really acts: the response differs from the free one by far more than the tolerance.
     free = held_reference(result["time"], Z0, 0.1, lambda t: np.zeros(2))
     assert np.max(np.abs(reference - free)) > 1e-3
@@ -191,7 +196,7 @@ def test_variable_communication_steps(plant_fmu):
     got = np.array(slave.getReal(out))
     A, _ = plant_matrices(0.1)
     sol = solve_ivp(lambda _, z: A @ z, (0.0, t), Z0, method="DOP853", rtol=1e-12, atol=1e-14)
-    assert np.max(np.abs(got - sol.y[:, -1])) < 1e-9
+    assert np.max(np.abs(got - sol.y[:, -1])) < SCIPY_TOLERANCE
     slave.terminate()
     slave.freeInstance()
 

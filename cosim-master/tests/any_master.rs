@@ -34,6 +34,18 @@ fn max_error_difference(trace: &Trace, exact: &Trace) -> f64 {
     worst
 }
 
+/// The memory designed for `memory_horizon` samples (no stop time announced) instead of the experiment's
+/// length is another design within the same tolerance: it moves e, but only at the tolerance's scale.
+#[test]
+fn a_run_without_stop_time_differs_only_by_its_memory_design() {
+    let stop = 5.0;
+    let difference = max_error_difference(&grid_run_without_stop_time(stop), &grid_run(stop));
+    eprintln!("without a stop time: max |delta e| = {difference:e} over T = {stop}");
+    // Measured 4e-8: two SoE designs of the same 1e-9 weight tolerance, carried by du/de of order 1e8
+    // through the loop; different designs, so not zero.
+    assert!(difference > 0.0 && difference < 1e-7, "{difference:e}");
+}
+
 /// OMSimulator's fixed-step master: t += h, the last step clamped to the stop time (9.4e-14 at stop 1,
 /// 9.99999983e-5 at stop 5), and no stop time announced. Every run completes and equals the exact-grid
 /// run without a stop time to 1e-9 in e.
@@ -52,6 +64,8 @@ fn a_summing_master_with_a_clamped_last_step_matches_the_grid() {
         assert!(summed.diverged_at.is_none());
         let difference = max_error_difference(&summed, &exact);
         eprintln!("summed, stop {stop}: max |delta e| = {difference:e}, last step {last_step:e}");
+        // Measured 2.3e-13 to 1.5e-11 (the sum of 1e5 steps drifts from k h, and the law is sensitive to
+        // where it samples); a sample taken off the grid moves e by more than 1e-6.
         assert!(difference <= 1e-9, "stop {stop}: max |delta e| = {difference:e} (last step {last_step:e})");
     }
 }
@@ -119,6 +133,8 @@ fn random_steps_between_a_third_and_three_periods_complete() {
     assert_eq!(*column(&random, "time").last().unwrap(), 1.0);
     let difference = max_error_difference(&random, &grid_run(1.0));
     eprintln!("random steps in [0.3, 3] periods: max |delta e| = {difference:e} over T = 1");
-    assert!(difference < 0.5, "{difference:e}");
+    // Measured 2.5e-3 (the measurement held over steps of up to three samples): the bound sits a factor
+    // 4 above it, while a law that lost its grid moves e by order 1.
+    assert!(difference < 1e-2, "{difference:e}");
 }
 

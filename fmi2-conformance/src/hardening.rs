@@ -339,22 +339,6 @@ pub fn load_unload_loses_no_memory(subject: Subject, cycles: usize) -> f64 {
     after.saturating_sub(before) as f64 / cycles as f64
 }
 
-/// The serialized state of another FMU of the workspace after a few steps of `step`: bytes that a
-/// master may hand to the wrong FMU.
-pub fn state_of_package(package: &str, guid: &str, step: f64) -> Vec<u8> {
-    let binary = fmi2_host::Binary::load(&crate::built_library(package)).unwrap();
-    let s = Slave::instantiate(&binary, "other", guid, None, false).unwrap();
-    s.initialize(0.0, Some(1.0), &[]).unwrap();
-    for k in 0..3 {
-        assert_eq!(s.do_step(k as f64 * step, step), OK, "{}", s.last_message());
-    }
-    let mut state: fmi2FMUstate = std::ptr::null_mut();
-    assert_eq!(s.get_fmu_state(&mut state), OK);
-    let bytes = s.serialize(state).unwrap();
-    assert_eq!(s.free_fmu_state(&mut state), OK);
-    bytes
-}
-
 /// The declared minimum and maximum of every parameter are values that work: each, with the other
 /// parameters at their start values, initializes and takes a step of the subject's size.
 pub fn declared_extremes_work(subject: &Subject) {

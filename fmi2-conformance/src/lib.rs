@@ -655,25 +655,19 @@ macro_rules! conformance_tests {
     };
 }
 
-/// The cdylib of a workspace package in the profile of the running test executable
-/// (`target/<profile>/lib<name>.so`), built first: cargo does not build a cdylib for integration tests.
+/// The cdylib of a workspace package, as cargo built it beside the running test executable
+/// (`target/[<triple>/]<profile>/deps/<prefix><name><suffix>`). Cargo builds every crate type of a
+/// library the tests depend on, the cdylib included, so the test package must depend on `package`
+/// (its own tests do); nothing is built from inside the test.
 pub fn built_library(package: &str) -> std::path::PathBuf {
     let exe = std::env::current_exe().expect("the test executable has a path");
-    let profile_dir = exe.parent().and_then(|deps| deps.parent()).expect("tests run from target/<profile>/deps");
-    // The folder is named after the profile, except the dev profile's "debug".
-    let profile = match profile_dir.file_name().and_then(|n| n.to_str()).expect("a profile folder name") {
-        "debug" => "dev".to_string(),
-        other => other.to_string(),
-    };
-    static BUILT: Mutex<Vec<String>> = Mutex::new(Vec::new());
-    let mut built = BUILT.lock().unwrap_or_else(|p| p.into_inner());
-    if !built.iter().any(|p| p == package) {
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let mut command = std::process::Command::new(cargo);
-        command.args(["build", "--quiet", "--lib", "-p", package, "--profile", &profile]);
-        let status = command.status().expect("cargo runs");
-        assert!(status.success(), "cargo build -p {package} failed");
-        built.push(package.to_string());
-    }
-    profile_dir.join(format!("lib{}.so", package.replace('-', "_")))
+    let deps = exe.parent().expect("tests run from target/<profile>/deps");
+    let name = format!("{}{}{}", std::env::consts::DLL_PREFIX, package.replace('-', "_"), std::env::consts::DLL_SUFFIX);
+    let library = deps.join(&name);
+    assert!(
+        library.is_file(),
+        "{} is missing: cargo builds it with the tests of a package that depends on {package}",
+        library.display()
+    );
+    library
 }

@@ -238,3 +238,20 @@ fn gain_checks_hold_at_their_bounds() {
     assert!(with(&|g| g.exponent_m = 1e-9).is_ok());
     assert!(with(&|g| g.k_2 = 0.0).is_ok() && with(&|g| g.k_2 = -1e-300).is_err());
 }
+
+/// GRID_TOLERANCE's reason: a master that sums a step of 1e-4 for 1e7 steps (OMSimulator's way) drifts
+/// from the grid instants k h by 1.8e-3 periods (measured), five times less than the tolerance, so each
+/// of its points is still recognized as its sample.
+#[test]
+fn a_summing_master_stays_within_the_grid_tolerance() {
+    let h = 1e-4;
+    let mut summed = 0.0f64;
+    let mut worst: f64 = 0.0;
+    for k in 1..=10_000_000u64 {
+        summed += h;
+        let instant = super::grid_instant(0.0, k, h);
+        worst = worst.max((summed - instant).abs() / h);
+        assert!(super::on_grid(summed, instant, h), "step {k}: {summed} is off the grid instant {instant}");
+    }
+    assert!(worst > 1e-3 && worst < super::GRID_TOLERANCE / 5.0, "drift {worst:e} periods");
+}

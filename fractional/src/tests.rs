@@ -37,7 +37,8 @@ fn power_functions_converge_at_first_order() {
             let ratio = pair[0] / pair[1];
             assert!((1.8..2.2).contains(&ratio), "p = {p}, q = {q}: error ratio {ratio} ({errors:?})");
         }
-        assert!(errors[2] < 5e-3 * exact.abs().max(1.0), "{errors:?}");
+        // Measured up to 9.4e-4 of the value at h = 2.5e-3 (GL's first-order error C h).
+        assert!(errors[2] < 2e-3 * exact.abs().max(1.0), "{errors:?}");
     }
 }
 
@@ -52,7 +53,8 @@ fn half_derivative_of_sine() {
     }
     let e1 = (gl_at_end(0.5, 1e-3, 2000, f64::sin) - exact).abs();
     let e2 = (gl_at_end(0.5, 5e-4, 4000, f64::sin) - exact).abs();
-    assert!(e1 < 2e-3 && (1.8..2.2).contains(&(e1 / e2)), "errors {e1:e} {e2:e}");
+    // Measured e1 = 2.3e-4 (first order: C h at h = 1e-3).
+    assert!(e1 < 5e-4 && (1.8..2.2).contains(&(e1 / e2)), "errors {e1:e} {e2:e}");
 }
 
 /// Order 1.5 in split form (order 0.5 on the sampled derivative) against the closed form of t^3.
@@ -67,7 +69,9 @@ fn split_form_of_order_one_and_a_half() {
     }
     let got = memory.derivative(3.0, h, 0.5);
     let exact = power_derivative(3.0, 1.5, 1.0);
-    assert!((got - exact).abs() < 5e-3 * exact, "{got} vs {exact}");
+    // Measured 3.7e-4 of the value (first order at h = 1e-3); an unsplit or wrongly split order misses by
+    // order 1.
+    assert!((got - exact).abs() < 1e-3 * exact, "{got} vs {exact}");
 }
 
 #[test]

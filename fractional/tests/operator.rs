@@ -25,7 +25,8 @@ fn powers_converge_at_first_order_for_every_memory() {
                 let ratio = pair[0] / pair[1];
                 assert!((1.8..2.3).contains(&ratio), "{choice:?} alpha {alpha} t^{p}: errors {errors:?}");
             }
-            assert!(errors[2] < 2e-2 * exact, "{errors:?} vs {exact}");
+            // Measured up to 1.9e-3 of the value at h = 1e-3 (first order), the same for both memories.
+            assert!(errors[2] < 4e-3 * exact, "{errors:?} vs {exact}");
         }
     }
 }
@@ -46,5 +47,6 @@ fn sine_of_order_one_and_a_half() {
         (d - exact).abs()
     };
     let (e1, e2) = (run(2e-3), run(1e-3));
-    assert!(e2 < 1e-2 && (1.7..2.3).contains(&(e1 / e2)), "errors {e1:e} {e2:e}, exact {exact}");
+    // Measured e2 = 8.5e-4 (first order at h = 1e-3).
+    assert!(e2 < 2e-3 && (1.7..2.3).contains(&(e1 / e2)), "errors {e1:e} {e2:e}, exact {exact}");
 }

@@ -395,6 +395,27 @@ mod tests {
         assert!(overflow.contains("overflows"), "{overflow}");
     }
 
+    /// MAX_STEP_NORM's reason: at ||A h||_1 = 1e6 the exponential's rounding stays near 1e6 eps. A free
+    /// mass under Coriolis alone turns its velocity by 2 Omega_z h, a closed form to compare with.
+    #[test]
+    fn the_step_map_at_its_norm_limit_rounds_near_its_estimate() {
+        let free = Coefficients { omega_x2: 0.0, omega_y2: 0.0, omega_xy: 0.0, d_xx: 0.0, d_yy: 0.0, d_xy: 0.0 };
+        let mut worst: f64 = 0.0;
+        for norm in [1e2, 1e4, MAX_STEP_NORM] {
+            // Column 3 of A: 1 + 2 Omega_z.
+            let (omega_z, h) = ((norm - 1.0) / 2.0, 1.0);
+            let map = Discretization::new(free, omega_z, h).unwrap();
+            let angle = 2.0 * omega_z * h;
+            let rotation = Matrix2::new(angle.cos(), angle.sin(), -angle.sin(), angle.cos());
+            let phi_vv = map.phi_minus_identity.fixed_view::<2, 2>(2, 2) + Matrix2::identity();
+            worst = (phi_vv - rotation).abs().max();
+            eprintln!("velocity block at norm {norm:e}: {worst:e} from the rotation");
+        }
+        // Measured 5.6e-15, 1.5e-13 and 8.7e-11: the rounding grows with the norm, and at the limit stays
+        // within the estimate 1e6 eps = 2.2e-10.
+        assert!(worst < MAX_STEP_NORM * f64::EPSILON, "{worst:e}");
+    }
+
     /// The Coriolis term alone: with no stiffness or damping, a velocity along x accelerates y by
     /// -2 Omega_z v_x and a velocity along y accelerates x by +2 Omega_z v_y (eqs. 1-2).
     #[test]
