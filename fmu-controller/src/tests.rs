@@ -129,12 +129,16 @@ fn explicit_top_order_diverges_as_predicted() {
 #[test]
 fn implicit_law_converges_at_first_order() {
     let stop = 1.0;
-    let at_end = |h: f64| {
-        let run = simulate(settings(Mode::FosmcStc, h), stop);
+    let at_end = |settings: Settings| {
+        let run = simulate(settings, stop);
         assert!((run.t.last().unwrap() - stop).abs() < 1e-9);
         *run.e.last().unwrap()
     };
-    let reference = at_end(2.5e-5);
+    // The fine reference with the exponential-sum memory (O(n), not FullGl's O(n^2)): its 1e-12 weight
+    // error is far below the differences measured here.
+    let soe = fractional::MemoryChoice::SumOfExponentials { tolerance: 1e-12, horizon: 40_002 };
+    let reference = at_end(Settings { memory: soe, ..settings(Mode::FosmcStc, 2.5e-5) });
+    let at_end = |h: f64| at_end(settings(Mode::FosmcStc, h));
     let errors: Vec<f64> = [4e-4, 2e-4, 1e-4].iter().map(|&h| (at_end(h) - reference).amax()).collect();
     eprintln!("implicit: |e(1) - e_ref(1)| at h = 4e-4, 2e-4, 1e-4: {errors:?}");
     for pair in errors.windows(2) {
@@ -254,4 +258,39 @@ fn a_summing_master_stays_within_the_grid_tolerance() {
         assert!(super::on_grid(summed, instant, h), "step {k}: {summed} is off the grid instant {instant}");
     }
     assert!(worst > 1e-3 && worst < super::GRID_TOLERANCE / 5.0, "drift {worst:e} periods");
+}
+
+fn memory_values(mode: i32, sample_period: f64) -> fmi2_framework::Values {
+    let mut v = fmi2_framework::Values::from_start(super::description());
+    v.set_integer(super::Var::MemoryMode, mode);
+    v.set_real(super::Var::SamplePeriod, sample_period);
+    v
+}
+
+/// From start to stop at sample period h the law takes the samples k = 0 ..= N, N = (stop - start) / h:
+/// the SoeGl design must cover lags up to N, with at most two samples of margin for the rounding of N.
+#[test]
+fn the_memory_horizon_covers_the_experiment() {
+    let h = 1e-4;
+    for (start, lags) in [(0.0, 1000.0), (5.0, 1000.0), (-3.0, 250.0)] {
+        let stop = start + lags * h;
+        match super::memory_choice(&memory_values(2, h), start, Some(stop)).unwrap() {
+            fractional::MemoryChoice::SumOfExponentials { horizon, .. } => {
+                let needed = lags as usize + 1;
+                assert!((needed..=needed + 2).contains(&horizon), "start {start}: horizon {horizon} for {needed} samples");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}
+
+/// FullGl holds at most MAX_FULL_SAMPLES samples: an experiment of exactly that many is accepted, one more
+/// is refused. With h = 1 the count is exact: N + 1 samples and one of margin.
+#[test]
+fn full_memory_takes_exactly_its_limit() {
+    let limit = super::MAX_FULL_SAMPLES as f64;
+    let choice = |stop: f64| super::memory_choice(&memory_values(1, 1.0), 0.0, Some(stop));
+    assert_eq!(choice(limit - 2.0), Ok(fractional::MemoryChoice::Full));
+    let refused = choice(limit - 1.0).unwrap_err();
+    assert!(refused.contains("at most 1000000") && refused.contains("has 1000001"), "{refused}");
 }

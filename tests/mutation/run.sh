@@ -43,6 +43,9 @@ for target in "${targets[@]}"; do
     if [ -n "$shards" ] && [ ${#only[@]} -eq 0 ]; then
         # A clean checkout (CI): build once in target/ for all crates instead of once per copy.
         args+=(--in-place)
+    else
+        # Two copies build and test two mutants at once: one mutant's tests leave a core idle.
+        args+=(--jobs 2)
     fi
     if [ -n "$shards" ]; then
         args+=(--shard "0/$shards" --sharding round-robin)
