@@ -55,3 +55,16 @@ def test_check_fails_on_what_is_not_explained(tmp_path, capsys):
     errors = capsys.readouterr().err
     assert "missed and not explained" in errors and "said to be caught by demo tests::g" in errors
     assert "survived and not explained: cosim.m.x_f__mutmut_2" in errors
+
+
+def test_a_replacement_twice_in_one_function_needs_the_full_name(tmp_path, capsys):
+    twice = ["demo/src/lib.rs:12:9: replace > with >= in g", "demo/src/lib.rs:15:3: replace > with >= in g"]
+    results = make_results(tmp_path, [outcome(twice[0], "MissedMutant"), outcome(twice[1], "CaughtMutant")])
+    explained = tmp_path / "explained.toml"
+    explained.write_text('[equivalent]\n"demo/src/lib.rs:1:1: replace > with >= in g" = "meant for one of them"\n')
+    args = ["--results", str(results), "--explained", str(explained), "--out", str(tmp_path / "m.md"), "--check"]
+    assert report.main(args) == 1
+    assert "explain each by its full name" in capsys.readouterr().err
+    explained.write_text(f'[equivalent]\n"{twice[0]}" = "the first"\n')
+    assert report.main(args) == 0
+    assert "the first" in (tmp_path / "m.md").read_text()

@@ -19,6 +19,33 @@ def key(name):
     return re.sub(r"^([^:]+):\d+:\d+:", r"\1:", name)
 
 
+class Explanations:
+    """The explanations of one section of explained.toml, matched to a run's mutants. A name without its
+    line and column matches when the run has one mutant of that file, replacement and function; where it
+    has several (the same replacement twice in one function), only the full name says which one, and a
+    line-less explanation is ambiguous."""
+
+    def __init__(self, section, run_names):
+        self.exact = dict(section)
+        self.loose = {key(k): v for k, v in section.items()}
+        self.shared = set()
+        seen = set()
+        for name in run_names:
+            if key(name) in seen:
+                self.shared.add(key(name))
+            seen.add(key(name))
+
+    def lookup(self, name):
+        """(explanation or None, problem or None) for a mutant of the run."""
+        if name in self.exact:
+            return self.exact[name], None
+        if key(name) in self.loose:
+            if key(name) in self.shared:
+                return None, f"several mutants are `{key(name)}`: explain each by its full name, with line and column: {name}"
+            return self.loose[key(name)], None
+        return None, None
+
+
 SUMMARIES = {"CaughtMutant": "caught", "MissedMutant": "missed", "Unviable": "unviable", "Timeout": "timeout"}
 
 
@@ -47,8 +74,6 @@ def cell(text):
 
 
 def write(results, explained, command, sample):
-    equivalent = {key(k): v for k, v in explained.get("equivalent", {}).items()}
-    caught_by = {key(k): v for k, v in explained.get("caught_by", {}).items()}
     lines = ["# Mutation testing", "",
              f"Written by `{command}` from the outcomes of `cargo mutants` (version pinned in "
              "`tests/mutation/run.sh`); do not edit by hand.", ""]
@@ -65,21 +90,21 @@ def write(results, explained, command, sample):
         total = sum(len(v) for v in names.values())
         lines.append(f"| {crate} | {scope} | {total} | {len(names['caught'])} | {len(names['missed'])} | {len(names['unviable'])} | "
                      f"{len(names['timeout'])} | {', '.join(packages)} |")
+        run_names = [n for kind in names.values() for n in kind]
+        equivalent = Explanations(explained.get("equivalent", {}), run_names)
+        caught_by = Explanations(explained.get("caught_by", {}), run_names)
         for name in names["missed"]:
-            if key(name) in equivalent:
-                explained_missed.append((crate, name, equivalent[key(name)]))
-            else:
-                problems.append(f"missed and not explained: {name}")
-                explained_missed.append((crate, name, "**not explained**"))
-        caught_keys = {key(n): n for n in names["caught"]}
-        missed_keys = {key(n) for n in names["missed"]}
-        for name, test in caught_by.items():
-            if not name.startswith(f"{crate}/"):
-                continue
-            if name in missed_keys:
+            reason, problem = equivalent.lookup(name)
+            test, _ = caught_by.lookup(name)
+            if test is not None:
                 problems.append(f"said to be caught by {test}, but missed: {name}")
-            elif name in caught_keys:
-                explained_caught.append((crate, caught_keys[name], test))
+            if reason is None:
+                problems.append(problem or f"missed and not explained: {name}")
+            explained_missed.append((crate, name, reason or "**not explained**"))
+        for name in names["caught"]:
+            test, _ = caught_by.lookup(name)
+            if test is not None:
+                explained_caught.append((crate, name, test))
     lines += ["", "## Missed mutants", ""]
     if explained_missed:
         lines += ["Each is equivalent to the original for every input the FMU accepts; the reason says why.", "",
