@@ -331,11 +331,12 @@ pub fn load_unload_loses_no_memory(subject: Subject, cycles: usize) -> f64 {
     for _ in 0..3 {
         cycle();
     }
-    let before = fmi2_host::heap_in_use();
+    let heap = || fmi2_host::heap_in_use().expect("the unload check reads glibc's heap counters");
+    let before = heap();
     for _ in 0..cycles {
         cycle();
     }
-    let after = fmi2_host::heap_in_use();
+    let after = heap();
     after.saturating_sub(before) as f64 / cycles as f64
 }
 

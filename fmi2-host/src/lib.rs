@@ -388,9 +388,15 @@ impl Drop for Slave {
 }
 
 /// The bytes the C heap holds, from glibc's allocator statistics (a Rust FMU allocates through malloc):
-/// the blocks in its arenas and those it maps apart because they are large.
-pub fn heap_in_use() -> usize {
-    // SAFETY: mallinfo2 only reads the allocator's counters.
-    let info = unsafe { libc::mallinfo2() };
-    info.uordblks + info.hblkhd
+/// the blocks in its arenas and those it maps apart because they are large. None where the C library
+/// keeps no such counters (Windows).
+pub fn heap_in_use() -> Option<usize> {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        // SAFETY: mallinfo2 only reads the allocator's counters.
+        let info = unsafe { libc::mallinfo2() };
+        Some(info.uordblks + info.hblkhd)
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    None
 }

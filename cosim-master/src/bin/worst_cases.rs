@@ -20,10 +20,12 @@ fn check(s: &Slave, what: &str, status: fmi2Status) {
     assert_eq!(status, fmi2Status::OK, "{what}: {}", s.last_message());
 }
 
+const HEAP_COUNTERS: &str = "the heap is measured by glibc's counters: run worst_cases on Linux";
+
 /// Seconds of fmi2ExitInitializationMode and the heap the instance then holds, for the given stop time
 /// and integer settings (memory, memory_length).
 fn initialization(fmu: &Fmu, stop: f64, integers: &[(&str, i32)]) -> (f64, usize) {
-    let before = heap_in_use();
+    let before = heap_in_use().expect(HEAP_COUNTERS);
     let s = fmu.instantiate("worst").unwrap();
     check(&s, "setup", s.setup_experiment(0.0, Some(stop)));
     check(&s, "enter", s.enter_initialization_mode());
@@ -34,7 +36,7 @@ fn initialization(fmu: &Fmu, stop: f64, integers: &[(&str, i32)]) -> (f64, usize
     let (status, time) = seconds(|| s.exit_initialization_mode());
     check(&s, "exit", status);
     check(&s, "step", s.do_step(0.0, 1e-4));
-    (time, heap_in_use().saturating_sub(before))
+    (time, heap_in_use().expect(HEAP_COUNTERS).saturating_sub(before))
 }
 
 /// Seconds of one fmi2DeSerializeFMUstate + fmi2SetFMUstate of a state after `steps` steps (best of 5).
