@@ -23,9 +23,9 @@ impl Entry {
         (self.description)().info.model_identifier
     }
 
-    /// The file cargo writes for the package's cdylib on this platform.
-    pub fn library_file(&self) -> String {
-        format!("{}{}{}", std::env::consts::DLL_PREFIX, self.package.replace('-', "_"), std::env::consts::DLL_SUFFIX)
+    /// The file cargo writes for the package's cdylib on a platform.
+    pub fn library_file(&self, platform: fmi2_host::Platform) -> String {
+        platform.cargo_library(self.package)
     }
 }
 

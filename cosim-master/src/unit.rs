@@ -145,13 +145,13 @@ impl Fmu {
         let xml = std::fs::read_to_string(folder.0.join("modelDescription.xml"))
             .map_err(|e| format!("{label}: no modelDescription.xml: {e}"))?;
         let description = parse_description(&xml)?;
-        let library = folder.0.join("binaries").join("linux64").join(format!("{}.so", description.model_identifier));
+        let library = folder.0.join(fmi2_host::Platform::native().binary_in_archive(&description.model_identifier));
         let binary = Binary::load(&library)?;
         Ok(Fmu { folder, description, binary })
     }
 
     pub fn instantiate(&self, name: &str) -> Result<Slave, String> {
-        let resources = format!("file://{}", self.folder.0.join("resources").display());
+        let resources = fmi2_host::file_uri(&self.folder.0.join("resources"))?;
         Slave::instantiate(&self.binary, name, &self.description.guid, Some(&resources), false)
     }
 }

@@ -129,35 +129,47 @@ pub fn get_version() -> fmi2String {
     c"2.0".as_ptr()
 }
 
-/// Turns `fmuResourceLocation` (`file:///path`, `file:/path`, `file://localhost/path`, percent-encoded)
-/// into a path.
+/// Turns `fmuResourceLocation` (`file:///path`, `file:/path`, `file://localhost/path`, percent-encoded;
+/// on Windows also `file:///C:/path` and `file://server/share/path`) into a path of this platform.
 pub fn resource_path(uri: &str) -> Result<String, String> {
-    let rest = uri
-        .strip_prefix("file://localhost/")
-        .map(|r| format!("/{r}"))
-        .or_else(|| uri.strip_prefix("file:///").map(|r| format!("/{r}")))
-        .or_else(|| uri.strip_prefix("file:/").filter(|r| !r.starts_with('/')).map(|r| format!("/{r}")))
-        .ok_or_else(|| format!("resource location '{uri}' is not a file:/ or file:/// URI"))?;
-    let bytes = rest.as_bytes();
-    let mut decoded = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        if bytes[i] == b'%' {
-            let hex = bytes.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
-            let value = hex.and_then(|h| u8::from_str_radix(h, 16).ok());
-            match value {
-                Some(b) => {
-                    decoded.push(b);
-                    i += 3;
-                    continue;
-                }
-                None => return Err(format!("resource location '{uri}' has a bad percent escape")),
-            }
+    file_uri_path(uri, cfg!(windows))
+}
+
+/// The path a file URI names, as Windows (`C:/dir`, `//server/share/dir`) or as a POSIX system (`/dir`)
+/// writes it.
+pub fn file_uri_path(uri: &str, windows: bool) -> Result<String, String> {
+    let not_file = || format!("resource location '{uri}' is not a file:/ or file:/// URI");
+    let rest = uri.get(..5).filter(|scheme| scheme.eq_ignore_ascii_case("file:")).map(|_| &uri[5..]).ok_or_else(not_file)?;
+    // file://host/path (an empty host or localhost is this machine), or file:/path without authority.
+    let (host, encoded_path) = match rest.strip_prefix("//") {
+        Some(authority_and_path) => {
+            let slash = authority_and_path.find('/').ok_or_else(not_file)?;
+            let host = &authority_and_path[..slash];
+            (Some(host).filter(|h| !h.is_empty() && !h.eq_ignore_ascii_case("localhost")), &authority_and_path[slash..])
         }
-        decoded.push(bytes[i]);
-        i += 1;
+        None if rest.starts_with('/') => (None, rest),
+        None => return Err(not_file()),
+    };
+    let encoded = encoded_path.as_bytes();
+    let escapes_are_hex = encoded.iter().enumerate().filter(|(_, b)| **b == b'%').all(|(i, _)| {
+        encoded.get(i + 1..i + 3).is_some_and(|hex| hex.iter().all(u8::is_ascii_hexdigit))
+    });
+    if !escapes_are_hex {
+        return Err(format!("resource location '{uri}' has a bad percent escape"));
     }
-    String::from_utf8(decoded).map_err(|_| format!("resource location '{uri}' does not decode to UTF-8"))
+    let path = percent_encoding::percent_decode_str(encoded_path)
+        .decode_utf8()
+        .map_err(|_| format!("resource location '{uri}' does not decode to UTF-8"))?;
+    match (host, windows) {
+        (None, false) => Ok(path.into_owned()),
+        (Some(host), false) => Err(format!("resource location '{uri}' names the host {host}: only local files can be read here")),
+        (None, true) => {
+            // "/C:/dir" is the drive path "C:/dir"; a path without a drive stays rooted on the current one.
+            let drive = path.len() >= 3 && path.as_bytes()[1].is_ascii_alphabetic() && path.as_bytes()[2] == b':';
+            Ok(if drive { path[1..].to_string() } else { path.into_owned() })
+        }
+        (Some(host), true) => Ok(format!("//{host}{path}")),
+    }
 }
 
 /// # Safety
@@ -733,4 +745,55 @@ pub unsafe fn get_nominals_of_continuous_states<M: Model>(c: fmi2Component, x_no
         let out = unsafe { slice_mut(x_nominal, nx, "x_nominal")? };
         inst.nominals(out)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::file_uri_path;
+
+    #[test]
+    fn posix_file_uris() {
+        for (uri, path) in [
+            ("file:///tmp/some%20dir/resources", "/tmp/some dir/resources"),
+            ("file:/tmp/resources", "/tmp/resources"),
+            ("file://localhost/tmp/x", "/tmp/x"),
+            ("file:///tmp/%C3%A9t%C3%A9/", "/tmp/\u{e9}t\u{e9}/"),
+        ] {
+            assert_eq!(file_uri_path(uri, false).as_deref(), Ok(path), "{uri}");
+        }
+        assert!(file_uri_path("file://server/share/x", false).unwrap_err().contains("names the host server"));
+    }
+
+    /// The case: `file:///C:/tmp/` was turned into `/C:/tmp/`, which Windows cannot open.
+    #[test]
+    fn windows_file_uris() {
+        for (uri, path) in [
+            ("file:///C:/tmp/", "C:/tmp/"),
+            ("file:///c:/Program%20Files/FMU/resources", "c:/Program Files/FMU/resources"),
+            ("file://localhost/D:/x", "D:/x"),
+            ("file:/C:/tmp", "C:/tmp"),
+            ("file://server/share/fmus/resources", "//server/share/fmus/resources"),
+            ("file:///tmp/resources", "/tmp/resources"),
+        ] {
+            assert_eq!(file_uri_path(uri, true).as_deref(), Ok(path), "{uri}");
+        }
+    }
+
+    /// The URIs a host of this project gives (fmi2_host::file_uri) name the folder they were made from.
+    #[test]
+    fn a_hosts_uri_names_its_folder() {
+        let folder = std::env::temp_dir().join("fmu resources").join("\u{e9}t\u{e9} 100%");
+        let uri = fmi2_host::file_uri(&folder).unwrap();
+        assert!(uri.starts_with("file:///") && !uri.contains(' '), "{uri}");
+        let path = file_uri_path(&uri, cfg!(windows)).unwrap();
+        assert_eq!(std::path::PathBuf::from(path), std::path::absolute(&folder).unwrap(), "{uri}");
+    }
+
+    #[test]
+    fn what_is_not_a_file_uri_is_refused() {
+        for uri in ["http://example/x", "file:///bad%zz", "file:///bad%4", "/tmp/plain path", "file:///%FF"] {
+            assert!(file_uri_path(uri, false).is_err(), "{uri}");
+            assert!(file_uri_path(uri, true).is_err(), "{uri}");
+        }
+    }
 }

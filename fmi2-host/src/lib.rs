@@ -26,6 +26,74 @@ pub const MODEL_EXCHANGE_FUNCTION_NAMES: [&str; 10] = [
     "fmi2GetContinuousStates", "fmi2GetNominalsOfContinuousStates",
 ];
 
+/// A platform an FMU archive carries a binary for: the folder under `binaries/` (FMI 2.0, section 2.3),
+/// the Rust target that builds it and the file names of its shared libraries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Platform {
+    Linux64,
+    Win64,
+}
+
+impl Platform {
+    pub const ALL: [Platform; 2] = [Platform::Linux64, Platform::Win64];
+
+    /// The platform this host runs on.
+    pub const fn native() -> Platform {
+        if cfg!(windows) { Platform::Win64 } else { Platform::Linux64 }
+    }
+
+    pub const fn folder(self) -> &'static str {
+        match self {
+            Platform::Linux64 => "linux64",
+            Platform::Win64 => "win64",
+        }
+    }
+
+    pub const fn rust_target(self) -> &'static str {
+        match self {
+            Platform::Linux64 => "x86_64-unknown-linux-gnu",
+            Platform::Win64 => "x86_64-pc-windows-gnu",
+        }
+    }
+
+    const fn suffix(self) -> &'static str {
+        match self {
+            Platform::Linux64 => ".so",
+            Platform::Win64 => ".dll",
+        }
+    }
+
+    /// The binary's path inside an FMU archive.
+    pub fn binary_in_archive(self, model_identifier: &str) -> String {
+        format!("binaries/{}/{model_identifier}{}", self.folder(), self.suffix())
+    }
+
+    /// The file cargo writes for a package's cdylib.
+    pub fn cargo_library(self, package: &str) -> String {
+        let prefix = match self {
+            Platform::Linux64 => "lib",
+            Platform::Win64 => "",
+        };
+        format!("{prefix}{}{}", package.replace('-', "_"), self.suffix())
+    }
+}
+
+/// The `fmuResourceLocation` URI of a folder: `file:///` and the absolute path, percent-encoded, with
+/// forward slashes (`file:///C:/dir/` on Windows).
+pub fn file_uri(folder: &Path) -> Result<String, String> {
+    const PATH_SET: &percent_encoding::AsciiSet =
+        &percent_encoding::NON_ALPHANUMERIC.remove(b'/').remove(b'-').remove(b'_').remove(b'.').remove(b'~').remove(b':');
+    let absolute = std::path::absolute(folder).map_err(|e| format!("{}: {e}", folder.display()))?;
+    let text = absolute.to_str().ok_or_else(|| format!("{} is not UTF-8", absolute.display()))?.replace('\\', "/");
+    // A Windows drive path (C:/dir) gets the root slash of a URI path; a UNC path (//server/share) its host.
+    let (host, path) = match text.strip_prefix("//") {
+        Some(unc) => unc.split_once('/').map(|(host, path)| (host.to_string(), format!("/{path}"))).unwrap_or((unc.to_string(), "/".into())),
+        None if text.starts_with('/') => (String::new(), text),
+        None => (String::new(), format!("/{text}")),
+    };
+    Ok(format!("file://{host}{}", percent_encoding::utf8_percent_encode(&path, PATH_SET)))
+}
+
 type Vr = fmi2ValueReference;
 
 macro_rules! functions {

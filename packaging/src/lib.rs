@@ -1,9 +1,11 @@
-//! Builds an FMU's release binary and writes the `.fmu` archive: `modelDescription.xml` at the root,
-//! `binaries/linux64/<modelIdentifier>.so` and `documentation/index.html`; and the SSP of the loop.
+//! Builds an FMU's release binaries and writes the `.fmu` archive: `modelDescription.xml` at the root,
+//! `binaries/linux64/<modelIdentifier>.so`, `binaries/win64/<modelIdentifier>.dll` and
+//! `documentation/index.html`; and the SSP of the loop.
 //! The FMUs are those of `cosim_master::catalog`, the workspace's one list.
 
 use cosim_master::catalog::Entry;
 use fmi2_framework::model_description::{ModelDescription, documentation_html};
+pub use fmi2_host::Platform;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -29,37 +31,136 @@ pub fn target_dir(root: &Path) -> PathBuf {
     std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"))
 }
 
-/// `cargo build --release --lib` of the given FMUs, in the workspace at `root`.
-pub fn build_release(root: &Path, entries: &[&Entry]) -> Result<(), String> {
+/// Where cargo writes the release build of a platform: `target/release` for this machine's,
+/// `target/<triple>/release` for a cross-build.
+pub fn release_dir(root: &Path, platform: Platform) -> PathBuf {
+    let target = target_dir(root);
+    if platform == Platform::native() { target.join("release") } else { target.join(platform.rust_target()).join("release") }
+}
+
+/// `cargo build --release --lib` of the given FMUs for a platform, in the workspace at `root`.
+pub fn build_release(root: &Path, entries: &[&Entry], platform: Platform) -> Result<(), String> {
     let mut command = Command::new(cargo());
     command.current_dir(root).args(["build", "--release", "--lib"]);
+    if platform != Platform::native() {
+        command.args(["--target", platform.rust_target()]);
+    }
     for entry in entries {
         command.args(["-p", entry.package]);
     }
     let status = command.status().map_err(|e| format!("cannot run cargo: {e}"))?;
     if !status.success() {
-        return Err(format!("cargo build --release failed ({status})"));
+        return Err(format!(
+            "cargo build --release for {} failed ({status}); the cross-build needs `rustup target add {}` and \
+             Debian's gcc-mingw-w64-x86-64, which packaging/bootstrap.sh installs",
+            platform.folder(),
+            platform.rust_target()
+        ));
     }
     Ok(())
 }
 
-/// Checks that the binary exports every FMI function and accepts the description's GUID: the archive
-/// never pairs an XML with a binary of another build.
-pub fn check_binary(binary: &Path, description: &ModelDescription) -> Result<(), String> {
-    let loaded = fmi2_host::Binary::load(binary)?;
-    fmi2_host::Slave::instantiate(&loaded, "packaging-check", description.guid(), None, false)
-        .map(drop)
-        .map_err(|e| format!("{}: {e}", binary.display()))
+/// The C functions an FMU of this description exports: the 34 of co-simulation, and the 10 of Model
+/// Exchange where it has that interface.
+pub fn fmi2_functions(description: &ModelDescription) -> Vec<&'static str> {
+    let mut names = fmi2_host::FUNCTION_NAMES.to_vec();
+    if description.info.capabilities.model_exchange {
+        names.extend(fmi2_host::MODEL_EXCHANGE_FUNCTION_NAMES);
+    }
+    names.sort_unstable();
+    names
 }
 
-/// Writes `<out_dir>/<modelIdentifier>.fmu` from a built binary; returns its path.
-pub fn write_archive(entry: &Entry, binary: &Path, out_dir: &Path) -> Result<PathBuf, String> {
-    let description = (entry.description)();
-    if !binary.is_file() {
-        return Err(format!("build output {} is missing: was `cargo build --release -p {}` run?", binary.display(), entry.package));
+/// The exported names and the imported DLLs of a Windows binary, from its PE tables.
+pub fn pe_tables(bytes: &[u8]) -> Result<(Vec<String>, Vec<String>), String> {
+    use object::read::pe::PeFile64;
+    let pe = PeFile64::parse(bytes).map_err(|e| format!("not a 64-bit PE file: {e}"))?;
+    let table = pe.export_table().map_err(|e| format!("bad export table: {e}"))?;
+    let mut exports: Vec<String> = match table {
+        Some(table) => table
+            .exports()
+            .map_err(|e| format!("bad export table: {e}"))?
+            .iter()
+            .filter_map(|export| export.name.map(|name| String::from_utf8_lossy(name).into_owned()))
+            .collect(),
+        None => Vec::new(),
+    };
+    exports.sort_unstable();
+    let mut imports = Vec::new();
+    if let Some(table) = pe.import_table().map_err(|e| format!("bad import table: {e}"))? {
+        let mut descriptors = table.descriptors().map_err(|e| format!("bad import table: {e}"))?;
+        while let Some(descriptor) = descriptors.next().map_err(|e| format!("bad import table: {e}"))? {
+            let name = table.name(descriptor.name.get(object::LittleEndian)).map_err(|e| format!("bad import name: {e}"))?;
+            imports.push(String::from_utf8_lossy(name).into_owned());
+        }
     }
-    check_binary(binary, description)?;
-    let library = std::fs::read(binary).map_err(|e| format!("cannot read {}: {e}", binary.display()))?;
+    Ok((exports, imports))
+}
+
+/// The DLLs of Windows itself that an FMU may import: anything else (libgcc, libwinpthread, a C++
+/// runtime) would have to ship beside it.
+const WINDOWS_SYSTEM_DLLS: [&str; 8] =
+    ["kernel32.dll", "ntdll.dll", "msvcrt.dll", "userenv.dll", "ws2_32.dll", "bcryptprimitives.dll", "advapi32.dll", "bcrypt.dll"];
+
+/// Checks a Windows binary's tables: it exports exactly the FMI functions, undecorated, and imports
+/// only DLLs of Windows itself.
+pub fn check_pe_tables(exports: &[String], imports: &[String], expected: &[&str]) -> Result<(), String> {
+    if exports != expected {
+        let extra: Vec<&String> = exports.iter().filter(|e| !expected.contains(&e.as_str())).collect();
+        let missing: Vec<&&str> = expected.iter().filter(|e| !exports.iter().any(|x| x == *e)).collect();
+        return Err(format!("the exports are not the FMI functions: missing {missing:?}, unexpected {extra:?}"));
+    }
+    let foreign: Vec<&String> = imports
+        .iter()
+        .filter(|dll| {
+            let dll = dll.to_ascii_lowercase();
+            !(WINDOWS_SYSTEM_DLLS.contains(&dll.as_str()) || dll.starts_with("api-ms-win-"))
+        })
+        .collect();
+    if !foreign.is_empty() {
+        return Err(format!("imports DLLs that are not part of Windows: {foreign:?}"));
+    }
+    Ok(())
+}
+
+/// Checks a binary before it goes into an archive. This machine's binary is loaded and must accept the
+/// description's GUID, so that the archive never pairs an XML with a binary of another build; another
+/// platform's is checked from its tables.
+pub fn check_binary(platform: Platform, binary: &Path, description: &ModelDescription) -> Result<(), String> {
+    if platform == Platform::native() {
+        let loaded = fmi2_host::Binary::load(binary)?;
+        return fmi2_host::Slave::instantiate(&loaded, "packaging-check", description.guid(), None, false)
+            .map(drop)
+            .map_err(|e| format!("{}: {e}", binary.display()));
+    }
+    match platform {
+        Platform::Win64 => {
+            let bytes = std::fs::read(binary).map_err(|e| format!("cannot read {}: {e}", binary.display()))?;
+            let (exports, imports) = pe_tables(&bytes).map_err(|e| format!("{}: {e}", binary.display()))?;
+            check_pe_tables(&exports, &imports, &fmi2_functions(description)).map_err(|e| format!("{}: {e}", binary.display()))
+        }
+        Platform::Linux64 => Err(format!("{}: a linux64 binary is only checked on Linux", binary.display())),
+    }
+}
+
+/// Writes `<out_dir>/<modelIdentifier>.fmu` from built binaries, one per platform; returns its path.
+pub fn write_archive(entry: &Entry, binaries: &[(Platform, PathBuf)], out_dir: &Path) -> Result<PathBuf, String> {
+    let description = (entry.description)();
+    let mut files: Vec<(String, Vec<u8>)> = vec![("modelDescription.xml".into(), description.xml().into_bytes())];
+    for (platform, binary) in binaries {
+        if !binary.is_file() {
+            return Err(format!(
+                "build output {} is missing: was `cargo build --release -p {}` run for {}?",
+                binary.display(),
+                entry.package,
+                platform.folder()
+            ));
+        }
+        check_binary(*platform, binary, description)?;
+        let library = std::fs::read(binary).map_err(|e| format!("cannot read {}: {e}", binary.display()))?;
+        files.push((platform.binary_in_archive(entry.identifier()), library));
+    }
+    files.push(("documentation/index.html".into(), documentation_html(description).into_bytes()));
     std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
     let path = out_dir.join(format!("{}.fmu", entry.identifier()));
     let file = std::fs::File::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
@@ -67,15 +168,9 @@ pub fn write_archive(entry: &Entry, binary: &Path, out_dir: &Path) -> Result<Pat
     let options = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
         .unix_permissions(0o644);
-    let (xml, html) = (description.xml(), documentation_html(description));
-    let entries: [(String, &[u8]); 3] = [
-        ("modelDescription.xml".into(), xml.as_bytes()),
-        (format!("binaries/linux64/{}.so", entry.identifier()), &library),
-        ("documentation/index.html".into(), html.as_bytes()),
-    ];
-    for (name, bytes) in entries {
+    for (name, bytes) in files {
         zip.start_file(name.as_str(), options).map_err(|e| format!("{}: {e}", path.display()))?;
-        zip.write_all(bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+        zip.write_all(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     zip.finish().map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(path)

@@ -1,5 +1,6 @@
 use clap::Parser;
 use cosim_master::catalog::{self, Entry};
+use packaging::Platform;
 use std::path::PathBuf;
 
 /// Builds the release binaries of the FMUs, writes the .fmu archives and the SSP of the loop.
@@ -14,6 +15,9 @@ struct Arguments {
     /// Package what is already built instead of running cargo build first.
     #[arg(long)]
     no_build: bool,
+    /// Platforms to carry binaries for (default: linux64 and win64).
+    #[arg(long = "platform", value_name = "PLATFORM", value_parser = ["linux64", "win64"])]
+    platforms: Vec<String>,
 }
 
 fn main() {
@@ -24,14 +28,24 @@ fn main() {
         } else {
             arguments.models.iter().map(|m| catalog::by_identifier(m)).collect::<Result<_, _>>()?
         };
+        let platforms: Vec<Platform> = if arguments.platforms.is_empty() {
+            Platform::ALL.to_vec()
+        } else {
+            Platform::ALL.into_iter().filter(|p| arguments.platforms.iter().any(|name| name == p.folder())).collect()
+        };
         let root = packaging::workspace_root()?;
         if !arguments.no_build {
-            packaging::build_release(&root, &entries)?;
+            for &platform in &platforms {
+                packaging::build_release(&root, &entries, platform)?;
+            }
         }
         let out = if arguments.out.is_absolute() { arguments.out.clone() } else { root.join(&arguments.out) };
         for entry in &entries {
-            let binary = packaging::target_dir(&root).join("release").join(entry.library_file());
-            let path = packaging::write_archive(entry, &binary, &out)?;
+            let binaries: Vec<(Platform, PathBuf)> = platforms
+                .iter()
+                .map(|&platform| (platform, packaging::release_dir(&root, platform).join(entry.library_file(platform))))
+                .collect();
+            let path = packaging::write_archive(entry, &binaries, &out)?;
             println!("wrote {}", path.display());
         }
         if arguments.models.is_empty() {

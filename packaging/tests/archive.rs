@@ -1,13 +1,16 @@
 //! The archive layout, and a clear error for a missing build output.
 
 use cosim_master::catalog;
+use packaging::Platform;
 use std::io::Read;
+use std::path::PathBuf;
 
 #[test]
 fn a_missing_binary_is_a_clear_error() {
     let out = std::env::temp_dir().join(format!("packaging-test-missing-{}", std::process::id()));
     let plant = catalog::by_identifier("GyroscopePlant").unwrap();
-    let err = packaging::write_archive(plant, std::path::Path::new("/nonexistent/libfmu_plant.so"), &out).unwrap_err();
+    let missing = [(Platform::native(), PathBuf::from("/nonexistent/libfmu_plant.so"))];
+    let err = packaging::write_archive(plant, &missing, &out).unwrap_err();
     assert!(err.contains("missing") && err.contains("cargo build --release -p fmu-plant"), "{err}");
 }
 
@@ -16,7 +19,7 @@ fn the_archive_holds_the_three_entries_with_forward_slashes() {
     let out = std::env::temp_dir().join(format!("packaging-test-{}", std::process::id()));
     let binary = fmi2_conformance::built_library("fmu-plant");
     let plant = catalog::by_identifier("GyroscopePlant").unwrap();
-    let path = packaging::write_archive(plant, &binary, &out).unwrap();
+    let path = packaging::write_archive(plant, &[(Platform::native(), binary)], &out).unwrap();
     let mut zip = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
     let mut names: Vec<String> = zip.file_names().map(String::from).collect();
     names.sort();
