@@ -238,8 +238,9 @@ impl Law {
         let f = e - e0 - w0 * (t - t0);
         let axes = |f: &dyn Fn(usize) -> f64| Vector2::new(f(0), f(1));
 
-        let d_low = (f + axes(&|i| self.position[i].lagged_sum())) * self.scale;
-        let d_mid = (w - w0 + axes(&|i| self.velocity[i].lagged_sum())) * self.scale;
+        let d_low = axes(&|i| self.position[i].scaled_sum(f[i], self.scale));
+        let w_rel = w - w0;
+        let d_mid = axes(&|i| self.velocity[i].scaled_sum(w_rel[i], self.scale));
 
         let exponent = g.exponent_r / g.exponent_m;
         let sig_e = sig(e, exponent);
@@ -277,7 +278,7 @@ impl Law {
             self.solve * (rest - (free + correction + lagged) * (g.alpha * self.scale))
         } else {
             let latest = observed.unwrap_or_else(Vector2::zeros);
-            let d_top = (latest + axes(&|i| self.acceleration[i].lagged_sum())) * self.scale;
+            let d_top = axes(&|i| self.acceleration[i].scaled_sum(latest[i], self.scale));
             rest - d_top * g.alpha
         };
         Sample { u, s, e, q_d, sig_e, sign_e, t, f, w, observed, prediction: free + gain * u, integral_sig, integral_sign }

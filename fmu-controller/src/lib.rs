@@ -163,7 +163,7 @@ fn experiment_samples(h: f64, start: f64, stop: f64) -> f64 {
 /// defined, at most [`MAX_DESIGN_HORIZON`].
 pub fn memory_choice(v: &Values, start: f64, stop: Option<f64>) -> Result<MemoryChoice, String> {
     let h = v.real(Var::SamplePeriod);
-    let samples = stop.filter(|_| h > 0.0).map(|stop| experiment_samples(h, start, stop));
+    let samples = stop.map(|stop| experiment_samples(h, start, stop));
     match v.integer(Var::MemoryMode) {
         1 => match samples {
             Some(n) if n > MAX_FULL_SAMPLES as f64 => Err(format!(
@@ -270,8 +270,6 @@ fn measurement(v: &Values) -> Measurement {
 #[derive(Clone, Debug)]
 pub struct FosmcStcController {
     law: Option<Law>,
-    /// `Values::parameter_generation` when the law's settings were last checked.
-    generation: Option<u64>,
     /// The sample evaluated at grid instant k with the current inputs, committed by the next fmi2DoStep.
     pending: Option<(u64, Sample)>,
     /// Whether the master's stepping off the grid has been logged.
@@ -318,13 +316,10 @@ fn horizon_note(settings: &Settings, start: f64, stop: Option<f64>) -> Option<St
 
 impl FosmcStcController {
     fn law(&mut self, ctx: &Context) -> Result<&mut Law, Failure> {
-        let generation = ctx.values.parameter_generation;
-        if self.law.is_some() && self.generation == Some(generation) {
-            return Ok(self.law.as_mut().expect("checked"));
-        }
-        self.generation = Some(generation);
-        let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
-        if self.law.as_ref().is_none_or(|law| law.settings != wanted) {
+        // No parameter is tunable: the settings change only before the end of initialization, where
+        // `calculate` starts the law anew, and with an FMU state, which brings its own law.
+        if self.law.is_none() {
+            let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
             let (factory, provenance) = memory_factory(&wanted)?;
             let how = match provenance {
                 Provenance::Designed => "designed now",
@@ -375,14 +370,13 @@ impl Model for FosmcStcController {
     }
 
     fn new(_values: &Values) -> Self {
-        FosmcStcController { law: None, generation: None, pending: None, coarse_logged: false }
+        FosmcStcController { law: None, pending: None, coarse_logged: false }
     }
 
     fn calculate(&mut self, ctx: &mut Context, phase: Phase) -> Result<(), Failure> {
         if phase == Phase::Initialization {
             // The settings are final only at the end of initialization: start from an empty memory.
             self.law = None;
-            self.generation = None;
             self.coarse_logged = false;
         }
         let m = measurement(ctx.values);

@@ -121,7 +121,9 @@ fn explicit_top_order_diverges_as_predicted() {
         let ratio = run.u[n - 1][0] / run.u[n - 2][0];
         eprintln!("explicit, h = {h}: u grows by {ratio} per step; predicted -{predicted}");
         assert!(ratio < 0.0, "the growth alternates in sign");
-        assert!((ratio.abs() / predicted - 1.0).abs() < 0.05, "h = {h}: growth {ratio} per step, predicted -{predicted}");
+        // Measured 1.2 % above the prediction at h = 1e-3: the lower orders and the lagged sums also
+        // feed u back, which the latest term's gain alone leaves out.
+        assert!((ratio.abs() / predicted - 1.0).abs() < 0.03, "h = {h}: growth {ratio} per step, predicted -{predicted}");
     }
 }
 
@@ -293,4 +295,73 @@ fn full_memory_takes_exactly_its_limit() {
     assert_eq!(choice(limit - 2.0), Ok(fractional::MemoryChoice::Full));
     let refused = choice(limit - 1.0).unwrap_err();
     assert!(refused.contains("at most 1000000") && refused.contains("has 1000001"), "{refused}");
+}
+
+/// With no reference to follow the law has no clock of its own: started at t0 = 5 it gives what it gives
+/// started at 0 for the same measurements (eq. 11's operators run from the first sample, and the Taylor
+/// start e(t0) + w(t0) (t - t0) subtracted from e moves with t0), up to the rounding of t - t0.
+#[test]
+fn without_a_reference_the_law_is_invariant_under_a_shift_of_time() {
+    let h = 1e-3;
+    let mut s = settings(Mode::FosmcStc, h);
+    s.reference = Reference { x_amplitude: 0.0, x_frequency: 4.17, y_amplitude: 0.0, y_frequency: 5.11 };
+    let run = |t0: f64| {
+        let mut law = law(s, 64).unwrap();
+        (0..40)
+            .map(|k| {
+                let m = Measurement {
+                    q: Vector2::new(0.5 + 0.02 * k as f64, -0.3 + 0.001 * (k * k) as f64),
+                    v: Vector2::new(0.4 - 0.01 * k as f64, 0.2),
+                    disturbance: Vector2::zeros(),
+                };
+                let sample = law.evaluate(t0 + k as f64 * h, &m);
+                law.commit(&sample);
+                (sample.u, sample.s)
+            })
+            .collect::<Vec<_>>()
+    };
+    let (at_zero, shifted) = (run(0.0), run(5.0));
+    for (k, ((u0, s0), (u5, s5))) in at_zero.iter().zip(&shifted).enumerate() {
+        // t - t0 rounds to 5e-16 relative at t = 5: u, of order 1e5 here through h^-q, keeps 1e-9 of it.
+        assert!((u0 - u5).amax() <= 1e-9 * (1.0 + u0.amax()), "sample {k}: u {u0:?} vs {u5:?}");
+        assert!((s0 - s5).amax() <= 1e-9 * (1.0 + s0.amax()), "sample {k}: s {s0:?} vs {s5:?}");
+    }
+}
+
+/// A restored state's sample count must be a whole, non-negative number: 2.5 samples, -1 or 1e15 are a
+/// damaged state, refused with the count named, not rounded to a count that happens to fit.
+#[test]
+fn a_restored_sample_count_must_be_a_count() {
+    let s = settings(Mode::FosmcStc, 1e-3);
+    let mut law = law(s, 16).unwrap();
+    let m = Measurement { q: Vector2::new(0.5, 0.5), v: Vector2::zeros(), disturbance: Vector2::zeros() };
+    for k in 0..2 {
+        let sample = law.evaluate(k as f64 * 1e-3, &m);
+        law.commit(&sample);
+    }
+    let mut out = fmi2_framework::StateWriter::new();
+    law.write_state(&mut out);
+    let bytes = out.into_bytes();
+    let with_count = |count: f64| {
+        let mut input = fmi2_framework::StateReader::new(&bytes);
+        let mut scalars = input.f64s().unwrap();
+        scalars[0] = count;
+        let mut out = fmi2_framework::StateWriter::new();
+        out.f64s(&scalars);
+        for _ in 0..6 {
+            out.f64s(&input.f64s().unwrap());
+        }
+        let bytes = out.into_bytes();
+        let mut restored = law_of(s);
+        restored.read_state(&mut fmi2_framework::StateReader::new(&bytes)).map(|_| restored.samples())
+    };
+    assert_eq!(with_count(2.0), Ok(2), "the state as written");
+    for damaged in [2.5, -1.0, 1e15, f64::NAN] {
+        let err = with_count(damaged).unwrap_err();
+        assert!(err.contains("is not a count"), "{damaged}: {err}");
+    }
+}
+
+fn law_of(s: Settings) -> Law {
+    law(s, 0).unwrap()
 }

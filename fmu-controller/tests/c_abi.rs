@@ -39,6 +39,24 @@ fn steps_of_any_size_follow_the_law_grid() {
     assert!(endless.last_message().contains("more than 1000000"), "{}", endless.last_message());
 }
 
+/// One fmi2DoStep takes at most MAX_SAMPLES_PER_STEP samples: a step that passes exactly that many grid
+/// instants is taken, one more is discarded. With a sample period of 1 the counts are exact; the top
+/// order from past samples keeps u finite over 1e6 samples of held inputs (the implicit solve's
+/// prediction correction, with nothing responding to u, grows without bound).
+#[test]
+fn a_step_takes_at_most_its_sample_limit() {
+    let limit = fmu_controller::MAX_SAMPLES_PER_STEP as f64;
+    let s = subject().slave();
+    assert_eq!(s.setup_experiment(0.0, None), OK);
+    assert_eq!(s.enter_initialization_mode(), OK);
+    assert_eq!(s.set_real(&[Var::SamplePeriod.into()], &[1.0]), OK);
+    assert_eq!(s.set_boolean(&[Var::Implicit.into()], &[0]), OK);
+    assert_eq!(s.exit_initialization_mode(), OK, "{}", s.last_message());
+    assert_eq!(s.do_step(0.0, limit), OK, "{}", s.last_message());
+    assert_eq!(s.do_step(limit, limit + 1.0), fmi2_types::fmi2Status::Discard);
+    assert!(s.last_message().contains("passes 1000001 sample instants"), "{}", s.last_message());
+}
+
 #[test]
 fn mode_must_be_an_item_of_the_enumeration() {
     let s = subject().slave_in(Reached::InitializationMode);
@@ -94,21 +112,26 @@ fn the_fmu_follows_the_law_driven_directly() {
         v: Vector2::new(0.3 * (k as f64 * 0.1).sin(), -0.2),
         disturbance: Vector2::zeros(),
     };
-    let values = fmi2_framework::Values::from_start(fmu_controller::description());
-    let settings = fmu_controller::settings(&values, 0.0, Some(1.0)).unwrap();
-    let mut law = Law::new(settings.clone(), Law::factory(&settings).unwrap(), 100).unwrap();
-    let mut direct = Vec::new();
-    for k in 0..60 {
-        let sample = law.evaluate(k as f64 * h, &measurement(k));
-        law.commit(&sample);
-        direct.push(sample.u);
-    }
     let inputs: Vec<u32> = [Var::Qx, Var::Qy, Var::Vx, Var::Vy].iter().map(|&v| v.into()).collect();
     let outputs: Vec<u32> = [Var::Ux, Var::Uy].iter().map(|&v| v.into()).collect();
-    for substeps in [1usize, 2] {
+    // memory = 2 (SoeGl, the default) and 1 (FullGl), each stepped whole and in halves.
+    for (memory, substeps) in [(2, 1usize), (2, 2), (1, 1), (1, 2)] {
+        let mut values = fmi2_framework::Values::from_start(fmu_controller::description());
+        values.set_integer(Var::MemoryMode, memory);
+        let settings = fmu_controller::settings(&values, 0.0, Some(1.0)).unwrap();
+        let mut law = Law::new(settings.clone(), Law::factory(&settings).unwrap(), 100).unwrap();
+        let mut direct = Vec::new();
+        for k in 0..60 {
+            let sample = law.evaluate(k as f64 * h, &measurement(k));
+            law.commit(&sample);
+            direct.push(sample.u);
+        }
         let s = subject().slave();
         // The horizon note would come at initialization: the messages are kept from the start.
-        s.initialize(0.0, Some(1.0), &[]).unwrap();
+        assert_eq!(s.setup_experiment(0.0, Some(1.0)), OK);
+        assert_eq!(s.enter_initialization_mode(), OK);
+        assert_eq!(s.set_integer(&[Var::MemoryMode.into()], &[memory]), OK);
+        assert_eq!(s.exit_initialization_mode(), OK, "{}", s.last_message());
         assert!(s.messages().iter().any(|m| m.text.contains("memory")), "initialization logs the memory design");
         let mut t = 0.0;
         for (k, expected) in direct.iter().enumerate() {
@@ -116,7 +139,11 @@ fn the_fmu_follows_the_law_driven_directly() {
             assert_eq!(s.set_real(&inputs, &[m.q[0], m.q[1], m.v[0], m.v[1]]), OK);
             let mut u = [0.0; 2];
             assert_eq!(s.get_real(&outputs, &mut u), OK);
-            assert_eq!(u.map(f64::to_bits), [expected[0].to_bits(), expected[1].to_bits()], "sample {k}, {substeps} steps per sample");
+            assert_eq!(
+                u.map(f64::to_bits),
+                [expected[0].to_bits(), expected[1].to_bits()],
+                "memory {memory}, sample {k}, {substeps} steps per sample"
+            );
             for j in 0..substeps {
                 let step = h / substeps as f64;
                 assert_eq!(s.do_step(t, step), OK, "{}", s.last_message());
@@ -145,6 +172,8 @@ fn coarse_steps_say_so_once() {
     assert_eq!(notes(&s), 0);
     assert_eq!(s.do_step(1e-4, 3e-4), OK);
     assert_eq!(notes(&s), 1, "a step of three periods");
+    let note = s.messages().into_iter().find(|m| m.text.contains("steps off the law's grid")).unwrap().text;
+    assert!(note.contains("takes 3 samples"), "{note}");
     assert_eq!(s.do_step(4e-4, 3e-4), OK);
     assert_eq!(notes(&s), 1, "said once");
 }

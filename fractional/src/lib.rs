@@ -71,7 +71,12 @@ pub trait Memory {
 
     /// The GL approximation of D^q at the next sample, `current` being the value there.
     fn derivative(&self, current: f64, step: f64, order: f64) -> f64 {
-        step.powf(-order) * (current + self.lagged_sum())
+        self.scaled_sum(current, step.powf(-order))
+    }
+
+    /// The GL sum at the next sample times `scale` (h^-q, computed once by a caller that calls often).
+    fn scaled_sum(&self, current: f64, scale: f64) -> f64 {
+        (current + self.lagged_sum()) * scale
     }
 }
 
