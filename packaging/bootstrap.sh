@@ -9,9 +9,17 @@ command -v cc >/dev/null 2>&1 || need_apt+=(gcc libc6-dev)
 python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || need_apt+=(python3-venv)
 command -v valgrind >/dev/null 2>&1 || need_apt+=(valgrind)
 command -v c++ >/dev/null 2>&1 || need_apt+=(g++)  # libFuzzer, built by cargo fuzz
+# The win64 binaries: Debian's mingw-w64 links them; Wine runs the Windows tests.
+command -v x86_64-w64-mingw32-gcc >/dev/null 2>&1 || need_apt+=(gcc-mingw-w64-x86-64)
+command -v wine >/dev/null 2>&1 || need_apt+=(wine wine64)
 if ((${#need_apt[@]})); then
     echo "bootstrap: installing ${need_apt[*]}"
     apt-get update -qq && apt-get install -y -qq "${need_apt[@]}"
+fi
+
+if ! rustup target list --installed | grep -qx x86_64-pc-windows-gnu; then
+    echo "bootstrap: adding the Rust target x86_64-pc-windows-gnu"
+    rustup target add x86_64-pc-windows-gnu
 fi
 
 if [[ ! -x .venv/bin/python ]] || ! cmp -s requirements.txt .venv/requirements.installed; then

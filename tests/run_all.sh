@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # All the tests: build, package the FMUs and the SSP of the loop (which the Rust master's tests and the
-# fmpy tests run), the Rust unit, C-ABI, property-based and master tests, the fmpy tests, then the
+# fmpy tests run), the Rust unit, C-ABI, property-based and master tests, the fmpy tests, the win64
+# binaries under Wine (conformance suites, and the closed loop identical to linux64's), then the
 # memory checks: valgrind memcheck over 1,000 lives and 100 loads of each FMU, and a fixed-budget fuzz
 # run of FMU-state deserialization (FUZZ_SECONDS per target, default 60), and the fixed mutation sample
 # (shard 0 of 100 of each crate's mutants; every missed one must be explained, see docs/MUTATION.md).
@@ -11,6 +12,7 @@ cargo build --release --workspace
 cargo run --release -q -p packaging -- --out dist
 cargo test --release --workspace
 .venv/bin/python -m pytest tests -q
+bash tests/wine/run_tests.sh
 valgrind --quiet --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=1 \
     target/release/lifecycle dist/GyroscopePlant.fmu dist/FosmcStcController.fmu dist/GyroscopeExcitation.fmu
 bash fuzz/run.sh "${FUZZ_SECONDS:-60}"

@@ -25,16 +25,19 @@ fn digest(trace: &cosim_master::Trace) -> String {
 /// was evaluated at the framework's time (the previous point plus the step, a floating-point sum) while the
 /// committed sample used t_0 + k h, so the two could differ by an ulp of t. Against commit 3ab1c53 that
 /// moved e by at most 7.3e-14 and u by 6.7e-10 (2e-13 relative) over T = 10 (FOSMC; FOSMC+STC with the
-/// disturbance: 4.3e-14 and 6.6e-10).
+/// disturbance: 4.3e-14 and 6.6e-10). They changed again when the models' transcendental functions came
+/// from the `libm` crate instead of the C library, so that linux64 and win64 give the same bits (issue 9):
+/// against glibc that moved e by at most 6.4e-14 and u by 6.0e-11 over T = 10 (FOSMC; FOSMC+STC with the
+/// disturbance: 4.1e-14 and 3.6e-11; with the alternative gains 3.8e-15 and 4.1e-11).
 const BEFORE: [(&str, &[&str], Option<f64>, Option<f64>, bool, &str); 8] = [
-    ("fosmc", &["fosmc"], None, Some(1.0), false, "08dde68c833525dacaf22242ebed6dea"),
-    ("stc", &["fosmc_stc"], None, Some(1.0), false, "8c6f4effabaf81705cd76ad43bdea395"),
-    ("stc, disturbance", &["fosmc_stc", "disturbance"], None, Some(1.0), false, "6cd9c310a483cae11fc625d79797b7c1"),
-    ("fosmc, k and d +10 %", &["fosmc", "plant_plus10"], None, Some(1.0), false, "8238c9d9b386e122a56c6e424213a499"),
-    ("stc, k and d -10 %", &["fosmc_stc", "plant_minus10"], None, Some(1.0), false, "627e0824ff476412792d5e7a7512f533"),
-    ("stc, alternative gains", &["fosmc_stc", "alternative_gains"], None, Some(1.0), false, "dd9d3d2a6121b56af6c7a33a62e3ad36"),
-    ("stc, Jacobi", &["fosmc_stc"], None, Some(1.0), true, "b74d3299487ed56871794a58b702e2fd"),
-    ("fosmc, h = 1e-3, T = 10", &["fosmc"], Some(1e-3), Some(10.0), false, "c626533d297d53199681077214867240"),
+    ("fosmc", &["fosmc"], None, Some(1.0), false, "19386ccf5a226ba608f94d9acbc4690c"),
+    ("stc", &["fosmc_stc"], None, Some(1.0), false, "ad539a7d00fbb13ed310e0176489cba1"),
+    ("stc, disturbance", &["fosmc_stc", "disturbance"], None, Some(1.0), false, "3e848e20ec83fd56018a0de6ea3d764f"),
+    ("fosmc, k and d +10 %", &["fosmc", "plant_plus10"], None, Some(1.0), false, "96bd988529f21ce481fe71b3599f250c"),
+    ("stc, k and d -10 %", &["fosmc_stc", "plant_minus10"], None, Some(1.0), false, "ef2a660fb1acd02b613c604b308fd250"),
+    ("stc, alternative gains", &["fosmc_stc", "alternative_gains"], None, Some(1.0), false, "52775f1327c723261ffdbdc57f884279"),
+    ("stc, Jacobi", &["fosmc_stc"], None, Some(1.0), true, "992a9bb22c77a8154d01807b50f2b27e"),
+    ("fosmc, h = 1e-3, T = 10", &["fosmc"], Some(1e-3), Some(10.0), false, "8fac30c08ff893e6439719a62307a481"),
 ];
 
 #[test]

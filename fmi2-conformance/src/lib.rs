@@ -8,7 +8,7 @@ pub mod random_calls;
 use fmi2_host::{Binary, Slave, callbacks};
 use fmi2_types::*;
 use std::ffi::CString;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 /// What the checks need to know of an FMU.
 pub struct Subject {

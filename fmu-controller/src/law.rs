@@ -43,8 +43,8 @@ impl Reference {
 
     /// Position, velocity and acceleration at t.
     pub fn at(&self, t: f64) -> [Vector2<f64>; 3] {
-        let (sx, cx) = (self.x_frequency * t).sin_cos();
-        let (sy, cy) = (self.y_frequency * t).sin_cos();
+        let (sx, cx) = libm::sincos(self.x_frequency * t);
+        let (sy, cy) = libm::sincos(self.y_frequency * t);
         let (ax, wx, ay, wy) = (self.x_amplitude, self.x_frequency, self.y_amplitude, self.y_frequency);
         [
             Vector2::new(ax * sx, ay * sy),
@@ -148,7 +148,7 @@ struct Previous {
 
 /// sig(x)^p = sign(x) |x|^p, component by component.
 fn sig(x: Vector2<f64>, p: f64) -> Vector2<f64> {
-    x.map(|c| c.signum() * c.abs().powf(p))
+    x.map(|c| c.signum() * libm::pow(c.abs(), p))
 }
 
 fn sign(x: Vector2<f64>) -> Vector2<f64> {
@@ -191,7 +191,7 @@ impl Law {
         let d = Discretization::new(settings.nominal, settings.nominal_omega_z, h)
             .map_err(|why| format!("nominal model (nominal_* parameters, nominal_Omega_z, sample_period): {why}"))?;
         let velocity_map = d.velocity_rows();
-        let scale = h.powf(-q);
+        let scale = libm::pow(h, -q);
         if !scale.is_finite() {
             return Err(format!("sample_period = {} is too short: h^-(mu-2) overflows", number(h)));
         }

@@ -153,8 +153,8 @@ impl Signal {
         match self {
             Signal::Constant(c) => *c,
             Signal::Step { offset, height, at } => offset + if t >= *at { *height } else { 0.0 },
-            Signal::Sine { offset, amplitude, frequency, phase } => offset + amplitude * (frequency * t + phase).sin(),
-            Signal::Noise { offset, scale, components } => offset + scale * components.iter().map(|(w, phi)| (w * t + phi).cos()).sum::<f64>(),
+            Signal::Sine { offset, amplitude, frequency, phase } => offset + amplitude * libm::sin(frequency * t + phase),
+            Signal::Noise { offset, scale, components } => offset + scale * components.iter().map(|(w, phi)| libm::cos(w * t + phi)).sum::<f64>(),
         }
     }
 }

@@ -26,7 +26,7 @@ pub fn gamma(x: f64) -> f64 {
         1.505_632_735_149_311_6e-7,
     ];
     if x < 0.5 {
-        return std::f64::consts::PI / ((std::f64::consts::PI * x).sin() * gamma(1.0 - x));
+        return std::f64::consts::PI / (libm::sin(std::f64::consts::PI * x) * gamma(1.0 - x));
     }
     let x = x - 1.0;
     let t = x + 7.5;
@@ -34,7 +34,7 @@ pub fn gamma(x: f64) -> f64 {
     for (i, c) in C.iter().enumerate().skip(1) {
         a += c / (x + i as f64);
     }
-    (2.0 * std::f64::consts::PI).sqrt() * t.powf(x + 0.5) * (-t).exp() * a
+    (2.0 * std::f64::consts::PI).sqrt() * libm::pow(t, x + 0.5) * libm::exp(-t) * a
 }
 
 /// The first `n` GL weights of order `q`.
@@ -71,7 +71,7 @@ pub trait Memory {
 
     /// The GL approximation of D^q at the next sample, `current` being the value there.
     fn derivative(&self, current: f64, step: f64, order: f64) -> f64 {
-        self.scaled_sum(current, step.powf(-order))
+        self.scaled_sum(current, libm::pow(step, -order))
     }
 
     /// The GL sum at the next sample times `scale` (h^-q, computed once by a caller that calls often).

@@ -27,7 +27,7 @@ impl ShortMemory {
     /// max |input| (L h)^-q / Gamma(1 - q) h^(q - alpha) for large L.
     pub fn bound(&self, step: f64, alpha: f64, max_input: f64) -> f64 {
         let left_out: f64 = self.weights[..=self.length()].iter().sum();
-        step.powf(-alpha) * left_out.abs() * max_input
+        libm::pow(step, -alpha) * left_out.abs() * max_input
     }
 
     /// Lag j (1-based) of the samples held.

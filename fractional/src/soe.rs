@@ -29,13 +29,13 @@ pub struct SoeDesign {
 }
 
 fn nodes(order: f64, du: f64, u_min: f64, u_max: f64) -> Vec<(f64, f64, f64)> {
-    let scale = -(std::f64::consts::PI * order).sin() / std::f64::consts::PI;
+    let scale = -libm::sin(std::f64::consts::PI * order) / std::f64::consts::PI;
     let count = ((u_max - u_min) / du).ceil() as usize + 1;
     (0..count)
         .map(|k| {
-            let s = (u_min + k as f64 * du).exp();
-            let lambda = (-s).exp();
-            let c = du * scale * s.exp_m1().powf(order) * s;
+            let s = libm::exp(u_min + k as f64 * du);
+            let lambda = libm::exp(-s);
+            let c = du * scale * libm::pow(libm::expm1(s), order) * s;
             (lambda, c, lambda.powi(WINDOW as i32 + 1))
         })
         .filter(|&(lambda, c, _)| lambda > 0.0 && c != 0.0)
@@ -109,13 +109,13 @@ impl SoeDesign {
             return Err(format!("tolerance {tolerance:e} must lie in (0, 1)"));
         }
         let horizon = horizon.max(WINDOW + 1);
-        let sine = (std::f64::consts::PI * order).sin() / std::f64::consts::PI;
-        let log_tolerance = (1.0 / tolerance).ln();
+        let sine = libm::sin(std::f64::consts::PI * order) / std::f64::consts::PI;
+        let log_tolerance = libm::log(1.0 / tolerance);
         // Nodes beyond s_max hardly weigh on lag WINDOW + 1; nodes below s_min (where exp(-j s) ~ 1 for
         // every j up to the horizon) together weigh at most sine N s_min^(1+q) / (1+q).
         let s_max = (log_tolerance + 10.0) / (WINDOW as f64 + 1.0 - order);
-        let s_min = (0.01 * tolerance * (1.0 + order) / (sine * horizon as f64)).powf(1.0 / (1.0 + order));
-        let (u_min, u_max) = (s_min.ln(), s_max.ln() + 0.5);
+        let s_min = libm::pow(0.01 * tolerance * (1.0 + order) / (sine * horizon as f64), 1.0 / (1.0 + order));
+        let (u_min, u_max) = (libm::log(s_min), libm::log(s_max) + 0.5);
         let mut exact = [0.0; WINDOW + 1];
         let mut w = Vec::new();
         extend_weights(&mut w, order, WINDOW + 1);
@@ -176,7 +176,7 @@ impl SoeDesign {
     /// The a-priori bound on |SoeGl - FullGl| for D^alpha in split form: h^-alpha times the l1 weight
     /// error times max |input|, valid while the sample count stays within the horizon.
     pub fn bound(&self, step: f64, alpha: f64, max_input: f64) -> f64 {
-        step.powf(-alpha) * self.weight_error * max_input
+        libm::pow(step, -alpha) * self.weight_error * max_input
     }
 }
 

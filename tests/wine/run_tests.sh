@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The win64 FMUs under Wine, driven by Windows builds of the project's own hosts:
+#   1. the C-ABI conformance suite of each FMU (its tests/c_abi.rs, cross-built, run by tests/wine/run.sh);
+#   2. the closed loop from dist/GyroscopeLoop.ssp (its win64 binaries) by the Windows cosim-master,
+#      whose trace at T = 1 must be the native run's byte for byte.
+# Needs the packaged archives (cargo run -p packaging) and what packaging/bootstrap.sh installs.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+target=x86_64-pc-windows-gnu
+export CARGO_TARGET_X86_64_PC_WINDOWS_GNU_RUNNER="$PWD/tests/wine/run.sh"
+cargo test --release --target "$target" -p fmu-plant -p fmu-controller -p fmu-excitation --test c_abi
+cargo build --release --target "$target" -p cosim-master --bin cosim-master
+cargo build --release -p cosim-master --bin cosim-master
+out=target/wine/traces
+mkdir -p "$out"
+for case in "paper" "fosmc_stc disturbance" "fosmc alternative_gains"; do
+    args=()
+    for set in $case; do args+=(--parameter-set "$set"); done
+    name="${case// /+}"
+    target/release/cosim-master "${args[@]}" --stop 1 --out "$out/$name.linux64.csv" >/dev/null
+    tests/wine/run.sh "target/$target/release/cosim-master.exe" "${args[@]}" --stop 1 --out "$out/$name.win64.csv" >/dev/null
+    if ! cmp -s "$out/$name.linux64.csv" "$out/$name.win64.csv"; then
+        echo "the closed loop ($case) differs between linux64 and win64:"
+        cmp "$out/$name.linux64.csv" "$out/$name.win64.csv" || true
+        exit 1
+    fi
+    echo "closed loop ($case), T = 1: linux64 and win64 traces identical ($(wc -l <"$out/$name.linux64.csv") rows)"
+done
