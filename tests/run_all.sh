@@ -10,6 +10,7 @@ cd "$(dirname "$0")/.."
 bash packaging/bootstrap.sh
 cargo build --release --workspace
 cargo run --release -q -p packaging -- --out dist
+cargo run --release -q -p packaging --bin cross-check -- --dist dist --out dist/cross-check
 cargo test --release --workspace
 .venv/bin/python -m pytest tests -q
 bash tests/wine/run_tests.sh

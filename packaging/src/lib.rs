@@ -5,7 +5,12 @@
 
 use cosim_master::catalog::Entry;
 use fmi2_framework::model_description::{ModelDescription, documentation_html};
+pub mod cross_check;
+
 pub use fmi2_host::Platform;
+
+/// The exporting tool's name in the FMI cross-check layout.
+pub const TOOL: &str = "gyroscope-fmus";
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
