@@ -18,7 +18,9 @@ def outcome(name, summary):
 def make_results(tmp_path, outcomes, python_lines=None):
     folder = tmp_path / "results" / "demo" / "mutants.out"
     folder.mkdir(parents=True)
-    (folder / "outcomes.json").write_text(json.dumps({"outcomes": [{"scenario": "Baseline", "summary": "Success"}] + outcomes}))
+    (folder / "outcomes.json").write_text(json.dumps({
+        "outcomes": [{"scenario": "Baseline", "summary": "Success"}] + outcomes,
+        "start_time": "2026-12-15T08:26:41.613014722Z", "end_time": "2026-12-15T08:35:01.182411709Z"}))
     (tmp_path / "results" / "demo.scope").write_text("all\n")
     if python_lines is not None:
         (tmp_path / "results" / "python.txt").write_text("\n".join(python_lines) + "\n")
@@ -41,7 +43,7 @@ def test_counts_and_explanations(tmp_path):
     out = tmp_path / "MUTATION.md"
     assert report.main(["--results", str(results), "--explained", str(explained), "--out", str(out), "--check"]) == 0
     text = out.read_text()
-    assert "| demo | all | 4 | 2 | 1 | 1 | 0 | demo |" in text
+    assert "| demo | all | 4 | 2 | 1 | 1 | 0 | 8 min | demo |" in text
     assert "g adds zero" in text and "`demo tests::k`" in text
     assert "| cosim.m | 1 | 1 | 0 | 0 | 0 |" in text and "a writer" in text
 

@@ -7,6 +7,7 @@ no explanation, or when a mutant said to be caught by a test was missed in this 
 """
 
 import argparse
+import datetime
 import json
 import re
 import pathlib
@@ -68,6 +69,14 @@ def read_run(folder):
     return names, sorted(test_packages), data.get("start_time"), data.get("end_time")
 
 
+def took(start, end):
+    """The run's length from cargo mutants' timestamps (RFC 3339, nanoseconds), as minutes."""
+    if not (start and end):
+        return "?"
+    parse = lambda t: datetime.datetime.fromisoformat(re.sub(r"(\.\d{6})\d*", r"\1", t).replace("Z", "+00:00"))
+    return f"{(parse(end) - parse(start)).total_seconds() / 60:.0f} min"
+
+
 def cell(text):
     """Text for a Markdown table cell: a pipe would end the cell."""
     return text.replace("|", "\\|")
@@ -82,14 +91,14 @@ def write(results, explained, command, sample):
     lines += ["The column \"run\" says whether every mutant of the crate was tested (`all`) or a fixed shard of",
               "them (`--shard k/n` of cargo mutants: every n-th mutant in their listed order), as",
               "`bash tests/mutation/run.sh --only CRATE --sample N` runs it.", "",
-              "| crate | run | mutants | caught | missed | unviable | timed out | tests run for each mutant |",
-              "|---|---|---|---|---|---|---|---|"]
+              "| crate | run | mutants | caught | missed | unviable | timed out | took | tests run for each mutant |",
+              "|---|---|---|---|---|---|---|---|---|"]
     problems = []
     explained_missed, explained_caught = [], []
-    for crate, (names, packages, _, _, scope) in results.items():
+    for crate, (names, packages, start, end, scope) in results.items():
         total = sum(len(v) for v in names.values())
         lines.append(f"| {crate} | {scope} | {total} | {len(names['caught'])} | {len(names['missed'])} | {len(names['unviable'])} | "
-                     f"{len(names['timeout'])} | {', '.join(packages)} |")
+                     f"{len(names['timeout'])} | {took(start, end)} | {', '.join(packages)} |")
         run_names = [n for kind in names.values() for n in kind]
         equivalent = Explanations(explained.get("equivalent", {}), run_names)
         caught_by = Explanations(explained.get("caught_by", {}), run_names)
