@@ -254,6 +254,9 @@ pub fn state_meaning(subject: &Subject) {
     refused(&|s| { s.set_state_code(6); }, "Fatal");
     refused(&|s| { s.set_state_code(9); }, "unknown instance state code 9");
     refused(&|s| { s.set_interface_code(0); }, "state StepComplete does not exist in Model Exchange");
+    // State codes 7 and 8: EventMode and ContinuousTimeMode, Model Exchange states.
+    refused(&|s| { s.set_state_code(7); }, "state EventMode does not exist in co-simulation");
+    refused(&|s| { s.set_state_code(8); }, "state ContinuousTimeMode does not exist in co-simulation");
     refused(&|s| { s.set_interface_code(7); }, "unknown interface code 7");
     // state_after runs to stop time 10: a co-simulation state cannot be past it.
     refused(&|s| { s.set_time(11.0); }, "stop time 10 is before the start 0 or the current time 11");

@@ -295,6 +295,15 @@ pub fn bad_arguments(subject: &Subject) {
 
     // An experiment may stop where it starts, not before.
     assert_eq!(subject.slave().setup_experiment(1.0, Some(1.0)), OK, "stop time = start time");
+    // A defined tolerance must be a positive finite number.
+    for (tolerance, accepted) in [(1e-6, true), (0.0, false), (-1e-6, false), (f64::NAN, false), (f64::INFINITY, false)] {
+        let s = subject.slave();
+        let status = unsafe { (s.f().setup_experiment)(s.component, FMI2_TRUE, tolerance, 0.0, FMI2_TRUE, 1.0) };
+        assert_eq!(status, if accepted { OK } else { ERROR }, "tolerance {tolerance}: {}", s.last_message());
+        if !accepted {
+            assert!(s.last_message().contains("tolerance"), "{}", s.last_message());
+        }
+    }
     let s = subject.slave();
     assert_eq!(s.setup_experiment(1.0, Some(0.5)), ERROR);
     assert!(s.last_message().contains("at or after the start time"), "{}", s.last_message());

@@ -791,7 +791,7 @@ mod tests {
 
     #[test]
     fn what_is_not_a_file_uri_is_refused() {
-        for uri in ["http://example/x", "file:///bad%zz", "file:///bad%4", "/tmp/plain path", "file:///%FF"] {
+        for uri in ["http://example/x", "file:///bad%zz", "file:///bad%4", "/tmp/plain path", "file:///%FF", "file:tmp/relative", "file://host"] {
             assert!(file_uri_path(uri, false).is_err(), "{uri}");
             assert!(file_uri_path(uri, true).is_err(), "{uri}");
         }

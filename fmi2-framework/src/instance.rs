@@ -577,3 +577,33 @@ impl<M: Model> Instance<M> {
         Ok(Snapshot { core, values, model })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{time_tolerance, type_name};
+    use model_description::{EnumType, Kind};
+
+    /// 1e-9 relative to the time, but at most a millionth of the step, and never below 64 ulps of the time.
+    #[test]
+    fn the_time_tolerance_follows_its_three_limits() {
+        for (t, step, expected) in [
+            (1.0, 1e-4, 1e-10),
+            (1e6, 1.0, 1e-6),
+            (0.5, 1.0, 1e-9),
+            (1.0, 0.0, 64.0 * f64::EPSILON),
+            (-2e3, 1e-3, 1e-9),
+            (1e6, 1e-12, 64.0 * f64::EPSILON * 1e6),
+        ] {
+            let got = time_tolerance(t, step);
+            assert!((got / expected - 1.0).abs() < 1e-12, "t {t}, step {step}: {got:e} vs {expected:e}");
+        }
+    }
+
+    #[test]
+    fn messages_name_the_declared_type() {
+        static MODES: EnumType = EnumType { name: "Mode", items: &[] };
+        assert_eq!(type_name(&Kind::Enumeration(&MODES)), "Enumeration");
+        assert_eq!(type_name(&Kind::Real { unit: "1" }), "Real");
+        assert_eq!(type_name(&Kind::Boolean), "Boolean");
+    }
+}
