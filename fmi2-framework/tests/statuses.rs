@@ -1,0 +1,92 @@
+//! A model whose step fails with each status a model may give: the framework returns it, logs it in its
+//! category and moves the state machine as the standard says (Warning: the step is done; Discard:
+//! StepFailed; Error: Error; Fatal: Fatal, where only fmi2FreeInstance is left).
+
+use fmi2_framework::model_description::{DefaultExperiment, ModelDescription, Unit, Variable};
+use fmi2_framework::{Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, ffi, variable_table};
+use fmi2_types::*;
+use std::ffi::CString;
+use std::sync::{Mutex, OnceLock};
+
+variable_table! {
+    enum Var {
+        Outcome => Variable::input("outcome", "1", 0.0).described("0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal at the next step"),
+    }
+}
+
+#[derive(Clone)]
+struct Failing;
+
+impl Model for Failing {
+    fn description() -> &'static ModelDescription {
+        static D: OnceLock<ModelDescription> = OnceLock::new();
+        D.get_or_init(|| {
+            let info = fmi2_framework::model_info!(identifier: "Failing", description: "fails its steps on demand", variable_steps: true,
+                units: vec![Unit::si("1", 0, 0, 0, 0)], experiment: DefaultExperiment::fixed_step(1.0, 0.1), equations: "");
+            ModelDescription::new(info, Var::table()).unwrap()
+        })
+    }
+    fn new(_: &Values) -> Self {
+        Failing
+    }
+    fn calculate(&mut self, _: &mut Context, _: Phase) -> Result<(), Failure> {
+        Ok(())
+    }
+    fn do_step(&mut self, ctx: &mut Context, _: f64) -> Result<(), Failure> {
+        let status = match ctx.values.real(Var::Outcome) as i32 {
+            0 => return Ok(()),
+            1 => fmi2Status::Warning,
+            2 => fmi2Status::Discard,
+            3 => fmi2Status::Error,
+            _ => fmi2Status::Fatal,
+        };
+        Err(Failure { status, message: format!("asked for {}", status.name()) })
+    }
+    fn write_state(&self, _: &StateContext, _: &mut StateWriter) {}
+    fn read_state(&mut self, _: &StateContext, _: &mut StateReader) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// (status of the failing step, status of fmi2GetReal after it, the categories logged).
+fn step_failing_with(outcome: f64) -> (fmi2Status, fmi2Status, Vec<(i32, String)>) {
+    let log: Mutex<Vec<fmi2_host::LogMessage>> = Mutex::new(Vec::new());
+    let callbacks = fmi2_host::callbacks(&log as *const _ as *const std::ffi::c_void);
+    let name = CString::new("failing").unwrap();
+    let guid = CString::new(Failing::description().guid()).unwrap();
+    let vr = [Var::Outcome as u32];
+    let (stepped, read) = unsafe {
+        let c = ffi::instantiate::<Failing>(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), &callbacks, 0, 0);
+        assert!(!c.is_null());
+        assert_eq!(ffi::setup_experiment::<Failing>(c, 0, 0.0, 0.0, 0, 0.0), fmi2Status::OK);
+        assert_eq!(ffi::enter_initialization_mode::<Failing>(c), fmi2Status::OK);
+        assert_eq!(ffi::exit_initialization_mode::<Failing>(c), fmi2Status::OK);
+        assert_eq!(ffi::set_real::<Failing>(c, vr.as_ptr(), 1, [outcome].as_ptr()), fmi2Status::OK);
+        let stepped = ffi::do_step::<Failing>(c, 0.0, 0.1, 1);
+        let mut x = 0.0;
+        let read = ffi::get_real::<Failing>(c, vr.as_ptr(), 1, &mut x);
+        ffi::free_instance::<Failing>(c);
+        (stepped, read)
+    };
+    let logged = log.lock().unwrap().iter().map(|m| (m.status, m.category.clone())).collect();
+    (stepped, read, logged)
+}
+
+#[test]
+fn each_failure_status_is_returned_logged_and_followed() {
+    let (status, read, logged) = step_failing_with(0.0);
+    assert_eq!((status, read), (fmi2Status::OK, fmi2Status::OK));
+    assert!(logged.is_empty(), "{logged:?}");
+    for (outcome, expected, category, read_after) in [
+        (1.0, fmi2Status::Warning, "logStatusWarning", fmi2Status::OK),
+        (2.0, fmi2Status::Discard, "logStatusWarning", fmi2Status::OK),
+        (3.0, fmi2Status::Error, "logStatusError", fmi2Status::OK),
+        (4.0, fmi2Status::Fatal, "logStatusError", fmi2Status::Error),
+    ] {
+        let (status, read, logged) = step_failing_with(outcome);
+        assert_eq!(status, expected, "outcome {outcome}");
+        assert_eq!(logged.first(), Some(&(expected as i32, category.to_string())), "outcome {outcome}: {logged:?}");
+        // Inspection stays allowed after Warning, Discard and Error; after Fatal nothing but freeing is.
+        assert_eq!(read, read_after, "fmi2GetReal after {}", expected.name());
+    }
+}
