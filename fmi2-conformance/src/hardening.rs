@@ -169,6 +169,24 @@ impl<'a> StateBytes<'a> {
         self
     }
 
+    /// The start time of the framework's part (after state and interface).
+    pub fn set_start_time(&mut self, t: f64) -> &mut Self {
+        self.payload[2..10].copy_from_slice(&t.to_le_bytes());
+        self
+    }
+
+    /// The stop time (after the stop flag).
+    pub fn set_stop_time(&mut self, t: f64) -> &mut Self {
+        self.payload[11..19].copy_from_slice(&t.to_le_bytes());
+        self
+    }
+
+    /// The last successful time (after the current time).
+    pub fn set_last_successful_time(&mut self, t: f64) -> &mut Self {
+        self.payload[27..35].copy_from_slice(&t.to_le_bytes());
+        self
+    }
+
     /// 0 Model Exchange, 1 co-simulation.
     pub fn set_interface_code(&mut self, code: u8) -> &mut Self {
         self.payload[1] = code;
@@ -260,6 +278,11 @@ pub fn state_meaning(subject: &Subject) {
     refused(&|s| { s.set_interface_code(7); }, "unknown interface code 7");
     // state_after runs to stop time 10: a co-simulation state cannot be past it.
     refused(&|s| { s.set_time(11.0); }, "stop time 10 is before the start 0 or the current time 11");
+    refused(&|s| { s.set_stop_time(-1.0); }, "stop time -1 is before the start 0");
+    refused(&|s| { s.set_last_successful_time(5.0); }, "times out of order");
+    refused(&|s| { s.set_last_successful_time(-1.0); }, "times out of order");
+    refused(&|s| { s.set_start_time(5.0); }, "times out of order");
+    refused(&|s| { s.set_start_time(f64::INFINITY); }, "start time inf is not finite");
     input_slopes_in_state(subject, &bytes);
     if let Some(calculated) = subject.calculated {
         let name = description.variables[calculated as usize].name;
