@@ -48,9 +48,11 @@ fn a_memory_made_for_n_samples_does_not_allocate_for_them() {
     for n in [1usize, 2, 7, 100] {
         let mut made = FullGl::with_capacity(0.5, n);
         assert_eq!(allocations_of(|| step_through(&mut made, n)), 0, "with_capacity({n})");
-        let mut rebuilt = FullGl::from_history(0.5, vec![0.5; 3]);
-        rebuilt.reserve(3 + n);
-        assert_eq!(allocations_of(|| step_through(&mut rebuilt, n)), 0, "reserve({}) after 3 samples", 3 + n);
+        for held in [0usize, 3] {
+            let mut rebuilt = FullGl::from_history(0.5, vec![0.5; held]);
+            rebuilt.reserve(held + n);
+            assert_eq!(allocations_of(|| step_through(&mut rebuilt, n)), 0, "reserve({}) after {held} samples", held + n);
+        }
     }
 }
 
