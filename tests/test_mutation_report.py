@@ -70,3 +70,17 @@ def test_a_replacement_twice_in_one_function_needs_the_full_name(tmp_path, capsy
     explained.write_text(f'[equivalent]\n"{twice[0]}" = "the first"\n')
     assert report.main(args) == 0
     assert "the first" in (tmp_path / "m.md").read_text()
+
+
+def test_a_retest_replaces_the_outcomes_of_its_mutants(tmp_path):
+    fixed = "demo/src/lib.rs:12:9: replace + with - in g"
+    results = make_results(tmp_path, [outcome(fixed, "MissedMutant"), outcome("demo/src/lib.rs:20:3: replace * with / in k", "CaughtMutant")])
+    rerun = results / "demo.rerun" / "mutants.out"
+    rerun.mkdir(parents=True)
+    (rerun / "outcomes.json").write_text(json.dumps({"outcomes": [outcome(fixed, "CaughtMutant")]}))
+    explained = tmp_path / "explained.toml"
+    explained.write_text(f'[caught_by]\n"{fixed}" = "demo tests::g"\n')
+    out = tmp_path / "m.md"
+    assert report.main(["--results", str(results), "--explained", str(explained), "--out", str(out), "--check"]) == 0
+    text = out.read_text()
+    assert "| demo | all; 1 re-tested after a fix | 2 | 2 | 0 |" in text and "`demo tests::g`" in text

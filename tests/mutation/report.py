@@ -69,6 +69,13 @@ def read_run(folder):
     return names, sorted(test_packages), data.get("start_time"), data.get("end_time")
 
 
+def with_rerun(names, rerun_names, scope):
+    """The outcomes of a run with those of mutants re-tested after a fix (`run.sh --retest`) in their place."""
+    retested = {n for kind in rerun_names.values() for n in kind}
+    merged = {kind: [n for n in kind_names if n not in retested] + rerun_names[kind] for kind, kind_names in names.items()}
+    return merged, f"{scope}; {len(retested)} re-tested after a fix"
+
+
 def took(start, end):
     """The run's length from cargo mutants' timestamps (RFC 3339, nanoseconds), as minutes."""
     if not (start and end):
@@ -194,10 +201,16 @@ def main(argv=None):
     args = parser.parse_args(argv)
     results = {}
     for folder in sorted(args.results.iterdir()):
+        if folder.name.endswith(".rerun"):
+            continue
         if (folder / "mutants.out" / "outcomes.json").exists():
             scope_file = args.results / f"{folder.name}.scope"
             scope = scope_file.read_text().strip() if scope_file.exists() else "unknown"
-            results[folder.name] = (*read_run(folder / "mutants.out"), scope)
+            names, packages, start, end = read_run(folder / "mutants.out")
+            rerun = args.results / f"{folder.name}.rerun" / "mutants.out"
+            if (rerun / "outcomes.json").exists():
+                names, scope = with_rerun(names, read_run(rerun)[0], scope)
+            results[folder.name] = (names, packages, start, end, scope)
     if not results and not (args.results / "python.txt").exists():
         parser.error(f"no <crate>/mutants.out/outcomes.json or python.txt under {args.results}")
     explained = tomllib.loads(args.explained.read_text()) if args.explained.exists() else {}

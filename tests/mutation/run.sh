@@ -7,6 +7,8 @@
 #                                               # runs, N = 100); writes target/mutation/MUTATION-sample.md
 #   bash tests/mutation/run.sh --only CRATE ... # these crates again (with --sample N: a shard of them),
 #                                               # keeping the other crates' results
+#   bash tests/mutation/run.sh --retest CRATE REGEX  # the crate's mutants matching REGEX again, after a fix:
+#                                               # their outcomes replace those of the crate's last run
 # Shards are round-robin (mutant i in shard i % N), so shard 0 of 100 lies within shard 0 of 4.
 # docs/MUTATION.md says for each crate whether all its mutants or a shard were run. The run fails when a
 # missed mutant is not explained in tests/mutation/explained.toml.
@@ -14,10 +16,12 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 shards=""
 only=()
+retest=""
 while [ $# -gt 0 ]; do
     case "$1" in
         --sample) shards="${2:?--sample needs the number of shards}"; shift 2 ;;
         --only) only+=("${2:?--only needs a crate}"); shift 2 ;;
+        --retest) retest="${2:?--retest needs a crate}"; retest_re="${3:?--retest needs a regex}"; shift 3 ;;
         *) echo "unknown option $1"; exit 2 ;;
     esac
 done
@@ -31,13 +35,27 @@ targets=(
     "fmi2-framework:fmi2-framework,fmu-plant,fmu-excitation,fmu-controller"
 )
 out=target/mutation
+if [ -n "$retest" ]; then
+    for target in "${targets[@]}"; do
+        [ "${target%%:*}" = "$retest" ] || continue
+        args=(--package "$retest" --profile mutants --no-shuffle --timeout-multiplier 3 --jobs 2 --re "$retest_re" -o "$out/$retest.rerun")
+        tests="${target#*:}"
+        for package in ${tests//,/ }; do args+=(--test-package "$package"); done
+        rm -rf "${out:?}/$retest.rerun"
+        status=0
+        cargo mutants "${args[@]}" >"$out/$retest.rerun.log" 2>&1 || status=$?
+        tail -1 "$out/$retest.rerun.log"
+        if [ "$status" -ne 0 ] && [ "$status" -ne 2 ] && [ "$status" -ne 3 ]; then exit "$status"; fi
+    done
+    exec .venv/bin/python tests/mutation/report.py --results "$out" --out docs/MUTATION.md --check
+fi
 if [ ${#only[@]} -eq 0 ]; then rm -rf "$out"; fi
 mkdir -p "$out"
 for target in "${targets[@]}"; do
     crate="${target%%:*}"
     tests="${target#*:}"
     if [ ${#only[@]} -gt 0 ] && [[ ! " ${only[*]} " == *" $crate "* ]]; then continue; fi
-    rm -rf "${out:?}/$crate"
+    rm -rf "${out:?}/$crate" "${out:?}/$crate.rerun"
     args=(--package "$crate" --profile mutants --no-shuffle --timeout-multiplier 3 -o "$out/$crate")
     for package in ${tests//,/ }; do args+=(--test-package "$package"); done
     if [ -n "$shards" ] && [ ${#only[@]} -eq 0 ]; then
