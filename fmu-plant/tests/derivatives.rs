@@ -341,6 +341,21 @@ fn a_ramp_that_overflows_is_discarded() {
     assert_eq!(s.get_real(&vrs(&[Var::Ux]), &mut u), OK);
     assert_eq!(u[0], 1.7e308);
     assert_eq!(s.do_step(0.0, 0.2), fmi2Status::Error, "StepFailed: no step after a discarded one");
+    // The framework's check is of u + u' h itself, with E cancelling u so that the force stays zero:
+    // 1e200 + 1e200 * 1e-3 ends finite (u * u' h would not), 0 + 1e308 * 1.9 does not (u + u' + h would).
+    for (u, slope, h, taken) in [(1e200, 1e200, 1e-3, true), (0.0, 1e308, 1.9, false)] {
+        let s = subject.slave();
+        s.initialize(0.0, None, &[]).unwrap();
+        assert_eq!(s.set_real(&vrs(&[Var::Ux, Var::DisturbanceX]), &[u, -u]), OK);
+        assert_eq!(s.set_input_derivatives(&vrs(&[Var::Ux, Var::DisturbanceX]), &[1, 1], &[slope, -slope]), OK);
+        let status = s.do_step(0.0, h);
+        if taken {
+            assert_eq!(status, OK, "{}", s.last_message());
+        } else {
+            assert_eq!(status, fmi2Status::Discard);
+            assert!(s.last_message().contains("'u_x' would end the step"), "'{}'", s.last_message());
+        }
+    }
 
     // Each input ends finite, but the force at the end does not, while the state and A z stay finite:
     // the end force is u + E + (u' + E') h. Two cases, each failing one wrong form of that sum.
