@@ -30,10 +30,16 @@ def named_files(block):
     return [a or b for a, b in NAMED_FILE.findall(block)]
 
 
+# Folders the runs write (ignored by git): the README may name their files before a run made them.
+GENERATED = tuple(line.strip("/") + "/" for line in (ROOT / ".gitignore").read_text().split() if line.startswith("/"))
+
+
 def test_every_named_file_exists():
     missing = []
     for block in blocks(README):
         for name in named_files(block):
+            if name.startswith(GENERATED):
+                continue
             # A bare file name stands for that file in any crate.
             if not any(ROOT.glob(name if "/" in name else f"**/{name}")):
                 missing.append(name)
