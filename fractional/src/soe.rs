@@ -30,7 +30,7 @@ pub struct SoeDesign {
 
 fn nodes(order: f64, du: f64, u_min: f64, u_max: f64) -> Vec<(f64, f64, f64)> {
     let scale = -libm::sin(std::f64::consts::PI * order) / std::f64::consts::PI;
-    let count = ((u_max - u_min) / du).ceil() as usize + 1;
+    let count = node_count(du, u_min, u_max) as usize;
     (0..count)
         .map(|k| {
             let s = libm::exp(u_min + k as f64 * du);

@@ -145,3 +145,22 @@ fn a_full_memory_rebuilt_from_one_sample_steps_on() {
     pushed.push(1.0);
     assert_eq!(rebuilt.lagged_sum().to_bits(), pushed.lagged_sum().to_bits());
 }
+
+/// The design's bound on |D - D_full|: h^-alpha times its l1 weight error times max |input|.
+#[test]
+fn the_designs_bound_is_its_weight_error_scaled() {
+    let design = fractional::SoeDesign::new(0.5, 1e-9, 5000).unwrap();
+    for (h, alpha, max_input) in [(1e-3, 0.5, 2.0), (1e-4, 2.5, 0.25)] {
+        let expected = f64::powf(h, -alpha) * design.weight_error * max_input;
+        let got = design.bound(h, alpha, max_input);
+        assert!((got / expected - 1.0).abs() < 1e-12, "{got:e} vs {expected:e}");
+    }
+}
+
+/// A tolerance that no design of at most 256 modes reaches is refused, naming the limit, instead of
+/// halving the node spacing without end.
+#[test]
+fn an_unreachable_tolerance_is_refused() {
+    let err = fractional::SoeDesign::new(0.5, 1e-15, 1_000_000).unwrap_err();
+    assert!(err.contains("no design of at most 256 modes"), "{err}");
+}
