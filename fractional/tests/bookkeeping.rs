@@ -164,3 +164,22 @@ fn an_unreachable_tolerance_is_refused() {
     let err = fractional::SoeDesign::new(0.5, 1e-15, 1_000_000).unwrap_err();
     assert!(err.contains("no design of at most 256 modes"), "{err}");
 }
+
+/// A restored exponential-sum memory: its count must be a whole, non-negative number.
+#[test]
+fn a_restored_exponential_sum_must_have_a_count() {
+    let factory = MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 1000 }).unwrap();
+    let mut memory = factory.empty(0);
+    for k in 0..20 {
+        memory.push(k as f64);
+    }
+    let numbers = memory.to_numbers();
+    let restored = factory.restore(&numbers).unwrap();
+    assert_eq!((restored.len(), restored.lagged_sum().to_bits()), (memory.len(), memory.lagged_sum().to_bits()));
+    for count in [2.5, -1.0, f64::NAN] {
+        let mut damaged = numbers.clone();
+        damaged[0] = count;
+        let err = factory.restore(&damaged).unwrap_err();
+        assert!(err.contains("is not a count"), "{count}: {err}");
+    }
+}
