@@ -180,6 +180,7 @@ fn a_restored_exponential_sum_must_have_a_count() {
         let mut damaged = numbers.clone();
         damaged[0] = count;
         let err = factory.restore(&damaged).unwrap_err();
-        assert!(err.contains("is not a count"), "{count}: {err}");
+        // NaN is refused before, as a non-finite number.
+        assert!(err.contains("is not a count") || (count.is_nan() && err.contains("non-finite")), "{count}: {err}");
     }
 }
