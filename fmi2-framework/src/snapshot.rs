@@ -204,3 +204,28 @@ pub fn unseal<'a>(identifier: &str, guid: &str, bytes: &'a [u8]) -> Result<&'a [
     }
     Ok(&body[8 + r.position..])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{StateReader, StateWriter};
+
+    /// What the writer writes the reader reads back, in order, and nothing more: the String variables'
+    /// bytes (no FMU of the workspace has one) among them.
+    #[test]
+    fn every_field_reads_back() {
+        let mut w = StateWriter::new();
+        w.bytes(b"a string");
+        w.f64(-2.5);
+        w.bytes(b"");
+        w.f64s(&[1.0, f64::MIN_POSITIVE]);
+        w.bool(true);
+        let bytes = w.into_bytes();
+        let mut r = StateReader::new(&bytes);
+        assert_eq!(r.bytes().unwrap(), b"a string");
+        assert_eq!(r.f64().unwrap(), -2.5);
+        assert_eq!(r.bytes().unwrap(), b"");
+        assert_eq!(r.f64s().unwrap(), vec![1.0, f64::MIN_POSITIVE]);
+        assert!(r.bool().unwrap());
+        assert!(r.finish().is_ok());
+    }
+}
