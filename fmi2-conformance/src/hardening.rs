@@ -139,11 +139,16 @@ impl<'a> StateBytes<'a> {
         at
     }
 
+    /// Writes a little-endian f64 at a payload offset.
+    fn put_f64(&mut self, at: usize, x: f64) -> &mut Self {
+        self.payload[at..at + 8].copy_from_slice(&x.to_le_bytes());
+        self
+    }
+
     pub fn set_real(&mut self, vr: u32, x: f64) -> &mut Self {
         assert_eq!(self.description.variables[vr as usize].kind.base_type(), BaseType::Real);
         let at = self.offset(vr);
-        self.payload[at..at + 8].copy_from_slice(&x.to_le_bytes());
-        self
+        self.put_f64(at, x)
     }
 
     pub fn real(&self, vr: u32) -> f64 {
@@ -165,26 +170,22 @@ impl<'a> StateBytes<'a> {
 
     /// The current time of the framework's part (after state, interface, start, stop flag and stop).
     pub fn set_time(&mut self, t: f64) -> &mut Self {
-        self.payload[19..27].copy_from_slice(&t.to_le_bytes());
-        self
+        self.put_f64(19, t)
     }
 
     /// The start time of the framework's part (after state and interface).
     pub fn set_start_time(&mut self, t: f64) -> &mut Self {
-        self.payload[2..10].copy_from_slice(&t.to_le_bytes());
-        self
+        self.put_f64(2, t)
     }
 
     /// The stop time (after the stop flag).
     pub fn set_stop_time(&mut self, t: f64) -> &mut Self {
-        self.payload[11..19].copy_from_slice(&t.to_le_bytes());
-        self
+        self.put_f64(11, t)
     }
 
     /// The last successful time (after the current time).
     pub fn set_last_successful_time(&mut self, t: f64) -> &mut Self {
-        self.payload[27..35].copy_from_slice(&t.to_le_bytes());
-        self
+        self.put_f64(27, t)
     }
 
     /// 0 Model Exchange, 1 co-simulation.
@@ -205,8 +206,7 @@ impl<'a> StateBytes<'a> {
     pub fn set_input_slope(&mut self, vr: u32, slope: f64) -> &mut Self {
         let index = self.real_inputs().position(|i| i == vr).expect("a Real input");
         let at = self.offset(self.description.variables.len() as u32) + 8 * index;
-        self.payload[at..at + 8].copy_from_slice(&slope.to_le_bytes());
-        self
+        self.put_f64(at, slope)
     }
 
     /// The payload bytes after the variable values and input slopes: the model's own state.

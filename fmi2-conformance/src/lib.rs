@@ -671,8 +671,7 @@ macro_rules! conformance_tests {
 pub fn built_library(package: &str) -> std::path::PathBuf {
     let exe = std::env::current_exe().expect("the test executable has a path");
     let deps = exe.parent().expect("tests run from target/<profile>/deps");
-    let name = format!("{}{}{}", std::env::consts::DLL_PREFIX, package.replace('-', "_"), std::env::consts::DLL_SUFFIX);
-    let library = deps.join(&name);
+    let library = deps.join(fmi2_host::Platform::native().cargo_library(package));
     assert!(
         library.is_file(),
         "{} is missing: cargo builds it with the tests of a package that depends on {package}",

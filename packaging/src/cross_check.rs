@@ -4,7 +4,7 @@
 //! by this project's own host, through the linux64 binary of each archive; the win64 binary gives the same
 //! bits (tests/wine/run_tests.sh), so one reference serves both platforms.
 
-use cosim_master::{Backend, Fmu, Options, Simulation, ssp::Ssp};
+use cosim_master::{Backend, Fmu, Options, Simulation, Trace, ssp::Ssp};
 use fmi2_host::{Platform, Slave};
 use fmi2_types::fmi2Status;
 use std::fmt::Write as _;
@@ -54,15 +54,8 @@ impl Case {
     }
 }
 
-fn csv(names: &[&str], rows: &[Vec<f64>]) -> String {
-    let mut out = names.join(",");
-    out.push('\n');
-    for row in rows {
-        let cells: Vec<String> = row.iter().map(|x| format!("{x:e}")).collect();
-        out.push_str(&cells.join(","));
-        out.push('\n');
-    }
-    out
+fn csv(names: &[&str], rows: Vec<Vec<f64>>) -> String {
+    Trace { columns: names.iter().map(|n| n.to_string()).collect(), rows, diverged_at: None }.csv()
 }
 
 fn checked(status: fmi2Status, what: &str, s: &Slave) -> Result<(), String> {
@@ -208,13 +201,13 @@ pub fn write(dist: &Path, out: &Path, tool: &str, version: &str) -> Result<Vec<P
         let rows = reference(&fmu, &case)?;
         let mut names = vec!["time"];
         names.extend(&case.outputs);
-        let reference_csv = csv(&names, &rows);
+        let reference_csv = csv(&names, rows);
         let inputs_csv = (!case.inputs.is_empty()).then(|| {
             let mut names = vec!["time"];
             names.extend(&case.inputs);
             let rows: Vec<Vec<f64>> =
                 case.input_rows.iter().enumerate().map(|(k, row)| std::iter::once(case.time(k)).chain(row.iter().copied()).collect()).collect();
-            csv(&names, &rows)
+            csv(&names, rows)
         });
         let options = format!("StartTime, 0\nStopTime, {}\nStepSize, {}\nRelTol, {}\n", case.stop, case.step, case.tolerance);
         for platform in Platform::ALL {
