@@ -1,7 +1,16 @@
 use clap::{Parser, ValueEnum};
 use cosim_master::ssp::Ssp;
 use cosim_master::{Backend, Coupling, Options, Simulation};
+use std::io::Write;
 use std::path::PathBuf;
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Format {
+    /// Comma-separated text, one row per communication point.
+    Csv,
+    /// The CSV header, a `diverged_at` line, then the rows as little-endian f64 (exact, for programs).
+    Binary,
+}
 
 #[derive(Clone, Copy, ValueEnum)]
 enum BackendArg {
@@ -36,9 +45,11 @@ struct Arguments {
     /// List the SSP's parameter sets and stop.
     #[arg(long)]
     list: bool,
-    /// CSV file to write (default: standard output).
+    /// File to write the trace to (default: standard output).
     #[arg(long)]
     out: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "csv")]
+    format: Format,
 }
 
 fn parse_pair(text: &str) -> Result<(String, String), String> {
@@ -75,9 +86,13 @@ fn main() {
         if let Some(t) = trace.diverged_at {
             eprintln!("stopped at t = {t}: a value left the finite numbers or exceeded 1e12");
         }
+        let bytes = match a.format {
+            Format::Csv => trace.csv().into_bytes(),
+            Format::Binary => trace.binary(),
+        };
         match &a.out {
-            Some(out) => std::fs::write(out, trace.csv()).map_err(|e| format!("cannot write {}: {e}", out.display()))?,
-            None => print!("{}", trace.csv()),
+            Some(out) => std::fs::write(out, bytes).map_err(|e| format!("cannot write {}: {e}", out.display()))?,
+            None => std::io::stdout().write_all(&bytes).map_err(|e| format!("cannot write the trace: {e}"))?,
         }
         Ok(())
     };
