@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from . import closed_loop, gains, metrics, report, surface_reference
+from . import closed_loop, gains, metrics, report, surface_reference, sweep
 from .closed_loop import SSP, Scenario
 
 ROOT = closed_loop.ROOT
@@ -91,6 +91,35 @@ def fmpy_simulate_ssp(ssp_path, stop, step, seidel):
     return out
 
 
+def run_sweeps(args, results, stop):
+    """The sweeps the report cites, each by the command an engineer would type (native backend, a
+    LocalCluster of --jobs workers), and their findings."""
+    folder = args.out / "sweeps"
+    common = ["--seed", "1", "--workers", str(args.jobs), "--stop", f"{stop:g}", "--plots", str(args.docs / "figures")]
+    runs = {
+        "robustness_paper": ["robustness", "--runs", str(args.sweep_parts)],
+        "robustness_alternative": ["robustness", "--runs", str(args.sweep_parts), "--parameter-set", "alternative_gains"],
+        "gains": ["gains", "--runs", str(args.sweep_gains), "--refine", "5", "--refine-runs", str(args.sweep_gains // 4)],
+    }
+    nominal = {"robustness_paper": {"fosmc": "fosmc_nominal", "fosmc_stc": "stc_nominal"},
+               "robustness_alternative": {"fosmc": "fosmc_alternative", "fosmc_stc": "stc_alternative"}}
+    found = {}
+    for name, argv in runs.items():
+        argv = argv + common + ["--out", str(folder / f"{name}.parquet")]
+        print(f"sweep: python -m cosim.sweep {' '.join(argv)}", flush=True)
+        table = sweep.main(argv)
+        _, info = sweep.read_info(table)
+        if name in nominal:
+            rms = {mode: max(results[run]["rms_e_x"], results[run]["rms_e_y"]) for mode, run in nominal[name].items()}
+            found[name] = sweep.robustness_findings(table, rms)
+        else:
+            found[name] = sweep.gains_findings(table)
+        found[name]["command"] = info["command"].replace(str(ROOT) + "/", "")
+        found[name]["wall_seconds"] = info["wall_seconds"]
+        found[name]["runs"] = table.num_rows
+    return found
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--step", type=float, help="communication step (default: the SSP's)")
@@ -98,6 +127,8 @@ def main(argv=None):
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "results")
     parser.add_argument("--docs", type=pathlib.Path, default=ROOT / "docs")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--sweep-parts", type=int, default=200, help="fabricated parts per robustness sweep")
+    parser.add_argument("--sweep-gains", type=int, default=200, help="gain sets drawn by the gain sweep")
     args = parser.parse_args(argv)
     experiment = closed_loop.read_experiment(SSP)
     step = args.step or experiment.step
@@ -141,7 +172,8 @@ def main(argv=None):
     surface = surface_check(traces["fosmc_nominal"], paper, min(stop, 5.0))
     print("running fmpy's simulate_ssp", flush=True)
     fmpy_ssp = fmpy_simulate_ssp(SSP, min(stop, 1.0), step, seidel)
-    measured = {"surface": surface, "fmpy_simulate_ssp": fmpy_ssp, "plant_mode_frequency": omega}
+    sweeps = run_sweeps(args, results, stop)
+    measured = {"surface": surface, "fmpy_simulate_ssp": fmpy_ssp, "plant_mode_frequency": omega, "sweeps": sweeps}
     (args.out / "checks.json").write_text(json.dumps(measured, indent=2, sort_keys=True))
     text = report.reproduction(results, table, analyses, texts, paper, alternative, step, stop, measured)
     (args.docs / "REPRODUCTION.md").write_text(text)

@@ -140,6 +140,55 @@ def _both(m, key):
 TEMPLATE = pathlib.Path(__file__).resolve().parent.parent / "docs" / "REPRODUCTION.template.md"
 
 
+def _percent(x):
+    return f"{100 * x:.1f} %"
+
+
+def sweep_values(sweeps):
+    """The template's sweep placeholders from the main job's sweep findings (cosim.sweep)."""
+    values = {}
+    for name in ("robustness_paper", "robustness_alternative"):
+        found = sweeps[name]
+        tag = name.split("_", 1)[1]
+        values[f"sweep_{tag}_command"] = found["command"]
+        values[f"sweep_{tag}_runs"] = str(found["runs"])
+        values[f"sweep_{tag}_seconds"] = f"{found['wall_seconds']:.0f}"
+        for mode, short in (("fosmc", "f"), ("fosmc_stc", "c")):
+            m = found[mode]
+            prefix = f"sweep_{tag}_{short}"
+            values[f"{prefix}_parts"] = str(m["parts"])
+            values[f"{prefix}_diverged"] = str(m["diverged"] + m["failed"])
+            for key in ("rms_e_p5", "rms_e_median", "rms_e_p95", "rms_e_max"):
+                values[f"{prefix}_{key}"] = f"{m[key]:.3g}"
+            values[f"{prefix}_max_u_median"] = f"{m['max_u_median']:.4g}"
+            values[f"{prefix}_max_u_p95"] = f"{m['max_u_p95']:.4g}"
+            values[f"{prefix}_within"] = _percent(m["within_10_percent"])
+            values[f"{prefix}_tracking"] = _percent(m["tracking"])
+            values[f"{prefix}_input"] = m["strongest_input"]
+            values[f"{prefix}_rho"] = f"{m['strongest_rho']:+.2f}"
+    g = sweeps["gains"]
+    values.update({
+        "sweep_gains_command": g["command"], "sweep_gains_runs": str(g["runs"]), "sweep_gains_drawn": str(g["drawn"]),
+        "sweep_gains_refined": str(g["refined"]), "sweep_gains_seconds": f"{g['wall_seconds']:.0f}",
+        "sweep_gains_stable": _percent(g["stable"]), "sweep_gains_diverged": _percent(g["diverged"]),
+        "sweep_gains_failed": _percent(g["failed"]), "sweep_gains_tracking": _percent(g["tracking"]),
+        "sweep_gains_tracking_stable": _percent(g["tracking_if_stable"]),
+        "sweep_gains_tracking_unstable": _percent(g["tracking_if_unstable"]),
+        "sweep_gains_pareto": str(g["pareto_size"]),
+        "sweep_paper_rms": f"{g['paper']['rms_e']:.3g}", "sweep_paper_rms_u": f"{g['paper']['rms_u']:.4g}",
+        "sweep_paper_better": _percent(g["paper"]["better_error"]), "sweep_paper_dominated": str(g["paper"]["dominated_by"]),
+        "sweep_alt_rms": f"{g['alternative']['rms_e']:.3g}", "sweep_alt_rms_u": f"{g['alternative']['rms_u']:.4g}",
+        "sweep_alt_better": _percent(g["alternative"]["better_error"]),
+        "sweep_alt_dominated": str(g["alternative"]["dominated_by"]),
+    })
+    best = g.get("best")
+    values["sweep_best"] = ("no draw completed" if best is None else
+                            "alpha = {alpha:.3g}, beta = {beta:.3g}, gamma = {gamma:.4g}, K_s = {K_s:.3g}, k_1 = {k_1:.3g}, "
+                            "k_2 = {k_2:.3g} (run {run}): RMS error {rms_e:.3g}, RMS u {rms_u:.4g}, Matignon margin "
+                            "{matignon_margin_deg:+.2f} degrees".format(**best))
+    return values
+
+
 def reproduction(results, table, analyses, gain_texts, paper, alternative, step, stop, measured):
     """docs/REPRODUCTION.md: the template filled with what this run measured."""
     f, c = results["fosmc_nominal"], results["stc_nominal"]
@@ -210,5 +259,6 @@ def reproduction(results, table, analyses, gain_texts, paper, alternative, step,
         "fmpy_late_delta_e": f"{max(fmpy_ssp['late_delta_e_x'], fmpy_ssp['late_delta_e_y']):.2g}",
         "fmpy_late_delta_u": f"{max(fmpy_ssp['late_delta_u_x'], fmpy_ssp['late_delta_u_y']):.3g}",
         "fmpy_first_u": f"{fmpy_ssp['first_u_x']:.4g}", "our_first_u": f"{fmpy_ssp['our_first_u_x']:.4g}",
+        **sweep_values(measured["sweeps"]),
     }
     return string.Template(TEMPLATE.read_text()).substitute(values)

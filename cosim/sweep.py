@@ -67,13 +67,15 @@ class Case:
     inputs: dict
     overrides: dict
     stage: int = 0
+    # The SSP's parameter sets applied after the mode's, before the overrides.
+    sets: tuple = ()
 
 
 # ---------------------------------------------------------------------------------------------- studies
 
 def robustness_cases(runs, seed, tolerance=0.1, omega_range=(0.05, 0.15), amplitude_max=0.5, frequency=1.0,
-                     modes=MODES, ssp_path=closed_loop.SSP):
-    """N parts, each run in each mode. Inputs: the relative deviation of each plant coefficient
+                     modes=MODES, parameter_sets=(), ssp_path=closed_loop.SSP):
+    """N parts, each run in each mode, with the SSP's parameter_sets (for example alternative_gains). Inputs: the relative deviation of each plant coefficient
     (uniform in [-tolerance, tolerance]), Omega_z (uniform over omega_range), and per axis a sine
     disturbance E = a sin(frequency t + phi), a uniform in [0, amplitude_max], phi uniform in [0, 2 pi)."""
     _check_modes(modes)
@@ -101,7 +103,7 @@ def robustness_cases(runs, seed, tolerance=0.1, omega_range=(0.05, 0.15), amplit
                               f"excitation.E_{axis}_frequency": repr(float(frequency)),
                               f"excitation.E_{axis}_phase": repr(float(phases[a]))})
         for mode in modes:
-            cases.append(Case(len(cases), mode, f"part {part}", inputs, overrides))
+            cases.append(Case(len(cases), mode, f"part {part}", inputs, overrides, sets=tuple(parameter_sets)))
     return cases
 
 
@@ -252,6 +254,8 @@ def run_native(master, ssp, case, stop):
     """The native master over the SSP's FMUs (their C ABI), its trace read back exactly."""
     command = [str(master), "--ssp", str(ssp), "--backend", "fmi", "--stop", repr(stop), "--format", "binary",
                "--parameter-set", case.mode]
+    for name in case.sets:
+        command += ["--parameter-set", name]
     for name, text in case.overrides.items():
         command += ["--set", f"{name}={text}"]
     done = subprocess.run(command, capture_output=True)
@@ -267,7 +271,7 @@ def run_native(master, ssp, case, stop):
 
 
 def run_fmpy(ssp, case, stop):
-    return closed_loop.run(closed_loop.Scenario(f"run {case.run}", [case.mode], None, stop, overrides=case.overrides), ssp)
+    return closed_loop.run(closed_loop.Scenario(f"run {case.run}", [case.mode, *case.sets], None, stop, overrides=case.overrides), ssp)
 
 
 def run_case(case, payload, omega):
@@ -435,24 +439,27 @@ def sweep(study, runs, seed, workers=None, scheduler=None, backend="native", out
         if progress is not None:
             progress(record)
 
+    # setup: the cluster started or reached and the code uploaded; wall: from then to the last record.
     started = time.perf_counter()
     executor = None if serial else DaskExecutor(workers, scheduler, stream)
+    setup = time.perf_counter() - started
     try:
         execute = run_serial if executor is None else executor.run
         records = execute(cases, payload, omega, on_record)
         if study == "gains" and refine:
             more = refinement_cases(records, refine_runs, refine, seed, options.get("ranges"), first_run=len(cases))
             records += execute(more, payload, omega, on_record)
+        wall = time.perf_counter() - started - setup
     finally:
         if executor is not None:
             executor.close()
-    wall = time.perf_counter() - started
     if study == "gains":
         mu = reference_gains(ssp_path)["paper"]["mu"]
         records = [with_verdicts(r, mu) for r in records]
     where = "serial" if serial else (scheduler or f"LocalCluster of {workers or os.cpu_count()} workers")
     info = {"study": study, "runs": runs, "seed": seed, "backend": backend, "stop": payload.stop,
-            "ssp_sha256": hashlib.sha256(payload.ssp).hexdigest(), "executor": where, "wall_seconds": wall,
+            "ssp_sha256": hashlib.sha256(payload.ssp).hexdigest(), "executor": where, "setup_seconds": setup,
+            "wall_seconds": wall,
             "options": {k: v for k, v in {**options, "refine": refine, "refine_runs": refine_runs}.items()},
             "command": command}
     table = to_table(records, info)
@@ -484,14 +491,103 @@ def to_table(records, info):
 
 
 def read(path):
-    """A sweep's table and what it was run with."""
-    table = pq.read_table(path)
+    """A sweep's table and what it was run with, from its Parquet file."""
+    return read_info(pq.read_table(path))
+
+
+def read_info(table):
     return table, json.loads(table.schema.metadata[METADATA_KEY])
 
 
 def comparable(table):
     """The table without what depends on the machine rather than the runs (each run's duration)."""
     return table.drop_columns(["seconds"]).replace_schema_metadata(None)
+
+
+# --------------------------------------------------------------------------------------------- findings
+
+# A run tracks when its RMS error is below a tenth of the smaller amplitude of q_d (1 and 1.2).
+TRACKS = 0.1
+
+
+def input_columns(table):
+    """The varied quantities of a sweep's table, in the order it drew them."""
+    return [c for c in table.column_names if c.startswith(("d_", "E_")) or c == "Omega_z" or c in GAIN_NAMES]
+
+
+def rank_correlation(x, y):
+    """Spearman's rho (no ties among drawn values)."""
+    rx, ry = np.argsort(np.argsort(x)), np.argsort(np.argsort(y))
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+def _share(count, total):
+    return count / total if total else math.nan
+
+
+def robustness_findings(table, nominal_rms):
+    """Per mode: how many parts ran, diverged or failed; percentiles of RMS e and max |u|; the share of parts
+    within 10 % of the nominal part's RMS error (nominal_rms[mode]) and the share that track; the input
+    whose rank correlation with the RMS error is strongest."""
+    d = table.to_pydict()
+    out = {}
+    for mode in sorted(set(d["mode"])):
+        rows = [i for i, m in enumerate(d["mode"]) if m == mode]
+        ok = [i for i in rows if d["status"][i] == "ok"]
+        e = np.array([d["rms_e"][i] for i in ok])
+        u = np.array([d["max_u"][i] for i in ok])
+        rho = {name: rank_correlation(np.array([d[name][i] for i in ok]), e) for name in input_columns(table)} if len(ok) > 2 else {}
+        strongest = max(rho, key=lambda k: abs(rho[k])) if rho else None
+        out[mode] = {
+            "parts": len(rows), "ok": len(ok),
+            "diverged": sum(d["status"][i] == "diverged" for i in rows),
+            "failed": sum(d["status"][i] == "error" for i in rows),
+            **{f"rms_e_{name}": float(np.percentile(e, q)) if ok else math.nan
+               for name, q in (("p5", 5), ("median", 50), ("p95", 95), ("max", 100))},
+            **{f"max_u_{name}": float(np.percentile(u, q)) if ok else math.nan for name, q in (("median", 50), ("p95", 95))},
+            "within_10_percent": _share(int(np.sum(np.abs(e / nominal_rms[mode] - 1) <= 0.1)), len(rows)),
+            "tracking": _share(int(np.sum(e < TRACKS)), len(rows)),
+            "strongest_input": strongest, "strongest_rho": rho.get(strongest, math.nan),
+        }
+    return out
+
+
+def gains_findings(table):
+    """The drawn gain sets (stage 0): the shares that are Matignon-stable, diverge, fail and track, and the
+    shares that track among the stable and the unstable; over all completed draws (refinement included)
+    the best; where the paper's and the alternative gains stand among them; the Pareto front's size."""
+    d = table.to_pydict()
+    n = len(d["run"])
+    drawn = [i for i in range(n) if d["label"][i] == "drawn"]
+    searched = [i for i in range(n) if d["label"][i] == "drawn" or d["stage"][i] == 1]
+    ok = [i for i in searched if d["status"][i] == "ok"]
+
+    def tracks(i):
+        return d["status"][i] == "ok" and d["rms_e"][i] < TRACKS
+
+    stable = [i for i in drawn if d["matignon_stable"][i]]
+    unstable = [i for i in drawn if not d["matignon_stable"][i]]
+    error = np.array([d["rms_e"][i] for i in ok])
+    effort = np.array([d["rms_u"][i] for i in ok])
+    out = {"drawn": len(drawn), "refined": sum(d["stage"][i] == 1 for i in range(n)),
+           "stable": _share(len(stable), len(drawn)),
+           "diverged": _share(sum(d["status"][i] == "diverged" for i in drawn), len(drawn)),
+           "failed": _share(sum(d["status"][i] == "error" for i in drawn), len(drawn)),
+           "tracking": _share(sum(map(tracks, drawn)), len(drawn)),
+           "tracking_if_stable": _share(sum(map(tracks, stable)), len(stable)),
+           "tracking_if_unstable": _share(sum(map(tracks, unstable)), len(unstable)),
+           "pareto_size": len(pareto_front(error, effort)) if ok else 0}
+    if ok:
+        best = ok[int(np.argmin(error))]
+        out["best"] = {"run": d["run"][best], "rms_e": d["rms_e"][best], "rms_u": d["rms_u"][best],
+                       **{g: d[g][best] for g in GAIN_NAMES}, "matignon_margin_deg": d["matignon_margin_deg"][best]}
+    for label in ("paper", "alternative"):
+        i = d["label"].index(label)
+        e, u = d["rms_e"][i], d["rms_u"][i]
+        out[label] = {"status": d["status"][i], "rms_e": e, "rms_u": u,
+                      "better_error": _share(int(np.sum(error < e)), len(ok)) if e is not None else math.nan,
+                      "dominated_by": int(np.sum((error < e) & (effort < u))) if e is not None else None}
+    return out
 
 
 # ------------------------------------------------------------------------------------------------ plots
@@ -542,8 +638,7 @@ def plot(table, folder, prefix):
     figure.savefig(paths[-1], dpi=110)
     plt.close(figure)
 
-    inputs = [c for c in table.column_names if c.startswith("d_") or c in ("Omega_z",) or c.startswith("E_")
-              or c in GAIN_NAMES]
+    inputs = input_columns(table)
     columns = min(4, len(inputs))
     rows = math.ceil(len(inputs) / columns)
     figure, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 2.8 * rows), squeeze=False)
@@ -623,6 +718,8 @@ def main(argv=None):
     robustness.add_argument("--omega-range", type=_range, default=(0.05, 0.15), metavar="LOW:HIGH")
     robustness.add_argument("--amplitude-max", type=float, default=0.5, help="of each axis's sine E")
     robustness.add_argument("--mode", choices=MODES + ("both",), default="both")
+    robustness.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
+                            help="an SSP parameter set applied to every run (e.g. alternative_gains); repeatable")
     g = commands.choices["gains"]
     g.add_argument("--design", choices=("lhs", "grid"), default="lhs")
     g.add_argument("--range", action="append", default=[], metavar="GAIN=LOW:HIGH",
@@ -639,12 +736,12 @@ def main(argv=None):
 
     if args.study == "plot":
         table, info = read(args.table)
-        for path in plot(table, args.out, info["study"]):
+        for path in plot(table, args.out, args.table.stem):
             print(path)
-        return 0
+        return table
     if args.study == "robustness":
         options = dict(tolerance=args.tolerance, omega_range=args.omega_range, amplitude_max=args.amplitude_max,
-                       modes=MODES if args.mode == "both" else (args.mode,))
+                       modes=MODES if args.mode == "both" else (args.mode,), parameter_sets=args.parameter_set)
     else:
         options = dict(design=args.design, mode=args.mode, extra=args.also, refine=args.refine,
                        refine_runs=args.refine_runs,
@@ -656,10 +753,10 @@ def main(argv=None):
     print(f"{len(status)} runs: {status.count('ok')} ok, {status.count('diverged')} diverged, "
           f"{status.count('error')} failed; wrote {args.out}")
     if args.plots:
-        for path in plot(table, args.plots, args.study):
+        for path in plot(table, args.plots, args.out.stem):
             print(path)
-    return 0
+    return table
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

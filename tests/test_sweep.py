@@ -185,3 +185,71 @@ def test_command_runs_on_a_local_cluster_prints_the_dashboard_and_redraws_from_p
     for name in ("robustness_distributions.png", "robustness_error_vs_inputs.png"):
         for folder in ("figures", "again"):
             assert (tmp_path / folder / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def synthetic(records, study):
+    return sweep.to_table(records, {"study": study})
+
+
+def test_robustness_findings_on_a_table_with_known_answers():
+    rng = np.random.default_rng(0)
+    records = []
+    for part in range(100):
+        d_k_yy = rng.uniform(-0.1, 0.1)
+        for mode in sweep.MODES:
+            # RMS error 1 + 5 d_k_yy: the parts with |d_k_yy| <= 0.02 (a fifth) are within 10 % of the nominal 1.
+            records.append({"run": len(records), "stage": 0, "label": f"part {part}", "mode": mode,
+                            "d_k_yy": d_k_yy, "Omega_z": rng.uniform(), "status": "ok", "diverged_at": None,
+                            "error": None, "rms_e": 1 + 5 * d_k_yy, "max_u": 10.0 + part})
+    records[0].update(status="diverged", diverged_at=0.3, rms_e=None, max_u=None)
+    found = sweep.robustness_findings(synthetic(records, "robustness"), {"fosmc": 1.0, "fosmc_stc": 1.0})
+    d = np.array([r["d_k_yy"] for r in records[2::2]])  # the parts that completed in FOSMC
+    f, c = found["fosmc"], found["fosmc_stc"]
+    assert (f["parts"], f["ok"], f["diverged"], f["failed"]) == (100, 99, 1, 0)
+    assert f["within_10_percent"] == np.sum(np.abs(5 * d) <= 0.1) / 100
+    assert f["rms_e_median"] == np.median(1 + 5 * d) and f["rms_e_max"] == np.max(1 + 5 * d)
+    assert f["max_u_median"] == 60.0 and f["tracking"] == 0.0
+    assert f["strongest_input"] == c["strongest_input"] == "d_k_yy" and f["strongest_rho"] == pytest.approx(1.0)
+    every = np.array([r["d_k_yy"] for r in records[1::2]])
+    assert c["ok"] == 100 and c["within_10_percent"] == np.sum(np.abs(5 * every) <= 0.1) / 100
+
+
+def test_gains_findings_on_a_table_with_known_answers():
+    def run(i, label, rms_e, rms_u, stable, status="ok", stage=0):
+        return {"run": i, "stage": stage, "label": label, "mode": "fosmc_stc", **dict.fromkeys(sweep.GAIN_NAMES, 1.0 + i),
+                "status": status, "diverged_at": None, "error": None, "rms_e": rms_e if status == "ok" else None,
+                "rms_u": rms_u if status == "ok" else None, "matignon_stable": stable, "matignon_margin_deg": 1.0}
+    records = [run(0, "drawn", 0.05, 100.0, True), run(1, "drawn", 0.5, 50.0, True), run(2, "drawn", 2.0, 10.0, False),
+               run(3, "drawn", 0.08, 300.0, False), run(4, "drawn", 0, 0, False, status="diverged"),
+               run(5, "paper", 3.0, 200.0, True), run(6, "alternative", 0.06, 90.0, True),
+               run(7, "refined around run 0", 0.01, 120.0, True, stage=1)]
+    g = sweep.gains_findings(synthetic(records, "gains"))
+    assert (g["drawn"], g["refined"]) == (5, 1)
+    assert (g["stable"], g["diverged"], g["tracking"]) == (0.4, 0.2, 0.4)
+    assert (g["tracking_if_stable"], g["tracking_if_unstable"]) == (0.5, 1 / 3)
+    assert g["best"]["run"] == 7 and g["best"]["rms_e"] == 0.01
+    # Among the 5 completed searched runs (drawn and refined): paper beaten in error by all 5, in both
+    # error and effort by runs 0, 1, 2 and 7; the alternative beaten in error by 0.05 and 0.01 only, and in
+    # both by none.
+    assert g["paper"] == {"status": "ok", "rms_e": 3.0, "rms_u": 200.0, "better_error": 1.0, "dominated_by": 4}
+    assert g["alternative"]["better_error"] == 0.4 and g["alternative"]["dominated_by"] == 0
+    # (error, effort): (0.01, 120), (0.05, 100), (0.5, 50) and (2.0, 10); (0.08, 300) is beaten by (0.05, 100).
+    assert g["pareto_size"] == 4
+
+
+def test_every_sweep_placeholder_of_the_report_template_is_filled():
+    import re
+    from cosim import report
+    records = [{"run": i, "stage": 0, "label": f"part {i // 2}", "mode": sweep.MODES[i % 2], "d_k_xx": 0.01 * i,
+                "status": "ok", "diverged_at": None, "error": None, "rms_e": 1.0 + 0.1 * i, "max_u": 5.0} for i in range(8)]
+    robustness = sweep.robustness_findings(synthetic(records, "robustness"), {"fosmc": 1.0, "fosmc_stc": 1.0})
+    cases = sweep.gains_cases(3, seed=0)
+    gain_records = [sweep.with_verdicts({"run": c.run, "stage": 0, "label": c.label, "mode": c.mode, **c.inputs,
+                                         "status": "ok", "diverged_at": None, "error": None, "rms_e": 1.0 / (1 + c.run),
+                                         "rms_u": 10.0 + c.run}, 2.5) for c in cases]
+    gains_found = sweep.gains_findings(synthetic(gain_records, "gains"))
+    extra = {"command": "python -m cosim.sweep ...", "wall_seconds": 1.0, "runs": 8}
+    values = report.sweep_values({"robustness_paper": {**robustness, **extra}, "robustness_alternative": {**robustness, **extra},
+                                  "gains": {**gains_found, **extra}})
+    wanted = set(re.findall(r"\$\{(sweep_[a-z0-9_]+)\}", report.TEMPLATE.read_text()))
+    assert wanted and wanted <= set(values), sorted(wanted - set(values))

@@ -330,7 +330,17 @@ pub fn messages_print_numbers_short(subject: &Subject) {
 /// statics when it unloads. Run alone in its test binary, so that no other test holds the library
 /// loaded or allocates meanwhile; the subject's own handle is dropped first. Returns the bytes lost per
 /// cycle.
-pub fn load_unload_loses_no_memory(subject: Subject, cycles: usize) -> f64 {
+/// Asserts that 1,000 loads and unloads of the subject's library leave no memory behind. Glibc keeps some
+/// freed chunks in its caches, which the count sees as in use: a fixed amount, 58 to 88 bytes per cycle
+/// over 1,000 cycles for the three FMUs here. The smallest leak found, the instance registry's
+/// emptied-but-allocated node left at unload, gave 396 bytes per cycle; before the library freed its
+/// statics at unload, a cycle lost about 13 kB.
+pub fn assert_unloading_loses_no_memory(subject: Subject) {
+    let lost = load_unload_loses_no_memory(subject, 1000);
+    assert!(lost < 200.0, "{lost} bytes lost per load and unload");
+}
+
+fn load_unload_loses_no_memory(subject: Subject, cycles: usize) -> f64 {
     let path = subject.binary.path.clone();
     let guid = subject.guid.clone();
     let (step, output) = (subject.step, subject.output);

@@ -580,8 +580,61 @@ impl<M: Model> Instance<M> {
 
 #[cfg(test)]
 mod tests {
-    use super::{time_tolerance, type_name};
+    use super::{time_tolerance, type_name, Core};
+    use crate::snapshot::{StateReader, StateWriter};
+    use crate::state::{Interface, State};
+    use crate::types::fmi2Status;
     use model_description::{EnumType, Kind};
+
+    /// A co-simulation core after a step, written and read back as an FMU state holds it.
+    fn restored(start: f64, stop: Option<f64>, time: f64, last_successful: f64) -> Result<Core, String> {
+        let core = Core {
+            state: State::StepComplete,
+            interface: Interface::CoSimulation,
+            start_time: start,
+            stop_time: stop,
+            time,
+            last_successful_time: last_successful,
+            last_step_status: fmi2Status::OK,
+            stale: true,
+        };
+        let mut w = StateWriter::new();
+        core.write(&mut w);
+        let bytes = w.into_bytes();
+        Core::read(&mut StateReader::new(&bytes))
+    }
+
+    /// A restored state's times may be out of order by the time tolerance, and not by more. Start at 1,
+    /// where the tolerance is 64 ulps = 2^-46 and every boundary below is an exact double.
+    #[test]
+    fn restored_times_are_checked_to_the_tolerance_and_no_further() {
+        let tol = time_tolerance(1.0, 0.0);
+        assert_eq!(tol, 2f64.powi(-46));
+        let accepted = [
+            (1.0, None, 1.0, 1.0),
+            (1.0, None, 1.0 - tol, 1.0 - tol),         // current time at the start, less the tolerance
+            (1.0, None, 1.5, 1.0 - tol),               // last successful time likewise
+            (1.0, None, 1.5, 1.5 + time_tolerance(1.5, 0.0)), // last successful after the current time
+            (1.0, Some(1.0), 1.0, 1.0),                // the stop time at the start
+            (1.0, Some(2.0), 2.0, 2.0),                // the current time at the stop time
+            (1.0, Some(2.0), 2.0 + time_tolerance(2.0, 0.0), 2.0), // or past it by the tolerance
+        ];
+        for (start, stop, time, last) in accepted {
+            let core = restored(start, stop, time, last).unwrap_or_else(|e| panic!("{start} {stop:?} {time} {last}: {e}"));
+            assert_eq!((core.start_time, core.stop_time, core.time, core.last_successful_time), (start, stop, time, last));
+        }
+        let refused = [
+            (1.0, None, 1.0 - 2.0 * tol, 1.0 - 2.0 * tol, "times out of order"),
+            (1.0, None, 1.5, 1.0 - 2.0 * tol, "times out of order"),
+            (1.0, None, 1.5, 1.5 + 2.0 * time_tolerance(1.5, 0.0), "times out of order"),
+            (1.0, Some(0.5), 1.0, 1.0, "before the start"),
+            (1.0, Some(2.0), 2.0 + 2.0 * time_tolerance(2.0, 0.0), 2.0, "the current time"),
+        ];
+        for (start, stop, time, last, why) in refused {
+            let e = restored(start, stop, time, last).expect_err(&format!("{start} {stop:?} {time} {last}"));
+            assert!(e.contains(why), "{e}");
+        }
+    }
 
     /// 1e-9 relative to the time, but at most a millionth of the step, and never below 64 ulps of the time.
     #[test]
