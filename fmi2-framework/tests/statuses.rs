@@ -1,6 +1,8 @@
 //! A model whose step fails with each status a model may give: the framework returns it, logs it in its
 //! category and moves the state machine as the standard says (Warning: the step is done; Discard:
-//! StepFailed; Error: Error; Fatal: Fatal, where only fmi2FreeInstance is left).
+//! StepFailed; Error: Error; Fatal: Fatal, where only fmi2FreeInstance is left). The same model, with a
+//! tunable parameter and both interfaces, checks what no FMU here has: a tunable parameter in Model
+//! Exchange, and the communication-point tolerance at its exact boundary.
 
 use fmi2_framework::model_description::{DefaultExperiment, ModelDescription, Unit, Variable};
 use fmi2_framework::{Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, ffi, variable_table};
@@ -11,6 +13,7 @@ use std::sync::{Mutex, OnceLock};
 variable_table! {
     enum Var {
         Outcome => Variable::input("outcome", "1", 0.0).described("0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal at the next step"),
+        Gain => Variable::parameter("gain", "1", 1.0).tunable().described("changes nothing; settable at events"),
     }
 }
 
@@ -23,6 +26,8 @@ impl Model for Failing {
         D.get_or_init(|| {
             let info = fmi2_framework::model_info!(identifier: "Failing", description: "fails its steps on demand", variable_steps: true,
                 units: vec![Unit::si("1", 0, 0, 0, 0)], experiment: DefaultExperiment::fixed_step(1.0, 0.1), equations: "");
+            let mut info = info;
+            info.capabilities.model_exchange = true;
             ModelDescription::new(info, Var::table()).unwrap()
         })
     }
@@ -88,5 +93,54 @@ fn each_failure_status_is_returned_logged_and_followed() {
         assert_eq!(logged.first(), Some(&(expected as i32, category.to_string())), "outcome {outcome}: {logged:?}");
         // Inspection stays allowed after Warning, Discard and Error; after Fatal nothing but freeing is.
         assert_eq!(read, read_after, "fmi2GetReal after {}", expected.name());
+    }
+}
+
+fn instantiate(interface: fmi2Type, log: &Mutex<Vec<fmi2_host::LogMessage>>) -> fmi2Component {
+    let callbacks = Box::leak(Box::new(fmi2_host::callbacks(log as *const _ as *const std::ffi::c_void)));
+    let name = CString::new("failing").unwrap();
+    let guid = CString::new(Failing::description().guid()).unwrap();
+    let c = unsafe { ffi::instantiate::<Failing>(name.as_ptr(), interface, guid.as_ptr(), std::ptr::null(), callbacks, 0, 0) };
+    assert!(!c.is_null());
+    assert_eq!(ffi::setup_experiment::<Failing>(c, 0, 0.0, 0.0, 0, 0.0), fmi2Status::OK);
+    assert_eq!(ffi::enter_initialization_mode::<Failing>(c), fmi2Status::OK);
+    assert_eq!(ffi::exit_initialization_mode::<Failing>(c), fmi2Status::OK);
+    c
+}
+
+/// Section 3.2.3: a tunable parameter changes at events, not while the master integrates.
+#[test]
+fn a_tunable_parameter_is_refused_in_continuous_time_mode_and_taken_in_event_mode() {
+    let log = Mutex::new(Vec::new());
+    let c = instantiate(FMI2_MODEL_EXCHANGE, &log);
+    let vr = [Var::Gain as u32];
+    let set = |x: f64| unsafe { ffi::set_real::<Failing>(c, vr.as_ptr(), 1, [x].as_ptr()) };
+    assert_eq!(set(2.0), fmi2Status::OK, "in EventMode after initialization");
+    assert_eq!(ffi::enter_continuous_time_mode::<Failing>(c), fmi2Status::OK);
+    assert_eq!(set(3.0), fmi2Status::Error);
+    let message = log.lock().unwrap().last().map(|m| m.text.clone()).unwrap_or_default();
+    assert!(message.contains("'gain'") && message.contains("ContinuousTimeMode"), "{message}");
+    unsafe { ffi::free_instance::<Failing>(c) };
+    let c = instantiate(FMI2_MODEL_EXCHANGE, &log);
+    assert_eq!(ffi::enter_continuous_time_mode::<Failing>(c), fmi2Status::OK);
+    assert_eq!(ffi::enter_event_mode::<Failing>(c), fmi2Status::OK);
+    assert_eq!(unsafe { ffi::set_real::<Failing>(c, vr.as_ptr(), 1, [4.0].as_ptr()) }, fmi2Status::OK);
+    let mut x = 0.0;
+    assert_eq!(unsafe { ffi::get_real::<Failing>(c, vr.as_ptr(), 1, &mut x) }, fmi2Status::OK);
+    assert_eq!(x, 4.0);
+    unsafe { ffi::free_instance::<Failing>(c) };
+}
+
+/// A communication point off the last step's end by exactly the tolerance is that end; by more, it is not.
+#[test]
+fn the_communication_point_may_be_off_by_the_tolerance_and_no_more() {
+    let h = 0.1;
+    let tolerance = fmi2_framework::time_tolerance(0.0, h);
+    assert_eq!(tolerance, 1e-9);
+    for (point, expected) in [(tolerance, fmi2Status::OK), (-tolerance, fmi2Status::OK), (2.0 * tolerance, fmi2Status::Error)] {
+        let log = Mutex::new(Vec::new());
+        let c = instantiate(FMI2_CO_SIMULATION, &log);
+        assert_eq!(ffi::do_step::<Failing>(c, point, h, 1), expected, "point {point:e}");
+        unsafe { ffi::free_instance::<Failing>(c) };
     }
 }
