@@ -314,3 +314,26 @@ impl Memory for SoeGl {
         self.count
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::nodes;
+
+    /// The quadrature nodes u_k = u_min + k du (s_k = e^(u_k), lambda_k = e^(-s_k)) are the fewest of that
+    /// spacing that reach u_max: the last is at or past it, the one before is short of it. With one node
+    /// fewer the range loses its top, the nodes with the largest s, which carry the early lags. u is read
+    /// back from lambda, to 2.4e-6 at s = e^-23 (lambda = 1 - s rounds): checked to 1e-4, against du >= 0.1.
+    #[test]
+    fn the_nodes_are_the_fewest_that_cover_the_range() {
+        let tol = 1e-4;
+        for (du, u_min, u_max) in [(1.0, -20.0, 1.5), (0.5, -20.0, 1.5), (0.37, -23.1, 2.4), (0.25, -10.0, 0.0), (0.1, -3.05, 1.0)] {
+            let u: Vec<f64> = nodes(0.5, du, u_min, u_max).iter().map(|&(lambda, _, _)| (-lambda.ln()).ln()).collect();
+            assert!((u[0] - u_min).abs() < tol, "first node {} for u_min {u_min}", u[0]);
+            for pair in u.windows(2) {
+                assert!((pair[1] - pair[0] - du).abs() < tol, "spacing {} for {du}", pair[1] - pair[0]);
+            }
+            let (last, before) = (u[u.len() - 1], u[u.len() - 2]);
+            assert!(last >= u_max - tol && before < u_max - tol, "du {du}: last nodes {before}, {last} for u_max {u_max}");
+        }
+    }
+}
