@@ -97,12 +97,17 @@ fn each_failure_status_is_returned_logged_and_followed() {
 }
 
 fn instantiate(interface: fmi2Type, log: &Mutex<Vec<fmi2_host::LogMessage>>) -> fmi2Component {
+    instantiate_until(interface, log, None)
+}
+
+fn instantiate_until(interface: fmi2Type, log: &Mutex<Vec<fmi2_host::LogMessage>>, stop: Option<f64>) -> fmi2Component {
     let callbacks = Box::leak(Box::new(fmi2_host::callbacks(log as *const _ as *const std::ffi::c_void)));
     let name = CString::new("failing").unwrap();
     let guid = CString::new(Failing::description().guid()).unwrap();
     let c = unsafe { ffi::instantiate::<Failing>(name.as_ptr(), interface, guid.as_ptr(), std::ptr::null(), callbacks, 0, 0) };
     assert!(!c.is_null());
-    assert_eq!(ffi::setup_experiment::<Failing>(c, 0, 0.0, 0.0, 0, 0.0), fmi2Status::OK);
+    let (defined, stop) = (i32::from(stop.is_some()), stop.unwrap_or(0.0));
+    assert_eq!(ffi::setup_experiment::<Failing>(c, 0, 0.0, 0.0, defined, stop), fmi2Status::OK);
     assert_eq!(ffi::enter_initialization_mode::<Failing>(c), fmi2Status::OK);
     assert_eq!(ffi::exit_initialization_mode::<Failing>(c), fmi2Status::OK);
     c
@@ -141,6 +146,20 @@ fn the_communication_point_may_be_off_by_the_tolerance_and_no_more() {
         let log = Mutex::new(Vec::new());
         let c = instantiate(FMI2_CO_SIMULATION, &log);
         assert_eq!(ffi::do_step::<Failing>(c, point, h, 1), expected, "point {point:e}");
+        unsafe { ffi::free_instance::<Failing>(c) };
+    }
+}
+
+/// A step may end past the stop time by the tolerance, and not by more.
+#[test]
+fn a_step_may_end_past_the_stop_time_by_the_tolerance_and_no_more() {
+    let stop = 0.1;
+    let tolerance = fmi2_framework::time_tolerance(stop, stop);
+    assert_eq!(tolerance, 1e-9);
+    for (step, expected) in [(stop, fmi2Status::OK), (stop + tolerance, fmi2Status::OK), (stop + 3.0 * tolerance, fmi2Status::Error)] {
+        let log = Mutex::new(Vec::new());
+        let c = instantiate_until(FMI2_CO_SIMULATION, &log, Some(stop));
+        assert_eq!(ffi::do_step::<Failing>(c, 0.0, step, 1), expected, "step {step:e}");
         unsafe { ffi::free_instance::<Failing>(c) };
     }
 }
