@@ -56,16 +56,10 @@ impl Model for Failing {
 /// (status of the failing step, status of fmi2GetReal after it, the categories logged).
 fn step_failing_with(outcome: f64) -> (fmi2Status, fmi2Status, Vec<(i32, String)>) {
     let log: Mutex<Vec<fmi2_host::LogMessage>> = Mutex::new(Vec::new());
-    let callbacks = fmi2_host::callbacks(&log as *const _ as *const std::ffi::c_void);
-    let name = CString::new("failing").unwrap();
-    let guid = CString::new(Failing::description().guid()).unwrap();
+    let callbacks = logging_to(&log);
     let vr = [Var::Outcome as u32];
+    let c = instantiate(FMI2_CO_SIMULATION, &callbacks, None);
     let (stepped, read) = unsafe {
-        let c = ffi::instantiate::<Failing>(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), &callbacks, 0, 0);
-        assert!(!c.is_null());
-        assert_eq!(ffi::setup_experiment::<Failing>(c, 0, 0.0, 0.0, 0, 0.0), fmi2Status::OK);
-        assert_eq!(ffi::enter_initialization_mode::<Failing>(c), fmi2Status::OK);
-        assert_eq!(ffi::exit_initialization_mode::<Failing>(c), fmi2Status::OK);
         assert_eq!(ffi::set_real::<Failing>(c, vr.as_ptr(), 1, [outcome].as_ptr()), fmi2Status::OK);
         let stepped = ffi::do_step::<Failing>(c, 0.0, 0.1, 1);
         let mut x = 0.0;
@@ -96,12 +90,12 @@ fn each_failure_status_is_returned_logged_and_followed() {
     }
 }
 
-fn instantiate(interface: fmi2Type, log: &Mutex<Vec<fmi2_host::LogMessage>>) -> fmi2Component {
-    instantiate_until(interface, log, None)
+fn logging_to(log: &Mutex<Vec<fmi2_host::LogMessage>>) -> fmi2CallbackFunctions {
+    fmi2_host::callbacks(log as *const _ as *const std::ffi::c_void)
 }
 
-fn instantiate_until(interface: fmi2Type, log: &Mutex<Vec<fmi2_host::LogMessage>>, stop: Option<f64>) -> fmi2Component {
-    let callbacks = Box::leak(Box::new(fmi2_host::callbacks(log as *const _ as *const std::ffi::c_void)));
+/// An instance of the test model through initialization, in the given interface, with a stop time or none.
+fn instantiate(interface: fmi2Type, callbacks: &fmi2CallbackFunctions, stop: Option<f64>) -> fmi2Component {
     let name = CString::new("failing").unwrap();
     let guid = CString::new(Failing::description().guid()).unwrap();
     let c = unsafe { ffi::instantiate::<Failing>(name.as_ptr(), interface, guid.as_ptr(), std::ptr::null(), callbacks, 0, 0) };
@@ -117,7 +111,8 @@ fn instantiate_until(interface: fmi2Type, log: &Mutex<Vec<fmi2_host::LogMessage>
 #[test]
 fn a_tunable_parameter_is_refused_in_continuous_time_mode_and_taken_in_event_mode() {
     let log = Mutex::new(Vec::new());
-    let c = instantiate(FMI2_MODEL_EXCHANGE, &log);
+    let callbacks = logging_to(&log);
+    let c = instantiate(FMI2_MODEL_EXCHANGE, &callbacks, None);
     let vr = [Var::Gain as u32];
     let set = |x: f64| unsafe { ffi::set_real::<Failing>(c, vr.as_ptr(), 1, [x].as_ptr()) };
     assert_eq!(set(2.0), fmi2Status::OK, "in EventMode after initialization");
@@ -126,7 +121,7 @@ fn a_tunable_parameter_is_refused_in_continuous_time_mode_and_taken_in_event_mod
     let message = log.lock().unwrap().last().map(|m| m.text.clone()).unwrap_or_default();
     assert!(message.contains("'gain'") && message.contains("ContinuousTimeMode"), "{message}");
     unsafe { ffi::free_instance::<Failing>(c) };
-    let c = instantiate(FMI2_MODEL_EXCHANGE, &log);
+    let c = instantiate(FMI2_MODEL_EXCHANGE, &callbacks, None);
     assert_eq!(ffi::enter_continuous_time_mode::<Failing>(c), fmi2Status::OK);
     assert_eq!(ffi::enter_event_mode::<Failing>(c), fmi2Status::OK);
     assert_eq!(unsafe { ffi::set_real::<Failing>(c, vr.as_ptr(), 1, [4.0].as_ptr()) }, fmi2Status::OK);
@@ -144,7 +139,8 @@ fn the_communication_point_may_be_off_by_the_tolerance_and_no_more() {
     assert_eq!(tolerance, 1e-9);
     for (point, expected) in [(tolerance, fmi2Status::OK), (-tolerance, fmi2Status::OK), (2.0 * tolerance, fmi2Status::Error)] {
         let log = Mutex::new(Vec::new());
-        let c = instantiate(FMI2_CO_SIMULATION, &log);
+        let callbacks = logging_to(&log);
+        let c = instantiate(FMI2_CO_SIMULATION, &callbacks, None);
         assert_eq!(ffi::do_step::<Failing>(c, point, h, 1), expected, "point {point:e}");
         unsafe { ffi::free_instance::<Failing>(c) };
     }
@@ -158,7 +154,8 @@ fn a_step_may_end_past_the_stop_time_by_the_tolerance_and_no_more() {
     assert_eq!(tolerance, 1e-9);
     for (step, expected) in [(stop, fmi2Status::OK), (stop + tolerance, fmi2Status::OK), (stop + 3.0 * tolerance, fmi2Status::Error)] {
         let log = Mutex::new(Vec::new());
-        let c = instantiate_until(FMI2_CO_SIMULATION, &log, Some(stop));
+        let callbacks = logging_to(&log);
+        let c = instantiate(FMI2_CO_SIMULATION, &callbacks, Some(stop));
         assert_eq!(ffi::do_step::<Failing>(c, 0.0, step, 1), expected, "step {step:e}");
         unsafe { ffi::free_instance::<Failing>(c) };
     }
