@@ -253,3 +253,20 @@ def test_every_sweep_placeholder_of_the_report_template_is_filled():
                                   "gains": {**gains_found, **extra}})
     wanted = set(re.findall(r"\$\{(sweep_[a-z0-9_]+)\}", report.TEMPLATE.read_text()))
     assert wanted and wanted <= set(values), sorted(wanted - set(values))
+
+
+def test_workers_run_from_the_payload_not_from_the_client_files(cluster, tmp_path):
+    """The SSP's bytes and the master's travel with the work: a worker runs a case whose SSP file is gone."""
+    import shutil
+    from dask.distributed import Client
+    copy = tmp_path / "loop.ssp"
+    shutil.copy(closed_loop.SSP, copy)
+    payload = sweep.make_payload(copy, "native", STOP)
+    omega = sweep.metrics.plant_mode_frequency(copy)
+    copy.unlink()
+    case = sweep.robustness_cases(1, seed=3)[0]
+    with Client(cluster.scheduler_address) as client:
+        record = client.submit(sweep.run_case, case, payload, omega, pure=False).result()
+    serial = sweep.sweep("robustness", 1, seed=3, serial=True, stop=STOP, **quiet()).to_pylist()[0]
+    assert record["status"] == "ok"
+    assert {k: v for k, v in record.items() if k != "seconds"} == {k: v for k, v in serial.items() if k != "seconds"}
