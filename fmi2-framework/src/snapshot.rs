@@ -219,6 +219,10 @@ mod tests {
         w.bytes(b"");
         w.f64s(&[1.0, f64::MIN_POSITIVE]);
         w.bool(true);
+        w.u64(u64::MAX - 1);
+        w.i32(-3);
+        w.u32(7);
+        w.u8(9);
         let bytes = w.into_bytes();
         let mut r = StateReader::new(&bytes);
         assert_eq!(r.bytes().unwrap(), b"a string");
@@ -226,6 +230,7 @@ mod tests {
         assert_eq!(r.bytes().unwrap(), b"");
         assert_eq!(r.f64s().unwrap(), vec![1.0, f64::MIN_POSITIVE]);
         assert!(r.bool().unwrap());
+        assert_eq!((r.u64().unwrap(), r.i32().unwrap(), r.u32().unwrap(), r.u8().unwrap()), (u64::MAX - 1, -3, 7, 9));
         assert!(r.finish().is_ok());
     }
 }

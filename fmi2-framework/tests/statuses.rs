@@ -2,9 +2,11 @@
 //! category and moves the state machine as the standard says (Warning: the step is done; Discard:
 //! StepFailed; Error: Error; Fatal: Fatal, where only fmi2FreeInstance is left). The same model, with a
 //! tunable parameter and both interfaces, checks what no FMU here has: a tunable parameter in Model
-//! Exchange, and the communication-point tolerance at its exact boundary.
+//! Exchange, the time tolerances at their exact boundaries, a Boolean parameter read by the model,
+//! Boolean and String calculated parameters in a restored state, and the Model trait's defaults (no
+//! partial derivatives, every Real input interpolated).
 
-use fmi2_framework::model_description::{DefaultExperiment, ModelDescription, Unit, Variable};
+use fmi2_framework::model_description::{DefaultExperiment, Kind, ModelDescription, Unit, Variable};
 use fmi2_framework::{Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, ffi, variable_table};
 use fmi2_types::*;
 use std::ffi::CString;
@@ -13,7 +15,11 @@ use std::sync::{Mutex, OnceLock};
 variable_table! {
     enum Var {
         Outcome => Variable::input("outcome", "1", 0.0).described("0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal at the next step"),
-        Gain => Variable::parameter("gain", "1", 1.0).tunable().described("changes nothing; settable at events"),
+        Gain => Variable::parameter("gain", "1", 1.0).tunable().described("scales echo; settable at events"),
+        Negate => Variable::boolean_parameter("negate", false).described("negates echo"),
+        Echo => Variable::output("echo", "1").depends_on(&[0]).described("gain outcome, negated if negate"),
+        Flag => Variable { kind: Kind::Boolean, ..Variable::calculated_integer("flag").described("a Boolean left at its default") },
+        Label => Variable { kind: Kind::String, ..Variable::calculated_integer("label").described("a String left at its default") },
     }
 }
 
@@ -28,13 +34,18 @@ impl Model for Failing {
                 units: vec![Unit::si("1", 0, 0, 0, 0)], experiment: DefaultExperiment::fixed_step(1.0, 0.1), equations: "");
             let mut info = info;
             info.capabilities.model_exchange = true;
+            info.capabilities.provides_directional_derivative = true;
+            info.capabilities.can_interpolate_inputs = true;
+            info.capabilities.max_output_derivative_order = 1;
             ModelDescription::new(info, Var::table()).unwrap()
         })
     }
     fn new(_: &Values) -> Self {
         Failing
     }
-    fn calculate(&mut self, _: &mut Context, _: Phase) -> Result<(), Failure> {
+    fn calculate(&mut self, ctx: &mut Context, _: Phase) -> Result<(), Failure> {
+        let sign = if ctx.values.boolean(Var::Negate) { -1.0 } else { 1.0 };
+        ctx.values.set_real(Var::Echo, sign * ctx.values.real(Var::Gain) * ctx.values.real(Var::Outcome));
         Ok(())
     }
     fn do_step(&mut self, ctx: &mut Context, _: f64) -> Result<(), Failure> {
@@ -158,5 +169,51 @@ fn a_step_may_end_past_the_stop_time_by_the_tolerance_and_no_more() {
         let c = instantiate(FMI2_CO_SIMULATION, &callbacks, Some(stop));
         assert_eq!(ffi::do_step::<Failing>(c, 0.0, step, 1), expected, "step {step:e}");
         unsafe { ffi::free_instance::<Failing>(c) };
+    }
+}
+
+/// The model reads its Boolean parameter; a state with Boolean and String calculated parameters restores;
+/// the trait's defaults refuse partial derivatives and take an input slope.
+#[test]
+fn booleans_calculated_parameters_and_the_model_defaults() {
+    let log = Mutex::new(Vec::new());
+    let callbacks = logging_to(&log);
+    let name = CString::new("failing").unwrap();
+    let guid = CString::new(Failing::description().guid()).unwrap();
+    let c = unsafe { ffi::instantiate::<Failing>(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), &callbacks, 0, 0) };
+    let (outcome, gain, negate, echo) = ([Var::Outcome as u32], [Var::Gain as u32], [Var::Negate as u32], [Var::Echo as u32]);
+    unsafe {
+        assert_eq!(ffi::setup_experiment::<Failing>(c, 0, 0.0, 0.0, 0, 0.0), fmi2Status::OK);
+        assert_eq!(ffi::enter_initialization_mode::<Failing>(c), fmi2Status::OK);
+        assert_eq!(ffi::set_boolean::<Failing>(c, negate.as_ptr(), 1, [1].as_ptr()), fmi2Status::OK);
+        assert_eq!(ffi::set_real::<Failing>(c, gain.as_ptr(), 1, [2.0].as_ptr()), fmi2Status::OK);
+        assert_eq!(ffi::exit_initialization_mode::<Failing>(c), fmi2Status::OK);
+        assert_eq!(ffi::set_real::<Failing>(c, outcome.as_ptr(), 1, [0.25].as_ptr()), fmi2Status::OK);
+        let mut x = 0.0;
+        assert_eq!(ffi::get_real::<Failing>(c, echo.as_ptr(), 1, &mut x), fmi2Status::OK);
+        assert_eq!(x, -0.5, "echo = -gain outcome with negate set");
+
+        let mut state: fmi2FMUstate = std::ptr::null_mut();
+        assert_eq!(ffi::get_fmu_state::<Failing>(c, &mut state), fmi2Status::OK);
+        let mut size = 0;
+        assert_eq!(ffi::serialized_fmu_state_size::<Failing>(c, state, &mut size), fmi2Status::OK);
+        let mut bytes = vec![0 as fmi2Byte; size];
+        assert_eq!(ffi::serialize_fmu_state::<Failing>(c, state, bytes.as_mut_ptr(), size), fmi2Status::OK);
+        let mut restored: fmi2FMUstate = std::ptr::null_mut();
+        let status = ffi::deserialize_fmu_state::<Failing>(c, bytes.as_ptr(), size, &mut restored);
+        let last = log.lock().unwrap().last().map(|m| m.text.clone()).unwrap_or_default();
+        assert_eq!(status, fmi2Status::OK, "{last}");
+        assert_eq!(ffi::set_fmu_state::<Failing>(c, restored), fmi2Status::OK);
+        assert_eq!(ffi::free_fmu_state::<Failing>(c, &mut restored), fmi2Status::OK);
+        assert_eq!(ffi::free_fmu_state::<Failing>(c, &mut state), fmi2Status::OK);
+
+        assert_eq!(ffi::set_real_input_derivatives::<Failing>(c, outcome.as_ptr(), 1, [1].as_ptr(), [0.5].as_ptr()), fmi2Status::OK);
+        // An error last: it leaves the instance in the Error state.
+        let mut dx = 0.0;
+        assert_eq!(ffi::get_directional_derivative::<Failing>(c, echo.as_ptr(), 1, outcome.as_ptr(), 1, [1.0].as_ptr(), &mut dx),
+                   fmi2Status::Error);
+        let last = log.lock().unwrap().last().map(|m| m.text.clone()).unwrap_or_default();
+        assert!(last.contains("provides no partial derivatives"), "{last}");
+        ffi::free_instance::<Failing>(c);
     }
 }
