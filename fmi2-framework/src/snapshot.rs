@@ -207,7 +207,18 @@ pub fn unseal<'a>(identifier: &str, guid: &str, bytes: &'a [u8]) -> Result<&'a [
 
 #[cfg(test)]
 mod tests {
-    use super::{StateReader, StateWriter};
+    use super::{StateReader, StateWriter, seal, unseal};
+
+    /// The shortest state is a header with empty names, an empty payload and the checksum: 30 bytes,
+    /// which unseal takes; one byte fewer is refused as too few before anything is read.
+    #[test]
+    fn the_shortest_state_is_its_header_and_checksum() {
+        let shortest = seal("", "", &[]);
+        assert_eq!(shortest.len(), 30);
+        assert_eq!(unseal("", "", &shortest), Ok(&[][..]));
+        let e = unseal("", "", &shortest[..29]).unwrap_err();
+        assert!(e.contains("29 bytes are too few"), "{e}");
+    }
 
     /// What the writer writes the reader reads back, in order, and nothing more: the String variables'
     /// bytes (no FMU of the workspace has one) among them.
