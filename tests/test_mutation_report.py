@@ -84,3 +84,19 @@ def test_a_retest_replaces_the_outcomes_of_its_mutants(tmp_path):
     assert report.main(["--results", str(results), "--explained", str(explained), "--out", str(out), "--check"]) == 0
     text = out.read_text()
     assert "| demo | all; 1 re-tested after a fix | 2 | 2 | 0 |" in text and "`demo tests::g`" in text
+
+
+def test_a_retest_drops_the_mutants_its_regex_matches_that_no_longer_exist(tmp_path):
+    gone = "demo/src/lib.rs:12:9: replace < with > in g"
+    kept = "demo/src/lib.rs:30:1: replace < with > in h"
+    results = make_results(tmp_path, [outcome(gone, "MissedMutant"), outcome(kept, "CaughtMutant")])
+    rerun = results / "demo.rerun" / "mutants.out"
+    rerun.mkdir(parents=True)
+    (rerun / "outcomes.json").write_text(json.dumps({"outcomes": []}))
+    out = tmp_path / "m.md"
+    args = ["--results", str(results), "--explained", str(tmp_path / "none.toml"), "--out", str(out), "--check"]
+    (tmp_path / "none.toml").write_text("")
+    assert report.main(args) == 1, "without the regex the old miss stands"
+    (results / "demo.rerun.regex").write_text("in g$\n")
+    assert report.main(args) == 0
+    assert "| demo | all; 0 re-tested after a fix, 1 of the run's gone with the code they mutated | 1 | 1 | 0 |" in out.read_text()

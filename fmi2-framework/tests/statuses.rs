@@ -44,6 +44,9 @@ impl Model for Failing {
         Failing
     }
     fn calculate(&mut self, ctx: &mut Context, _: Phase) -> Result<(), Failure> {
+        if ctx.values.real(Var::Gain) < 0.0 {
+            return Err(Failure::error("gain must not be negative"));
+        }
         let sign = if ctx.values.boolean(Var::Negate) { -1.0 } else { 1.0 };
         ctx.values.set_real(Var::Echo, sign * ctx.values.real(Var::Gain) * ctx.values.real(Var::Outcome));
         Ok(())
@@ -139,6 +142,12 @@ fn a_tunable_parameter_is_refused_in_continuous_time_mode_and_taken_in_event_mod
     let mut x = 0.0;
     assert_eq!(unsafe { ffi::get_real::<Failing>(c, vr.as_ptr(), 1, &mut x) }, fmi2Status::OK);
     assert_eq!(x, 4.0);
+    // At an event the model is evaluated: a gain it refuses is refused by fmi2NewDiscreteStates.
+    assert_eq!(unsafe { ffi::set_real::<Failing>(c, vr.as_ptr(), 1, [-1.0].as_ptr()) }, fmi2Status::OK);
+    let mut info = fmi2EventInfo::default();
+    assert_eq!(unsafe { ffi::new_discrete_states::<Failing>(c, &mut info) }, fmi2Status::Error);
+    let message = log.lock().unwrap().last().map(|m| m.text.clone()).unwrap_or_default();
+    assert!(message.contains("gain must not be negative"), "{message}");
     unsafe { ffi::free_instance::<Failing>(c) };
 }
 

@@ -69,11 +69,16 @@ def read_run(folder):
     return names, sorted(test_packages), data.get("start_time"), data.get("end_time")
 
 
-def with_rerun(names, rerun_names, scope):
-    """The outcomes of a run with those of mutants re-tested after a fix (`run.sh --retest`) in their place."""
+def with_rerun(names, rerun_names, scope, regex=None):
+    """The outcomes of a run with those of mutants re-tested after a fix (`run.sh --retest CRATE REGEX`) in
+    their place. The rerun speaks for every mutant its regex matches: one of the run's that the rerun no
+    longer finds is of code since changed, and is dropped."""
     retested = {n for kind in rerun_names.values() for n in kind}
-    merged = {kind: [n for n in kind_names if n not in retested] + rerun_names[kind] for kind, kind_names in names.items()}
-    return merged, f"{scope}; {len(retested)} re-tested after a fix"
+    stale = {n for kind in names.values() for n in kind if regex and re.search(regex, n) and n not in retested}
+    merged = {kind: [n for n in kind_names if n not in retested and n not in stale] + rerun_names[kind]
+              for kind, kind_names in names.items()}
+    gone = f", {len(stale)} of the run's gone with the code they mutated" if stale else ""
+    return merged, f"{scope}; {len(retested)} re-tested after a fix{gone}"
 
 
 def took(start, end):
@@ -209,7 +214,9 @@ def main(argv=None):
             names, packages, start, end = read_run(folder / "mutants.out")
             rerun = args.results / f"{folder.name}.rerun" / "mutants.out"
             if (rerun / "outcomes.json").exists():
-                names, scope = with_rerun(names, read_run(rerun)[0], scope)
+                regex_file = args.results / f"{folder.name}.rerun.regex"
+                regex = regex_file.read_text().strip() if regex_file.exists() else None
+                names, scope = with_rerun(names, read_run(rerun)[0], scope, regex)
             results[folder.name] = (names, packages, start, end, scope)
     if not results and not (args.results / "python.txt").exists():
         parser.error(f"no <crate>/mutants.out/outcomes.json or python.txt under {args.results}")

@@ -8,7 +8,8 @@
 #   bash tests/mutation/run.sh --only CRATE ... # these crates again (with --sample N: a shard of them),
 #                                               # keeping the other crates' results
 #   bash tests/mutation/run.sh --retest CRATE REGEX  # the crate's mutants matching REGEX again, after a fix:
-#                                               # their outcomes replace those of the crate's last run
+#                                               # their outcomes replace those of the crate's last run, and
+#                                               # the run's mutants REGEX matches that no longer exist go
 # Shards are round-robin (mutant i in shard i % N), so shard 0 of 100 lies within shard 0 of 4.
 # docs/MUTATION.md says for each crate whether all its mutants or a shard were run. The run fails when a
 # missed mutant is not explained in tests/mutation/explained.toml.
@@ -42,6 +43,7 @@ if [ -n "$retest" ]; then
         tests="${target#*:}"
         for package in ${tests//,/ }; do args+=(--test-package "$package"); done
         rm -rf "${out:?}/$retest.rerun"
+        printf '%s\n' "$retest_re" >"$out/$retest.rerun.regex"
         status=0
         cargo mutants "${args[@]}" >"$out/$retest.rerun.log" 2>&1 || status=$?
         tail -1 "$out/$retest.rerun.log"
@@ -55,7 +57,7 @@ for target in "${targets[@]}"; do
     crate="${target%%:*}"
     tests="${target#*:}"
     if [ ${#only[@]} -gt 0 ] && [[ ! " ${only[*]} " == *" $crate "* ]]; then continue; fi
-    rm -rf "${out:?}/$crate" "${out:?}/$crate.rerun"
+    rm -rf "${out:?}/$crate" "${out:?}/$crate.rerun" "${out:?}/$crate.rerun.regex"
     args=(--package "$crate" --profile mutants --no-shuffle --timeout-multiplier 3 -o "$out/$crate")
     for package in ${tests//,/ }; do args+=(--test-package "$package"); done
     if [ -n "$shards" ] && [ ${#only[@]} -eq 0 ]; then

@@ -87,8 +87,8 @@ impl<M: Model> Instance<M> {
             if v.causality != Causality::Output {
                 return Err(Failure::error(format!("'{}' is no output", v.name)));
             }
-            // The framework answers order 1, from the state derivatives.
-            if order != 1 || max < 1 {
+            // The framework answers order 1, from the state derivatives (max is at least 1 here).
+            if order != 1 {
                 return Err(Failure::error(format!("order {order} for '{}': this FMU gives orders 1 to {max} (maxOutputDerivativeOrder)", v.name)));
             }
             let derivative = description
