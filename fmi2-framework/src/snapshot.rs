@@ -244,4 +244,19 @@ mod tests {
         assert_eq!((r.u64().unwrap(), r.i32().unwrap(), r.u32().unwrap(), r.u8().unwrap()), (u64::MAX - 1, -3, 7, 9));
         assert!(r.finish().is_ok());
     }
+
+    /// A length that claims more than is left is refused before anything is taken, and bytes a model
+    /// did not read are refused at the end.
+    #[test]
+    fn damaged_lengths_and_left_over_bytes_are_refused() {
+        let mut w = StateWriter::new();
+        w.bytes(b"abcd");
+        let mut bytes = w.into_bytes();
+        bytes.pop();
+        let e = StateReader::new(&bytes).bytes().unwrap_err();
+        assert_eq!(e, "length 4 exceeds the 3 bytes left");
+        let mut r = StateReader::new(&[1, 2, 3]);
+        r.u8().unwrap();
+        assert_eq!(r.finish().unwrap_err(), "2 bytes left over after the state");
+    }
 }
