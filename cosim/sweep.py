@@ -260,7 +260,9 @@ def run_native(master, ssp, case, stop):
         command += ["--set", f"{name}={text}"]
     done = subprocess.run(command, capture_output=True)
     if done.returncode != 0:
-        raise RuntimeError(done.stderr.decode(errors="replace").strip().splitlines()[-1])
+        said = done.stderr.decode(errors="replace").strip().splitlines()
+        how = f"killed by signal {-done.returncode}" if done.returncode < 0 else f"exit status {done.returncode}"
+        raise RuntimeError(said[-1] if said else f"the native master ended with {how} and said nothing")
     header, diverged, data = done.stdout.split(b"\n", 2)
     columns = header.decode().split(",")
     text = diverged.decode().split(" ", 1)[1]

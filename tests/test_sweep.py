@@ -270,3 +270,14 @@ def test_workers_run_from_the_payload_not_from_the_client_files(cluster, tmp_pat
     serial = sweep.sweep("robustness", 1, seed=3, serial=True, stop=STOP, **quiet()).to_pylist()[0]
     assert record["status"] == "ok"
     assert {k: v for k, v in record.items() if k != "seconds"} == {k: v for k, v in serial.items() if k != "seconds"}
+
+
+def test_a_native_master_that_dies_is_a_recorded_error(tmp_path):
+    """A master killed without a word (here a stand-in that kills itself) is an error record, not a crash."""
+    stand_in = tmp_path / "cosim-master"
+    stand_in.write_text("#!/bin/sh\nkill -9 $$\n")
+    stand_in.chmod(0o755)
+    payload = sweep.Payload(closed_loop.SSP.read_bytes(), stand_in.read_bytes(), "stand-in", STOP, "native")
+    record = sweep.run_case(sweep.robustness_cases(1, seed=0)[0], payload, 1.0)
+    assert record["status"] == "error" and record["error"] == "RuntimeError: the native master ended with killed by signal 9 and said nothing"
+    assert record["rms_e"] is None and record["diverged_at"] is None
