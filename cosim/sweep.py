@@ -29,6 +29,7 @@ import json
 import math
 import os
 import pathlib
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -387,7 +388,8 @@ class DaskExecutor:
                                         processes=True, dashboard_address=":0")
             self.client = Client(self.cluster)
         print(f"Dask dashboard: {self.client.dashboard_link}", file=stream, flush=True)
-        self.client.upload_file(str(_package_zip()))
+        self.package = _package_zip()
+        self.client.upload_file(str(self.package))
         # One scattered copy per payload for the executor's life: scattering it again under the same key
         # while an earlier future of it is being released would lose it under the tasks that need it.
         self.shared = {}
@@ -410,6 +412,7 @@ class DaskExecutor:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+        shutil.rmtree(self.package.parent, ignore_errors=True)
 
 
 # ------------------------------------------------------------------------------------------------ sweep
