@@ -388,8 +388,11 @@ class DaskExecutor:
                                         processes=True, dashboard_address=":0")
             self.client = Client(self.cluster)
         print(f"Dask dashboard: {self.client.dashboard_link}", file=stream, flush=True)
+        # To the workers only, also those that join later: Client.upload_file would also import the zip
+        # into the scheduler, which a LocalCluster runs in this process, replacing this very package.
+        from dask.distributed import UploadFile
         self.package = _package_zip()
-        self.client.upload_file(str(self.package))
+        self.client.register_plugin(UploadFile(str(self.package)), name="cosim-package")
         # One scattered copy per payload for the executor's life: scattering it again under the same key
         # while an earlier future of it is being released would lose it under the tasks that need it.
         self.shared = {}

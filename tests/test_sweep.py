@@ -2,6 +2,7 @@
 the same table as a serial run, divergence and errors recorded, a worker killed mid-sweep)."""
 
 import math
+import pathlib
 import os
 import signal
 import subprocess
@@ -281,3 +282,14 @@ def test_a_native_master_that_dies_is_a_recorded_error(tmp_path):
     record = sweep.run_case(sweep.robustness_cases(1, seed=0)[0], payload, 1.0)
     assert record["status"] == "error" and record["error"] == "RuntimeError: the native master ended with killed by signal 9 and said nothing"
     assert record["rms_e"] is None and record["diverged_at"] is None
+
+
+def test_a_sweep_on_a_local_cluster_leaves_this_process_importing_its_own_package(cluster):
+    """The package goes to the workers only: the scheduler, in this process, must not replace it."""
+    import importlib
+    import cosim
+    before = pathlib.Path(cosim.__file__).resolve()
+    sweep.sweep("robustness", 1, seed=1, scheduler=cluster.scheduler_address, stop=0.01, modes=("fosmc",), **quiet())
+    report = importlib.import_module("cosim.report")
+    assert pathlib.Path(cosim.__file__).resolve() == before == ROOT / "cosim" / "__init__.py"
+    assert pathlib.Path(report.__file__).resolve().parent == ROOT / "cosim" and report.TEMPLATE.exists()
