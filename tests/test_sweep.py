@@ -293,3 +293,10 @@ def test_a_sweep_on_a_local_cluster_leaves_this_process_importing_its_own_packag
     report = importlib.import_module("cosim.report")
     assert pathlib.Path(cosim.__file__).resolve() == before == ROOT / "cosim" / "__init__.py"
     assert pathlib.Path(report.__file__).resolve().parent == ROOT / "cosim" and report.TEMPLATE.exists()
+
+
+def test_the_dashboard_address_serves_the_dashboard(cluster):
+    """The address a sweep prints is a live page (bokeh is installed for it), not a bare URL."""
+    import urllib.request
+    with urllib.request.urlopen(cluster.dashboard_link, timeout=30) as response:
+        assert response.status == 200 and "Dask" in response.read().decode(errors="replace")
