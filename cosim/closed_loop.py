@@ -100,6 +100,16 @@ def parameter_set(ssp_path, name):
     return {p.name: (p.type, p.value) for p in values.parameters}
 
 
+def controller_parameters(ssp_path, *sets):
+    """The controller's Real parameters (alpha, beta, gamma, K_s, mu, r, m, k_1, k_2, ...) after the
+    SSD's bound set (`paper`) and the given sets, by name."""
+    values = {}
+    for name in ("paper",) + sets:
+        values.update({k.split(".", 1)[1]: float(v) for k, (_, v) in parameter_set(ssp_path, name).items()
+                       if k.startswith("controller.")})
+    return values
+
+
 def parameter_set_names(ssp_path):
     with zipfile.ZipFile(ssp_path) as archive:
         return sorted(n[len("resources/"):-len(".ssv")] for n in archive.namelist()

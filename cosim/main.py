@@ -50,15 +50,6 @@ def load(out_dir, name):
     return {n: data[n] for n in data.dtype.names}
 
 
-def gain_values(ssp_path, *sets):
-    """alpha, beta, gamma, K_s, mu and r/m after the SSD's bound set and the given ones."""
-    values = {}
-    for name in ("paper",) + sets:
-        values.update({k.split(".", 1)[1]: float(v) for k, (_, v) in closed_loop.parameter_set(ssp_path, name).items()
-                       if k.startswith("controller.")})
-    return values
-
-
 def surface_check(trace, g, horizon):
     """The co-simulated FOSMC error against the independent Volterra solution of eq. (11) on s = s(0)
     exp(-K_s t), x axis, over [0, horizon]."""
@@ -110,7 +101,7 @@ def run_sweeps(args, results, stop):
         table = sweep.main(argv)
         _, info = sweep.read_info(table)
         if name in nominal:
-            rms = {mode: max(results[run]["rms_e_x"], results[run]["rms_e_y"]) for mode, run in nominal[name].items()}
+            rms = {mode: report._both(results[run], "rms_e") for mode, run in nominal[name].items()}
             found[name] = sweep.robustness_findings(table, rms)
         else:
             found[name] = sweep.gains_findings(table)
@@ -162,8 +153,8 @@ def main(argv=None):
     (args.out / "metrics.md").write_text(table)
     report.figures(traces, args.docs / "figures")
 
-    paper = gain_values(SSP)
-    alternative = gain_values(SSP, "alternative_gains")
+    paper = closed_loop.controller_parameters(SSP)
+    alternative = closed_loop.controller_parameters(SSP, "alternative_gains")
     analyses = {name: gains.analyse(g["alpha"], g["beta"], g["gamma"], g["mu"]) for name, g in
                 (("paper", paper), ("alternative", alternative))}
     texts = {name: gains.describe(g["alpha"], g["beta"], g["gamma"], g["mu"]) for name, g in

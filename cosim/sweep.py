@@ -76,9 +76,10 @@ class Case:
 
 def robustness_cases(runs, seed, tolerance=0.1, omega_range=(0.05, 0.15), amplitude_max=0.5, frequency=1.0,
                      modes=MODES, parameter_sets=(), ssp_path=closed_loop.SSP):
-    """N parts, each run in each mode, with the SSP's parameter_sets (for example alternative_gains). Inputs: the relative deviation of each plant coefficient
-    (uniform in [-tolerance, tolerance]), Omega_z (uniform over omega_range), and per axis a sine
-    disturbance E = a sin(frequency t + phi), a uniform in [0, amplitude_max], phi uniform in [0, 2 pi)."""
+    """N parts, each run in each mode, with the SSP's parameter_sets (for example alternative_gains).
+    Inputs: the relative deviation of each plant coefficient (uniform in [-tolerance, tolerance]), Omega_z
+    (uniform over omega_range), and per axis a sine disturbance E = a sin(frequency t + phi), a uniform in
+    [0, amplitude_max], phi uniform in [0, 2 pi)."""
     _check_modes(modes)
     if not (runs >= 1 and tolerance >= 0 and omega_range[0] <= omega_range[1] and amplitude_max >= 0):
         raise ValueError("robustness: need runs >= 1, tolerance >= 0, a range low <= high, amplitude >= 0")
@@ -123,22 +124,21 @@ def grid(runs, dimensions):
     return np.array(np.meshgrid(*([axes] * dimensions), indexing="ij")).reshape(dimensions, -1).T
 
 
+def _log_bounds(ranges):
+    """The logarithms of each gain's range ends, in GAIN_NAMES order."""
+    return np.log([ranges[g][0] for g in GAIN_NAMES]), np.log([ranges[g][1] for g in GAIN_NAMES])
+
+
 def _from_unit(unit, ranges):
     """Unit-cube points to gains, log-uniformly over each range."""
-    low = np.log([ranges[g][0] for g in GAIN_NAMES])
-    high = np.log([ranges[g][1] for g in GAIN_NAMES])
+    low, high = _log_bounds(ranges)
     return np.exp(low + unit * (high - low))
 
 
 def reference_gains(ssp_path=closed_loop.SSP):
     """The paper's gains and the report's alternative ones, from the SSP's parameter sets."""
-    def values(*sets):
-        out = {}
-        for name in ("paper",) + sets:
-            out.update({k.split(".", 1)[1]: float(v) for k, (_, v) in closed_loop.parameter_set(ssp_path, name).items()
-                        if k.startswith("controller.")})
-        return out
-    return {"paper": values(), "alternative": values("alternative_gains")}
+    return {"paper": closed_loop.controller_parameters(ssp_path),
+            "alternative": closed_loop.controller_parameters(ssp_path, "alternative_gains")}
 
 
 def gain_case(run, label, gain_values, mode, stage=0):
@@ -183,8 +183,7 @@ def refinement_cases(records, runs, best, seed, ranges=None, first_run=0):
     centres = done[:best]
     if not centres:
         return []
-    low = np.log([ranges[g][0] for g in GAIN_NAMES])
-    high = np.log([ranges[g][1] for g in GAIN_NAMES])
+    low, high = _log_bounds(ranges)
     cases = []
     per_centre = [runs // len(centres) + (1 if i < runs % len(centres) else 0) for i in range(len(centres))]
     for i, (centre, count) in enumerate(zip(centres, per_centre)):
@@ -333,7 +332,7 @@ def with_verdicts(record, mu):
 # ------------------------------------------------------------------------------------------- executors
 
 def _package_zip():
-    """This package as a zip, for Client.upload_file: the workers import it from the zip."""
+    """This package as a zip, for Dask's UploadFile worker plugin: the workers import it from the zip."""
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as archive:
         for path in sorted(pathlib.Path(__file__).parent.glob("*.py")):

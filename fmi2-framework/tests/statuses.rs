@@ -30,9 +30,8 @@ impl Model for Failing {
     fn description() -> &'static ModelDescription {
         static D: OnceLock<ModelDescription> = OnceLock::new();
         D.get_or_init(|| {
-            let info = fmi2_framework::model_info!(identifier: "Failing", description: "fails its steps on demand", variable_steps: true,
+            let mut info = fmi2_framework::model_info!(identifier: "Failing", description: "fails its steps on demand", variable_steps: true,
                 units: vec![Unit::si("1", 0, 0, 0, 0)], experiment: DefaultExperiment::fixed_step(1.0, 0.1), equations: "");
-            let mut info = info;
             info.capabilities.model_exchange = true;
             info.capabilities.provides_directional_derivative = true;
             info.capabilities.can_interpolate_inputs = true;
@@ -110,6 +109,16 @@ fn logging_to(log: &Mutex<Vec<fmi2_host::LogMessage>>) -> fmi2CallbackFunctions 
 
 /// An instance of the test model through initialization, in the given interface, with a stop time or none.
 fn instantiate(interface: fmi2Type, callbacks: &fmi2CallbackFunctions, stop: Option<f64>) -> fmi2Component {
+    instantiate_with(interface, callbacks, stop, |_| {})
+}
+
+/// The same, with `initialize` run in InitializationMode (where fixed parameters are set).
+fn instantiate_with(
+    interface: fmi2Type,
+    callbacks: &fmi2CallbackFunctions,
+    stop: Option<f64>,
+    initialize: impl FnOnce(fmi2Component),
+) -> fmi2Component {
     let name = CString::new("failing").unwrap();
     let guid = CString::new(Failing::description().guid()).unwrap();
     let c = unsafe { ffi::instantiate::<Failing>(name.as_ptr(), interface, guid.as_ptr(), std::ptr::null(), callbacks, 0, 0) };
@@ -117,6 +126,7 @@ fn instantiate(interface: fmi2Type, callbacks: &fmi2CallbackFunctions, stop: Opt
     let (defined, stop) = (i32::from(stop.is_some()), stop.unwrap_or(0.0));
     assert_eq!(ffi::setup_experiment::<Failing>(c, 0, 0.0, 0.0, defined, stop), fmi2Status::OK);
     assert_eq!(ffi::enter_initialization_mode::<Failing>(c), fmi2Status::OK);
+    initialize(c);
     assert_eq!(ffi::exit_initialization_mode::<Failing>(c), fmi2Status::OK);
     c
 }
@@ -187,16 +197,12 @@ fn a_step_may_end_past_the_stop_time_by_the_tolerance_and_no_more() {
 fn booleans_calculated_parameters_and_the_model_defaults() {
     let log = Mutex::new(Vec::new());
     let callbacks = logging_to(&log);
-    let name = CString::new("failing").unwrap();
-    let guid = CString::new(Failing::description().guid()).unwrap();
-    let c = unsafe { ffi::instantiate::<Failing>(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), &callbacks, 0, 0) };
     let (outcome, gain, negate, echo) = ([Var::Outcome as u32], [Var::Gain as u32], [Var::Negate as u32], [Var::Echo as u32]);
-    unsafe {
-        assert_eq!(ffi::setup_experiment::<Failing>(c, 0, 0.0, 0.0, 0, 0.0), fmi2Status::OK);
-        assert_eq!(ffi::enter_initialization_mode::<Failing>(c), fmi2Status::OK);
+    let c = instantiate_with(FMI2_CO_SIMULATION, &callbacks, None, |c| unsafe {
         assert_eq!(ffi::set_boolean::<Failing>(c, negate.as_ptr(), 1, [1].as_ptr()), fmi2Status::OK);
         assert_eq!(ffi::set_real::<Failing>(c, gain.as_ptr(), 1, [2.0].as_ptr()), fmi2Status::OK);
-        assert_eq!(ffi::exit_initialization_mode::<Failing>(c), fmi2Status::OK);
+    });
+    unsafe {
         assert_eq!(ffi::set_real::<Failing>(c, outcome.as_ptr(), 1, [0.25].as_ptr()), fmi2Status::OK);
         let mut x = 0.0;
         assert_eq!(ffi::get_real::<Failing>(c, echo.as_ptr(), 1, &mut x), fmi2Status::OK);
