@@ -147,6 +147,7 @@ class Element:
         self.output_names = [u.variable.name for u in self.md.outputs]
         self.output_refs = refs([self.variables[n].valueReference for n in self.output_names])
         self.outputs = (ctypes.c_double * len(self.output_names))()
+        self.initialized = False
 
     def feeds_through(self, input_name):
         return any(input_name in [d.name for d in u.dependencies] for u in self.md.outputs)
@@ -165,7 +166,9 @@ class Element:
             raise ValueError(f"{self.name}.{variable} is of type {v.type}, which this runner does not set")
 
     def close(self):
-        self.slave.terminate()
+        # fmi2Terminate is refused before initialization; a run that failed there must still free the FMU.
+        if self.initialized:
+            self.slave.terminate()
         self.slave.freeInstance()
         shutil.rmtree(self.directory, ignore_errors=True)
 
@@ -195,7 +198,7 @@ def _check(status, what):
 class _Inputs:
     """The inputs of one element fed by a subset of the other elements, gathered into ctypes arrays."""
 
-    def __init__(self, element, links, extrapolate=False):
+    def __init__(self, element, links, extrapolate):
         self.element = element
         self.sources = [(source, index) for _, source, index in links]  # (source element, output index)
         self.refs = refs([vr for vr, _, _ in links])
@@ -257,6 +260,7 @@ def run(scenario, ssp_path=SSP, progress=None):
             elements[element].assign(variable, text)
         for n in names:
             elements[n].slave.exitInitializationMode()
+            elements[n].initialized = True
 
         earlier, later, every = {}, {}, {}
         for n in names:
@@ -330,18 +334,23 @@ def write_csv(result, path):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0])
     parser.add_argument("--ssp", type=pathlib.Path, default=SSP)
     parser.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
                         help="parameter set of the SSP (resources/NAME.ssv); repeatable")
     parser.add_argument("--set", action="append", default=[], metavar="ELEMENT.VARIABLE=VALUE")
-    parser.add_argument("--step", type=float, help="communication step (default: the SSP's)")
-    parser.add_argument("--stop", type=float, help="stop time (default: the SSP's)")
+    parser.add_argument("--step", type=float,
+                        help="communication step (default: the SSP's)")
+    parser.add_argument("--stop", type=float,
+                        help="stop time (default: the SSP's)")
     parser.add_argument("--jacobi", action="store_true")
     parser.add_argument("--extrapolate", action="store_true",
                         help="extrapolate the inputs linearly over each step (fmi2SetRealInputDerivatives)")
-    parser.add_argument("--list", action="store_true", help="list the SSP's parameter sets")
-    parser.add_argument("--out", type=pathlib.Path, help="CSV file to write")
+    parser.add_argument("--list", action="store_true",
+                        help="list the SSP's parameter sets")
+    parser.add_argument("--out", type=pathlib.Path,
+                        help="CSV file to write")
     args = parser.parse_args(argv)
     if args.list:
         print("\n".join(parameter_set_names(args.ssp)))

@@ -60,6 +60,7 @@ def read_csv(path):
     return {n: data[n] for n in data.dtype.names}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sets,jacobi", [([FOSMC], False), ([FOSMC_STC], False), ([FOSMC_STC, "disturbance"], False),
                                          ([FOSMC_STC, "plant_plus10", "alternative_gains"], False), ([FOSMC_STC], True)])
 @pytest.mark.parametrize("backend", ["fmi", "direct"])
@@ -79,6 +80,7 @@ def test_fmpy_runner_and_native_master_agree_bit_for_bit(tmp_path, sets, jacobi,
         assert np.array_equal(fmpy_run[column], native[column]), column
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", [FOSMC, FOSMC_STC])
 @pytest.mark.parametrize("step", [1e-4, 1e-3])
 def test_both_laws_run_ten_time_units_without_blowing_up(mode, step):
@@ -131,6 +133,7 @@ def test_gain_analysis_of_the_papers_gains():
     assert 0 < a.margin_degrees() < 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stop", [0.5, 1.0, 5.0])
 def test_a_summing_master_without_stop_time_matches_the_grid(stop):
     """OMSimulator's fixed-step pattern, played through fmpy: t += h, the last step clamped (9.4e-14 at

@@ -100,6 +100,7 @@ def test_refinement_draws_inside_a_tenth_of_each_range_around_the_best_runs():
             assert abs(math.log(c.inputs[g]) - math.log(centre[g])) <= sweep.REFINE_WIDTH * width / 2 + 1e-12
 
 
+@pytest.mark.slow
 def test_fmpy_and_native_backends_give_the_same_numbers(cluster):
     native = sweep.sweep("robustness", 2, seed=4, serial=True, stop=STOP, **quiet())
     fmpy_serial = sweep.sweep("robustness", 2, seed=4, serial=True, stop=STOP, backend="fmpy", **quiet())
@@ -116,6 +117,7 @@ def test_fmpy_and_native_backends_give_the_same_numbers(cluster):
     assert native.column("max_u")[0].as_py() == float(max(np.max(np.abs(result["u_x"])), np.max(np.abs(result["u_y"]))))
 
 
+@pytest.mark.slow
 def test_a_cluster_gives_the_serial_table_and_records_divergence_and_errors(cluster, tmp_path):
     options = dict(stop=STOP, extra=[{"gamma": 1e7}, {"gamma": -1.0}], refine=1, refine_runs=2)
     out = tmp_path / "gains.parquet"
@@ -144,6 +146,7 @@ def test_a_cluster_gives_the_serial_table_and_records_divergence_and_errors(clus
     assert info["study"] == "gains" and info["seed"] == 2 and info["stop"] == STOP and info["backend"] == "native"
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_sweep_loses_no_run(cluster):
     serial = sweep.sweep("robustness", 6, seed=9, serial=True, stop=3.0, **quiet())
     scheduler = cluster.scheduler  # in this process: its view of the workers, read without a second client
@@ -168,6 +171,7 @@ def test_a_worker_killed_mid_sweep_loses_no_run(cluster):
     assert len(pids) == 2 and killed["pid"] not in pids
 
 
+@pytest.mark.slow
 def test_command_runs_on_a_local_cluster_prints_the_dashboard_and_redraws_from_parquet(tmp_path):
     out = tmp_path / "robustness.parquet"
     done = subprocess.run([sys.executable, "-m", "cosim.sweep", "robustness", "--runs", "2", "--seed", "5",
@@ -256,6 +260,7 @@ def test_every_sweep_placeholder_of_the_report_template_is_filled():
     assert wanted and wanted <= set(values), sorted(wanted - set(values))
 
 
+@pytest.mark.slow
 def test_workers_run_from_the_payload_not_from_the_client_files(cluster, tmp_path):
     """The SSP's bytes and the master's travel with the work: a worker runs a case whose SSP file is gone."""
     import shutil
@@ -284,6 +289,7 @@ def test_a_native_master_that_dies_is_a_recorded_error(tmp_path):
     assert record["rms_e"] is None and record["diverged_at"] is None
 
 
+@pytest.mark.slow
 def test_a_sweep_on_a_local_cluster_leaves_this_process_importing_its_own_package(cluster):
     """The package goes to the workers only: the scheduler, in this process, must not replace it."""
     import importlib
@@ -295,6 +301,7 @@ def test_a_sweep_on_a_local_cluster_leaves_this_process_importing_its_own_packag
     assert pathlib.Path(report.__file__).resolve().parent == ROOT / "cosim" and report.TEMPLATE.exists()
 
 
+@pytest.mark.slow
 def test_the_dashboard_address_serves_the_dashboard(cluster):
     """The address a sweep prints is a live page (bokeh is installed for it), not a bare URL."""
     import urllib.request

@@ -12,10 +12,10 @@ if [ ${#patterns[@]} -eq 0 ]; then
     patterns=("cosim.metrics.*" "cosim.gains.*" "cosim.surface_reference.*" "cosim.closed_loop.*")
 fi
 rm -rf target/mutmut
-# mutmut copies single files without their folders: the native master needs its folder first.
-mkdir -p target/mutmut/target/release target/mutation
+# mutmut copies single files without their folders: the native master and the report template need theirs first.
+mkdir -p target/mutmut/target/release target/mutmut/docs target/mutation
 # A mutant that grows a list without end fails on memory (8 GiB of address space) instead of the machine.
-(ulimit -v 8388608 && .venv/bin/mutmut run --max-children 1 "${patterns[@]}") >target/mutation/mutmut.log 2>&1 || true
+(ulimit -v 8388608 && .venv/bin/mutmut run --max-children 2 "${patterns[@]}") >target/mutation/mutmut.log 2>&1 || true
 .venv/bin/mutmut results --all true >target/mutation/python.txt.new && mv target/mutation/python.txt.new target/mutation/python.txt
 printf '%s\n' "${patterns[@]}" >target/mutation/python.scope
 grep -c ": killed" target/mutation/python.txt | sed 's/^/killed: /'
