@@ -68,7 +68,8 @@ def describe(alpha, beta, gamma, mu):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0])
     parser.add_argument("--alpha", type=float, default=40.0)
     parser.add_argument("--beta", type=float, default=50.0)
     parser.add_argument("--gamma", type=float, default=60.0)

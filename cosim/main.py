@@ -5,6 +5,7 @@ parameter sets; CSV results, figures, the metrics table and docs/REPRODUCTION.md
 import argparse
 import concurrent.futures
 import json
+import math
 import pathlib
 import sys
 import time
@@ -62,11 +63,15 @@ def surface_check(trace, g, horizon):
 
 def fmpy_simulate_ssp(ssp_path, stop, step, seidel):
     """fmpy's own SSP master (simulate_ssp, Jacobi) on the same archive, against our Gauss-Seidel trace.
-    It applies no parameter binding of the SSD, so the SSD's bound set is passed to it."""
+    It applies no parameter binding of the SSD, so the SSD's bound set is passed to it, and reads no master
+    annotation, so the parameter that must equal the step (the controller's sample period) is set too."""
     from fmpy.ssp.simulation import simulate_ssp
-    from fmpy.ssp.ssd import read_ssv
+    from fmpy.ssp.ssd import Parameter, read_ssv
     started = time.perf_counter()
     paper = read_ssv(str(ssp_path), resource="resources/paper.ssv")
+    step_parameter = closed_loop.read_experiment(ssp_path).step_parameter
+    if step_parameter:
+        paper.parameters.append(Parameter(name=step_parameter, type="Real", value=repr(step)))
     result = simulate_ssp(str(ssp_path), stop_time=stop, step_size=step, parameter_set=paper)
     seconds = time.perf_counter() - started
     # simulate_ssp records each row after the step from its time: row k holds the outputs at t_(k+1).
@@ -76,7 +81,8 @@ def fmpy_simulate_ssp(ssp_path, stop, step, seidel):
     for column in ("e_x", "e_y", "u_x", "u_y"):
         difference = np.abs(result[f"controller.{column}"][:n] - seidel[column][1:n + 1])
         out[f"delta_{column}"] = float(np.max(difference))
-        out[f"late_delta_{column}"] = float(np.max(difference[late]))
+        # A Gauss-Seidel trace that stopped (diverged) before stop / 2 has no late rows to compare.
+        out[f"late_delta_{column}"] = float(np.max(difference[late])) if late.any() else math.nan
     out["first_u_x"] = float(result["controller.u_x"][0])
     out["our_first_u_x"] = float(seidel["u_x"][1])
     return out
@@ -112,14 +118,19 @@ def run_sweeps(args, results, stop):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--step", type=float, help="communication step (default: the SSP's)")
-    parser.add_argument("--stop", type=float, help="stop time (default: the SSP's)")
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0])
+    parser.add_argument("--step", type=float,
+                        help="communication step (default: the SSP's)")
+    parser.add_argument("--stop", type=float,
+                        help="stop time (default: the SSP's)")
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "results")
     parser.add_argument("--docs", type=pathlib.Path, default=ROOT / "docs")
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--sweep-parts", type=int, default=200, help="fabricated parts per robustness sweep")
-    parser.add_argument("--sweep-gains", type=int, default=200, help="gain sets drawn by the gain sweep")
+    parser.add_argument("--sweep-parts", type=int, default=200,
+                        help="fabricated parts per robustness sweep")
+    parser.add_argument("--sweep-gains", type=int, default=200,
+                        help="gain sets drawn by the gain sweep")
     args = parser.parse_args(argv)
     experiment = closed_loop.read_experiment(SSP)
     step = args.step or experiment.step

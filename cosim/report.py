@@ -64,7 +64,7 @@ def metrics_table(results):
 
 
 
-def _pair(traces, names, columns, ylabels, path, title, reference=None):
+def _pair(traces, names, columns, ylabels, path, title, reference=None):  # pragma: no mutate block (a figure: judged by eye; the tests check it is written)
     fig, axes = plt.subplots(len(columns), 1, figsize=(9, 3.2 * len(columns)), sharex=True)
     for ax, column, ylabel in zip(axes, columns, ylabels):
         if reference is not None:
@@ -83,7 +83,7 @@ def _pair(traces, names, columns, ylabels, path, title, reference=None):
     plt.close(fig)
 
 
-def figures(traces, folder):
+def figures(traces, folder):  # pragma: no mutate block (a figure: judged by eye; the tests check it is written)
     modes = ["fosmc_nominal", "stc_nominal"]
 
     def desired(t, column):

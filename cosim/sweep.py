@@ -611,7 +611,7 @@ def pareto_front(error, effort):
     return front
 
 
-def plot(table, folder, prefix):
+def plot(table, folder, prefix):  # pragma: no mutate block (a figure: judged by eye; the tests check it is written)
     """The PNG figures of a sweep: the distributions of RMS error and of max |u| per mode, the error against
     each varied input, and for the gain study the Pareto front of error against effort. Returns the paths."""
     import matplotlib
@@ -705,25 +705,35 @@ def _gains(text):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m cosim.sweep", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m cosim.sweep",
+                                     description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="study", required=True)
     for study in ("robustness", "gains"):
         p = commands.add_parser(study)
-        p.add_argument("--runs", type=int, required=True, help="robustness: parts; gains: drawn gain sets")
+        p.add_argument("--runs", type=int, required=True,
+                       help="robustness: parts; gains: drawn gain sets")
         p.add_argument("--seed", type=int, required=True)
         where = p.add_mutually_exclusive_group()
-        where.add_argument("--workers", type=int, help="LocalCluster worker processes (default: the cores)")
-        where.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster's scheduler")
-        where.add_argument("--serial", action="store_true", help="in this process, without Dask")
+        where.add_argument("--workers", type=int,
+                           help="LocalCluster worker processes (default: the cores)")
+        where.add_argument("--scheduler", metavar="ADDRESS",
+                           help="an existing Dask cluster's scheduler")
+        where.add_argument("--serial", action="store_true",
+                           help="in this process, without Dask")
         p.add_argument("--backend", choices=("fmpy", "native"), default="native")
-        p.add_argument("--stop", type=float, help="stop time (default: the SSP's)")
+        p.add_argument("--stop", type=float,
+                       help="stop time (default: the SSP's)")
         p.add_argument("--ssp", type=pathlib.Path, default=closed_loop.SSP)
-        p.add_argument("--out", type=pathlib.Path, required=True, help="the Parquet file to write")
-        p.add_argument("--plots", type=pathlib.Path, help="also write the PNG figures into this folder")
+        p.add_argument("--out", type=pathlib.Path, required=True,
+                       help="the Parquet file to write")
+        p.add_argument("--plots", type=pathlib.Path,
+                       help="also write the PNG figures into this folder")
     robustness = commands.choices["robustness"]
-    robustness.add_argument("--tolerance", type=float, default=0.1, help="relative, on each k and d (default 0.1)")
+    robustness.add_argument("--tolerance", type=float, default=0.1,
+                            help="relative, on each k and d (default 0.1)")
     robustness.add_argument("--omega-range", type=_range, default=(0.05, 0.15), metavar="LOW:HIGH")
-    robustness.add_argument("--amplitude-max", type=float, default=0.5, help="of each axis's sine E")
+    robustness.add_argument("--amplitude-max", type=float, default=0.5,
+                            help="of each axis's sine E")
     robustness.add_argument("--mode", choices=MODES + ("both",), default="both")
     robustness.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
                             help="an SSP parameter set applied to every run (e.g. alternative_gains); repeatable")
@@ -732,11 +742,14 @@ def main(argv=None):
     g.add_argument("--range", action="append", default=[], metavar="GAIN=LOW:HIGH",
                    help=f"override a range (defaults: {DEFAULT_GAIN_RANGES})")
     g.add_argument("--mode", choices=MODES, default="fosmc_stc")
-    g.add_argument("--refine", type=int, default=0, metavar="K", help="refine around the K best runs")
-    g.add_argument("--refine-runs", type=int, help="runs of the refinement (default: --runs)")
+    g.add_argument("--refine", type=int, default=0, metavar="K",
+                   help="refine around the K best runs")
+    g.add_argument("--refine-runs", type=int,
+                   help="runs of the refinement (default: --runs)")
     g.add_argument("--also", action="append", default=[], type=_gains, metavar="GAIN=V,...",
                    help="a gain set to run as well; repeatable")
-    p = commands.add_parser("plot", help="redraw the figures of a sweep's Parquet file")
+    p = commands.add_parser("plot",
+                            help="redraw the figures of a sweep's Parquet file")
     p.add_argument("table", type=pathlib.Path)
     p.add_argument("--out", type=pathlib.Path, required=True)
     args = parser.parse_args(argv)

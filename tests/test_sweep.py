@@ -2,6 +2,7 @@
 the same table as a serial run, divergence and errors recorded, a worker killed mid-sweep)."""
 
 import math
+import re
 import pathlib
 import os
 import signal
@@ -307,3 +308,225 @@ def test_the_dashboard_address_serves_the_dashboard(cluster):
     import urllib.request
     with urllib.request.urlopen(cluster.dashboard_link, timeout=30) as response:
         assert response.status == 200 and "Dask" in response.read().decode(errors="replace")
+
+
+# The pieces, on short runs and without a cluster but one of one worker (the mutation runs use these)
+
+SHORT = 1.05  # just past t = 1, so that every metric has samples
+
+
+def test_a_serial_sweep_records_each_run_as_the_fmpy_runner_measures_it(tmp_path):
+    from cosim import metrics
+    seen, stream = [], tmp_path / "progress.txt"
+    out = tmp_path / "sub" / "robustness.parquet"
+    with open(stream, "w") as progress_stream:
+        table = sweep.sweep("robustness", 2, seed=5, serial=True, stop=SHORT, out=out, progress=seen.append,
+                            stream=progress_stream, command="the command", tolerance=0.05)
+    rows = table.to_pylist()
+    assert [r["run"] for r in rows] == [0, 1, 2, 3] and [r["mode"] for r in rows] == ["fosmc", "fosmc_stc"] * 2
+    assert [r["label"] for r in rows] == ["part 0", "part 0", "part 1", "part 1"] and {r["stage"] for r in rows} == {0}
+    assert [r["run"] for r in seen] == [0, 1, 2, 3]
+    cases = sweep.robustness_cases(2, seed=5, tolerance=0.05)
+    omega = metrics.plant_mode_frequency()
+    for row, case in zip(rows, cases):
+        assert row["status"] == "ok" and row["error"] is None and row["diverged_at"] is None and row["seconds"] > 0
+        assert {k: row[k] for k in case.inputs} == case.inputs
+        alone = metrics.compute(closed_loop.run(closed_loop.Scenario("alone", [case.mode], stop=SHORT, overrides=case.overrides)), omega)
+        for key in ("rms_e_x", "rms_e_y", "max_e_x", "max_u_y", "rms_u_x", "tv_u_y", "hf_u_x", "overshoot_x", "undershoot_y"):
+            assert row[key] == pytest.approx(alone[key], rel=1e-12, abs=1e-300), key
+        assert row["rms_e"] == max(row["rms_e_x"], row["rms_e_y"]) and row["hf_u"] == max(row["hf_u_x"], row["hf_u_y"])
+    again, info = sweep.read(out)
+    assert again.equals(table)
+    assert info["study"] == "robustness" and info["runs"] == 2 and info["seed"] == 5 and info["backend"] == "native"
+    assert info["stop"] == SHORT and info["executor"] == "serial" and info["command"] == "the command"
+    import hashlib
+    assert info["ssp_sha256"] == hashlib.sha256(closed_loop.SSP.read_bytes()).hexdigest()
+    assert info["options"] == {"tolerance": 0.05, "refine": 0, "refine_runs": 2}
+    assert info["setup_seconds"] >= 0 and info["wall_seconds"] > 0
+    last = stream.read_text().splitlines()[-1]
+    assert re.fullmatch(r"\[4/4\] 100\.0 %, \d+\.\d\d runs/s, 0 diverged, 0 failed", last), last
+
+
+def test_a_serial_gain_sweep_refines_around_its_best_draws_and_carries_the_verdicts():
+    from cosim import gains
+    table = sweep.sweep("gains", 3, seed=2, serial=True, stop=SHORT, refine=2, refine_runs=3, mode="fosmc",
+                        extra=[{"gamma": 7.0}], **quiet())
+    rows = table.to_pylist()
+    assert [r["label"] for r in rows][:6] == ["drawn"] * 3 + ["paper", "alternative", "extra"]
+    assert [r["run"] for r in rows] == list(range(9)) and [r["stage"] for r in rows] == [0] * 6 + [1] * 3
+    assert {r["mode"] for r in rows} == {"fosmc"}
+    best = sorted((r for r in rows[:3] if r["status"] == "ok"), key=lambda r: r["rms_e"])[:2]
+    assert {r["label"] for r in rows[6:]} == {f"refined around run {r['run']}" for r in best}
+    assert rows[5]["gamma"] == 7.0 and rows[5]["alpha"] == 40.0
+    mu = closed_loop.controller_parameters(closed_loop.SSP)["mu"]
+    for r in rows:
+        a = gains.analyse(r["alpha"], r["beta"], r["gamma"], mu)
+        assert r["matignon_stable"] == a.stable and r["matignon_margin_deg"] == a.margin_degrees()
+        assert r["poles_re"] == [m.real for m in a.modes] and r["poles_im"] == [m.imag for m in a.modes]
+        slowest = max(a.modes, key=lambda m: m.real)
+        assert (r["slowest_pole_re"], r["slowest_pole_im"]) == (slowest.real, abs(slowest.imag))
+    assert table.schema.field("matignon_stable").type == "bool" and table.schema.field("run").type == "int64"
+    assert str(table.schema.field("poles_re").type) == "list<item: double>"
+
+
+def test_a_one_worker_cluster_gives_the_serial_table():
+    serial = sweep.sweep("robustness", 1, seed=9, serial=True, stop=SHORT, **quiet())
+    distributed = sweep.sweep("robustness", 1, seed=9, workers=1, stop=SHORT, **quiet())
+    assert sweep.comparable(distributed).equals(sweep.comparable(serial))
+    assert sweep.read_info(distributed)[1]["executor"] == "LocalCluster of 1 workers"
+
+
+def test_the_command_line_passes_every_option(tmp_path, capsys):
+    out = tmp_path / "r.parquet"
+    table = sweep.main(["robustness", "--runs", "1", "--seed", "2", "--serial", "--stop", str(SHORT), "--mode", "fosmc",
+                        "--tolerance", "0.02", "--omega-range", "0.2:0.3", "--amplitude-max", "0.1",
+                        "--parameter-set", "alternative_gains", "--out", str(out)])
+    assert capsys.readouterr().out.splitlines()[-1] == f"1 runs: 1 ok, 0 diverged, 0 failed; wrote {out}"
+    row = table.to_pylist()[0]
+    assert row["mode"] == "fosmc" and 0.2 <= row["Omega_z"] <= 0.3 and abs(row["d_k_xx"]) <= 0.02
+    assert row["E_x_amplitude"] <= 0.1 and row["rms_e"] < 0.1, "the alternative gains track"
+    info = sweep.read(out)[1]
+    assert info["command"].startswith("python -m cosim.sweep robustness --runs 1 --seed 2 --serial")
+    out = tmp_path / "g.parquet"
+    table = sweep.main(["gains", "--runs", "2", "--seed", "1", "--serial", "--stop", str(SHORT), "--design", "lhs",
+                        "--range", "alpha=1:2", "--range", "k_2=3:4", "--also", "gamma=7,k_2=3", "--mode", "fosmc",
+                        "--refine", "1", "--refine-runs", "1", "--out", str(out)])
+    rows = table.to_pylist()
+    assert [r["label"] for r in rows][:5] == ["drawn", "drawn", "paper", "alternative", "extra"] and rows[5]["stage"] == 1
+    assert all(1 <= r["alpha"] <= 2 and 3 <= r["k_2"] <= 4 for r in rows[:2] + rows[5:])
+    assert (rows[4]["gamma"], rows[4]["k_2"], rows[4]["beta"]) == (7.0, 3.0, 50.0) and len(rows) == 6
+    assert {r["mode"] for r in rows} == {"fosmc"}
+    grid = sweep.main(["gains", "--runs", "64", "--seed", "1", "--serial", "--stop", "0.001", "--design", "grid",
+                       "--out", str(tmp_path / "grid.parquet")])
+    assert grid.num_rows == 66
+
+
+def test_a_native_run_that_ends_early_without_diverging_is_an_error(tmp_path):
+    stand_in = tmp_path / "cosim-master"
+    stand_in.write_text(f"#!{sys.executable}\nimport struct, sys\n"
+                        "sys.stdout.buffer.write(b'time,x\\ndiverged_at -\\n' + struct.pack('<4d', 0.0, 1.0, 0.5, 2.0))\n")
+    stand_in.chmod(0o755)
+    payload = sweep.Payload(closed_loop.SSP.read_bytes(), stand_in.read_bytes(), "early", 1.0, "native")
+    record = sweep.run_case(sweep.robustness_cases(1, seed=0)[0], payload, 1.0)
+    assert record["status"] == "error" and record["error"] == "RuntimeError: the run ended at t = 0.5, before the stop time 1.0"
+    said = tmp_path / "said" / "cosim-master"
+    said.parent.mkdir()
+    said.write_text("#!/bin/sh\necho 'first line' >&2\necho 'error: no such parameter set' >&2\nexit 3\n")
+    said.chmod(0o755)
+    payload = sweep.Payload(closed_loop.SSP.read_bytes(), said.read_bytes(), "said", 1.0, "native")
+    record = sweep.run_case(sweep.robustness_cases(1, seed=0)[0], payload, 1.0)
+    assert record["error"] == "RuntimeError: error: no such parameter set"
+    quiet_exit = tmp_path / "quiet" / "cosim-master"
+    quiet_exit.parent.mkdir()
+    quiet_exit.write_text("#!/bin/sh\nexit 4\n")
+    quiet_exit.chmod(0o755)
+    payload = sweep.Payload(closed_loop.SSP.read_bytes(), quiet_exit.read_bytes(), "quiet", 1.0, "native")
+    record = sweep.run_case(sweep.robustness_cases(1, seed=0)[0], payload, 1.0)
+    assert record["error"] == "RuntimeError: the native master ended with exit status 4 and said nothing"
+
+
+def test_a_native_run_passes_the_cases_sets_and_overrides(tmp_path):
+    echo = tmp_path / "cosim-master"
+    echo.write_text(f"#!{sys.executable}\nimport sys\nsys.stderr.write(' '.join(sys.argv[1:]))\nsys.exit(1)\n")
+    echo.chmod(0o755)
+    case = sweep.Case(0, "fosmc", "one", {}, {"plant.k_xx": "1.5", "controller.k_2": "2"}, sets=("alternative_gains", "disturbance"))
+    with pytest.raises(RuntimeError) as said:
+        sweep.run_native(echo, "loop.ssp", case, 0.25)
+    assert str(said.value) == ("--ssp loop.ssp --backend fmi --stop 0.25 --format binary --parameter-set fosmc "
+                               "--parameter-set alternative_gains --parameter-set disturbance "
+                               "--set plant.k_xx=1.5 --set controller.k_2=2")
+
+
+def test_the_fmpy_backend_runs_the_same_case_with_its_sets():
+    case = sweep.robustness_cases(1, seed=3, parameter_sets=("alternative_gains",))[1]
+    native = sweep.run_case(case, sweep.make_payload(closed_loop.SSP, "native", SHORT), 1.0)
+    through_fmpy = sweep.run_case(case, sweep.make_payload(closed_loop.SSP, "fmpy", SHORT), 1.0)
+    assert native["status"] == through_fmpy["status"] == "ok" and native["rms_e"] < 0.1
+    assert {k: v for k, v in native.items() if k != "seconds"} == {k: v for k, v in through_fmpy.items() if k != "seconds"}
+
+
+def test_a_payload_holds_the_ssp_and_the_master_and_names_them_by_digest(tmp_path, monkeypatch):
+    import hashlib
+    native = sweep.make_payload(closed_loop.SSP, "native", None)
+    assert native.stop == 10.0 and native.backend == "native" and native.ssp == closed_loop.SSP.read_bytes()
+    assert native.master == sweep.NATIVE_MASTER.read_bytes()
+    assert native.digest == hashlib.sha256(native.ssp + native.master).hexdigest()
+    fmpy_payload = sweep.make_payload(closed_loop.SSP, "fmpy", "2")
+    assert fmpy_payload.master == b"" and fmpy_payload.stop == 2.0
+    ssp, master = sweep._files(native)
+    assert ssp.read_bytes() == native.ssp and master.read_bytes() == native.master and os.access(master, os.X_OK)
+    assert sweep._files(native) == (ssp, master), "written once per process"
+    assert sweep._files(fmpy_payload)[1] is None
+    with pytest.raises(ValueError, match="^backend 'ssh' is neither 'fmpy' nor 'native'$"):
+        sweep.make_payload(closed_loop.SSP, "ssh", None)
+    monkeypatch.setattr(sweep, "NATIVE_MASTER", tmp_path / "nowhere")
+    with pytest.raises(FileNotFoundError, match="nowhere is missing: cargo build --release -p cosim-master"):
+        sweep.make_payload(closed_loop.SSP, "native", None)
+
+
+def test_the_metric_columns_are_those_the_metrics_give():
+    from cosim import metrics
+    result = closed_loop.run(closed_loop.Scenario("columns", ["fosmc"], stop=0.01))
+    summary = sweep.summarize(metrics.compute(result, 1.0))
+    assert set(summary) == set(sweep._metric_names())
+    assert all(math.isnan(summary[k]) for k in ("rms_e", "rms_e_x", "max_e")), "no samples after t = 1 (and 0.5)"
+    assert summary["max_u"] == max(summary["max_u_x"], summary["max_u_y"]) and not math.isnan(summary["max_u"])
+
+
+def test_progress_lines_count_runs_diverged_and_failed(tmp_path):
+    path = tmp_path / "p.txt"
+    with open(path, "w") as stream:
+        every = sweep.Progress(10, stream, every=0.0)
+        for status in ("ok", "diverged", "error"):
+            every({"status": status})
+        rare = sweep.Progress(2, stream, every=3600.0)
+        rare({"status": "ok"})
+        rare({"status": "error"})
+    lines = path.read_text().splitlines()
+    pattern = r"\[ ?{}/{}\] +{} %, \d+\.\d\d runs/s, {} diverged, {} failed"
+    expected = [(1, 10, "10.0", 0, 0), (2, 10, "20.0", 1, 0), (3, 10, "30.0", 1, 1), (2, 2, "100.0", 0, 1)]
+    assert len(lines) == 4, "a slow progress prints only the last"
+    for line, values in zip(lines, expected):
+        assert re.fullmatch(pattern.format(*values), line), line
+    assert lines[0].startswith("[ 1/10]  10.0 %")
+
+
+def test_the_table_has_fixed_types_and_the_machine_dependent_parts_can_be_dropped():
+    records = [{"run": 0, "stage": 1, "label": "a", "mode": "fosmc", "status": "ok", "error": None, "rms_e": None,
+                "matignon_stable": True, "poles_re": [1.0], "seconds": 0.5}]
+    table = sweep.to_table(records, {"study": "x"})
+    types_ = {f.name: str(f.type) for f in table.schema}
+    assert types_ == {"run": "int64", "stage": "int64", "label": "string", "mode": "string", "status": "string",
+                      "error": "string", "rms_e": "double", "matignon_stable": "bool", "poles_re": "list<item: double>",
+                      "seconds": "double"}
+    assert sweep.read_info(table)[1] == {"study": "x"}
+    assert sweep.comparable(table).column_names == [n for n in table.column_names if n != "seconds"]
+    assert sweep.comparable(table).schema.metadata is None
+    assert sweep.to_table([], {"study": "x"}).num_columns == 0
+
+
+def test_the_studies_refuse_what_they_cannot_run():
+    with pytest.raises(ValueError, match=r"^mode 'pid': choose from \('fosmc', 'fosmc_stc'\)$"):
+        sweep.robustness_cases(1, 0, modes=("pid",))
+    for bad in (dict(runs=0), dict(tolerance=-0.1), dict(omega_range=(0.2, 0.1)), dict(amplitude_max=-1.0)):
+        with pytest.raises(ValueError, match="^robustness: need runs >= 1"):
+            sweep.robustness_cases(**{"runs": 1, "seed": 0, **bad})
+    assert len(sweep.robustness_cases(1, 0, tolerance=0.0, omega_range=(0.1, 0.1), amplitude_max=0.0)) == 2
+    for ranges in ({"alpha": (0.0, 1.0)}, {"alpha": (2.0, 1.0)}, {"delta": (1.0, 2.0)}):
+        with pytest.raises(ValueError, match="^gain range "):
+            sweep.gains_cases(2, 0, ranges=ranges)
+    assert sweep.gains_cases(2, 0, ranges={"alpha": (3.0, 3.0)})[0].inputs["alpha"] == pytest.approx(3.0, rel=1e-15)
+    with pytest.raises(ValueError, match="^design 'sobol' is neither 'lhs' nor 'grid'$"):
+        sweep.gains_cases(2, 0, design="sobol")
+    with pytest.raises(ValueError, match=r"^extra gains \['mu'\]: the study varies"):
+        sweep.gains_cases(2, 0, extra=[{"mu": 2.5}])
+    with pytest.raises(ValueError, match="^study 'speed' is neither 'robustness' nor 'gains'$"):
+        sweep.sweep("speed", 1, 0, serial=True)
+    assert sweep.refinement_cases([{"status": "diverged", "label": "drawn", "rms_e": 1.0, "run": 0}], 3, 1, 0) == []
+
+
+def test_the_grid_has_the_most_levels_that_fit():
+    assert len(sweep.grid(63, 6)) == 64, "never fewer than two levels"
+    assert len(sweep.grid(728, 6)) == 64 and len(sweep.grid(729, 6)) == 729
+    assert sorted(set(sweep.grid(9, 2)[:, 0])) == [0.0, 0.5, 1.0]
+    assert sweep._range("0.5:2") == (0.5, 2.0) and sweep._gains("alpha=1,k_2=3.5") == {"alpha": 1.0, "k_2": 3.5}

@@ -185,6 +185,8 @@ def write_python(modules, patterns, explained):
             lines.append(f"| `{name}` | {cell(reason or '**not explained**')} |")
     else:
         lines.append("None.")
+    lines += ["", "Code not mutated at all (`setup.cfg`, or a `# pragma: no mutate` in the code), and why:", ""]
+    lines += [f"- {what}: {why}" for what, why in explained.get("python_not_mutated", {}).items()] or ["- nothing"]
     lines += ["", "Mutants in code no test reaches, by module:", ""]
     for module, by_status in sorted(modules.items()):
         if by_status.get("no tests"):

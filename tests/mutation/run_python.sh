@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Mutation testing of cosim/ with mutmut (configured in setup.cfg), the results written to
 # target/mutation/python.txt for tests/mutation/report.py:
-#   bash tests/mutation/run_python.sh                 # the modules the test suite covers
+#   bash tests/mutation/run_python.sh                 # every mutant of cosim/
 #   bash tests/mutation/run_python.sh "cosim.gains*"  # the named mutants only
 # Needs the packaged FMUs and the native master (bash tests/run_all.sh builds them).
 set -euo pipefail
@@ -9,7 +9,7 @@ cd "$(dirname "$0")/../.."
 .venv/bin/pip install -q -r tests/mutation/requirements.txt
 patterns=("$@")
 if [ ${#patterns[@]} -eq 0 ]; then
-    patterns=("cosim.metrics.*" "cosim.gains.*" "cosim.surface_reference.*" "cosim.closed_loop.*")
+    patterns=("cosim.*")
 fi
 rm -rf target/mutmut
 # mutmut copies single files without their folders: the native master and the report template need theirs first.
