@@ -346,7 +346,8 @@ def _package_zip():
 class Progress:
     """Progress on standard error: done / total, runs per second, diverged and failed runs."""
 
-    def __init__(self, total, stream=sys.stderr, every=2.0):
+    # stream None: standard error as it is when the line is printed (pytest replaces and closes it).
+    def __init__(self, total, stream=None, every=2.0):
         self.total, self.stream, self.every = total, stream, every
         self.done = self.diverged = self.failed = 0
         self.started = self.last = time.perf_counter()
@@ -361,7 +362,7 @@ class Progress:
             rate = self.done / max(now - self.started, 1e-9)
             print(f"[{self.done:{len(str(self.total))}d}/{self.total}] {100 * self.done / self.total:5.1f} %, "
                   f"{rate:.2f} runs/s, {self.diverged} diverged, {self.failed} failed",
-                  file=self.stream, flush=True)
+                  file=self.stream or sys.stderr, flush=True)
 
 
 def run_serial(cases, payload, omega, on_record):
@@ -377,7 +378,7 @@ class DaskExecutor:
     existing cluster at a scheduler address. Lost workers' tasks are rerun by the scheduler; a task is
     also retried on an error outside run_case's own handling."""
 
-    def __init__(self, workers=None, scheduler=None, stream=sys.stderr):
+    def __init__(self, workers=None, scheduler=None, stream=None):
         from dask.distributed import Client, LocalCluster
         self.cluster = None
         if scheduler:
@@ -386,7 +387,7 @@ class DaskExecutor:
             self.cluster = LocalCluster(n_workers=workers or os.cpu_count(), threads_per_worker=1,
                                         processes=True, dashboard_address=":0")
             self.client = Client(self.cluster)
-        print(f"Dask dashboard: {self.client.dashboard_link}", file=stream, flush=True)
+        print(f"Dask dashboard: {self.client.dashboard_link}", file=stream or sys.stderr, flush=True)
         # To the workers only, also those that join later: Client.upload_file would also import the zip
         # into the scheduler, which a LocalCluster runs in this process, replacing this very package.
         from dask.distributed import UploadFile
@@ -420,7 +421,7 @@ class DaskExecutor:
 # ------------------------------------------------------------------------------------------------ sweep
 
 def sweep(study, runs, seed, workers=None, scheduler=None, backend="native", out=None, stop=None, serial=False,
-          ssp_path=closed_loop.SSP, progress=None, stream=sys.stderr, command=None, **options):
+          ssp_path=closed_loop.SSP, progress=None, stream=None, command=None, **options):
     """Runs a study and returns its table (pyarrow), written to out (Parquet) when given.
     serial=True runs in this process without Dask; otherwise on a LocalCluster of `workers` processes or on
     the cluster at `scheduler`. progress(record) is called after each run (default: a line on stream every

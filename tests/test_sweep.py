@@ -281,10 +281,7 @@ def test_workers_run_from_the_payload_not_from_the_client_files(cluster, tmp_pat
 
 def test_a_native_master_that_dies_is_a_recorded_error(tmp_path):
     """A master killed without a word (here a stand-in that kills itself) is an error record, not a crash."""
-    stand_in = tmp_path / "cosim-master"
-    stand_in.write_text("#!/bin/sh\nkill -9 $$\n")
-    stand_in.chmod(0o755)
-    payload = sweep.Payload(closed_loop.SSP.read_bytes(), stand_in.read_bytes(), "stand-in", STOP, "native")
+    payload = stand_in_payload(tmp_path / "killed", "#!/bin/sh\nkill -9 $$\n")
     record = sweep.run_case(sweep.robustness_cases(1, seed=0)[0], payload, 1.0)
     assert record["status"] == "error" and record["error"] == "RuntimeError: the native master ended with killed by signal 9 and said nothing"
     assert record["rms_e"] is None and record["diverged_at"] is None
@@ -401,28 +398,25 @@ def test_the_command_line_passes_every_option(tmp_path, capsys):
     assert grid.num_rows == 66
 
 
+def stand_in_payload(folder, script):
+    """A payload whose native master is the given script."""
+    folder.mkdir(parents=True, exist_ok=True)
+    master = folder / "cosim-master"
+    master.write_text(script)
+    master.chmod(0o755)
+    return sweep.Payload(closed_loop.SSP.read_bytes(), master.read_bytes(), folder.name, 1.0, "native")
+
+
 def test_a_native_run_that_ends_early_without_diverging_is_an_error(tmp_path):
-    stand_in = tmp_path / "cosim-master"
-    stand_in.write_text(f"#!{sys.executable}\nimport struct, sys\n"
-                        "sys.stdout.buffer.write(b'time,x\\ndiverged_at -\\n' + struct.pack('<4d', 0.0, 1.0, 0.5, 2.0))\n")
-    stand_in.chmod(0o755)
-    payload = sweep.Payload(closed_loop.SSP.read_bytes(), stand_in.read_bytes(), "early", 1.0, "native")
-    record = sweep.run_case(sweep.robustness_cases(1, seed=0)[0], payload, 1.0)
+    case = sweep.robustness_cases(1, seed=0)[0]
+    early = stand_in_payload(tmp_path / "early", f"#!{sys.executable}\nimport struct, sys\n"
+                             "sys.stdout.buffer.write(b'time,x\\ndiverged_at -\\n' + struct.pack('<4d', 0.0, 1.0, 0.5, 2.0))\n")
+    record = sweep.run_case(case, early, 1.0)
     assert record["status"] == "error" and record["error"] == "RuntimeError: the run ended at t = 0.5, before the stop time 1.0"
-    said = tmp_path / "said" / "cosim-master"
-    said.parent.mkdir()
-    said.write_text("#!/bin/sh\necho 'first line' >&2\necho 'error: no such parameter set' >&2\nexit 3\n")
-    said.chmod(0o755)
-    payload = sweep.Payload(closed_loop.SSP.read_bytes(), said.read_bytes(), "said", 1.0, "native")
-    record = sweep.run_case(sweep.robustness_cases(1, seed=0)[0], payload, 1.0)
-    assert record["error"] == "RuntimeError: error: no such parameter set"
-    quiet_exit = tmp_path / "quiet" / "cosim-master"
-    quiet_exit.parent.mkdir()
-    quiet_exit.write_text("#!/bin/sh\nexit 4\n")
-    quiet_exit.chmod(0o755)
-    payload = sweep.Payload(closed_loop.SSP.read_bytes(), quiet_exit.read_bytes(), "quiet", 1.0, "native")
-    record = sweep.run_case(sweep.robustness_cases(1, seed=0)[0], payload, 1.0)
-    assert record["error"] == "RuntimeError: the native master ended with exit status 4 and said nothing"
+    said = stand_in_payload(tmp_path / "said", "#!/bin/sh\necho 'first line' >&2\necho 'error: no such parameter set' >&2\nexit 3\n")
+    assert sweep.run_case(case, said, 1.0)["error"] == "RuntimeError: error: no such parameter set"
+    quiet_exit = stand_in_payload(tmp_path / "quiet", "#!/bin/sh\nexit 4\n")
+    assert sweep.run_case(case, quiet_exit, 1.0)["error"] == "RuntimeError: the native master ended with exit status 4 and said nothing"
 
 
 def test_a_native_run_passes_the_cases_sets_and_overrides(tmp_path):
@@ -530,3 +524,12 @@ def test_the_grid_has_the_most_levels_that_fit():
     assert len(sweep.grid(728, 6)) == 64 and len(sweep.grid(729, 6)) == 729
     assert sorted(set(sweep.grid(9, 2)[:, 0])) == [0.0, 0.5, 1.0]
     assert sweep._range("0.5:2") == (0.5, 2.0) and sweep._gains("alpha=1,k_2=3.5") == {"alpha": 1.0, "k_2": 3.5}
+
+
+def test_progress_goes_to_standard_error_as_it_is_when_printed(monkeypatch, tmp_path):
+    """Not the standard error of when the module was imported, which pytest (or a caller) may since have closed."""
+    path = tmp_path / "err.txt"
+    with open(path, "w") as later:
+        monkeypatch.setattr(sys, "stderr", later)
+        sweep.Progress(1)({"status": "ok"})
+    assert path.read_text().startswith("[1/1] 100.0 %")
