@@ -337,9 +337,11 @@ def main(argv=None):
     parser = argparse.ArgumentParser(
         description=__doc__.splitlines()[0])
     parser.add_argument("--ssp", type=pathlib.Path, default=SSP)
-    parser.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
+    parser.add_argument("--parameter-set", action="append", default=[],
+                        metavar="NAME",
                         help="parameter set of the SSP (resources/NAME.ssv); repeatable")
-    parser.add_argument("--set", action="append", default=[], metavar="ELEMENT.VARIABLE=VALUE")
+    parser.add_argument("--set", action="append", default=[],
+                        metavar="ELEMENT.VARIABLE=VALUE")
     parser.add_argument("--step", type=float,
                         help="communication step (default: the SSP's)")
     parser.add_argument("--stop", type=float,

@@ -40,7 +40,8 @@ def run_one(scenario, out_dir, omega):
     seconds = time.perf_counter() - started
     closed_loop.write_csv(result, out_dir / f"{scenario.name}.csv")
     m = metrics.compute(result, omega)
-    m["completed"] = result["diverged_at"] is None and bool(abs(result["time"][-1] - scenario.stop) < 1e-9)
+    # closed_loop.run stops early only where the run diverged (tests/test_closed_loop.py).
+    m["completed"] = result["diverged_at"] is None
     m["seconds"] = seconds
     m["max_E"] = float(max(np.max(np.abs(result["E_x"])), np.max(np.abs(result["E_y"]))))
     return scenario.name, m

@@ -383,7 +383,9 @@ def test_the_command_line_writes_the_run_as_csv(tmp_path, capsys):
         assert np.array_equal(data[column], expected[column]), column
     held = closed_loop.run(Scenario("held", ["fosmc_stc", "disturbance"], 5e-4, 0.01, True, {"controller.k_2": "5"}))
     assert not np.array_equal(data["x"], held["x"]), "--extrapolate reaches the run"
-    assert capsys.readouterr().err.strip().endswith("100.0 %")
+    # Progress in place on standard error (20 steps: each of them, then done), and nothing on standard output.
+    said = capsys.readouterr()
+    assert said.err == "".join(f"\r{100 * k / 20:5.1f} %" for k in range(21)) + "\r100.0 %\n" and said.out == ""
 
 
 def test_the_command_line_lists_the_sets_refuses_no_output_and_says_where_a_run_diverged(tmp_path, capsys):
@@ -399,13 +401,13 @@ def test_the_command_line_lists_the_sets_refuses_no_output_and_says_where_a_run_
     assert np.genfromtxt(out, delimiter=",", names=True)["time"][-1] < 0.1
 
 
-def test_the_command_line_runs_another_ssp_with_its_defaults(tmp_path, capsys):
-    short = rewritten_ssp(tmp_path, 'stopTime="10"', 'stopTime="0.002"')
-    out = tmp_path / "defaults.csv"
-    closed_loop.main(["--ssp", str(short), "--out", str(out)])
+def test_the_command_line_runs_another_ssp(tmp_path, capsys):
+    later = rewritten_ssp(tmp_path, 'startTime="0"', 'startTime="0.5"')
+    out = tmp_path / "later.csv"
+    closed_loop.main(["--ssp", str(later), "--stop", "0.502", "--out", str(out)])
     data = np.genfromtxt(out, delimiter=",", names=True)
-    expected = closed_loop.run(Scenario("defaults"), short)
-    assert data.size == 21 and np.array_equal(data["u_x"], expected["u_x"])
+    expected = closed_loop.run(Scenario("later", stop=0.502), later)
+    assert data.size == 21 and data["time"][0] == 0.5 and np.array_equal(data["u_x"], expected["u_x"])
     assert "stopped at" not in capsys.readouterr().err
 
 
@@ -498,3 +500,14 @@ def test_the_csv_is_plain_text_with_every_digit(tmp_path):
     for k, line in enumerate(lines[1:]):
         assert line == ",".join(f"{result[c][k]:.17g}" for c in columns)
     assert len(lines) == 12
+
+
+def test_every_parameter_binding_of_the_ssd_applies(tmp_path):
+    both = rewritten_ssp(tmp_path, '      <ssd:ParameterBinding source="resources/paper.ssv"/>',
+                         '      <ssd:ParameterBinding source="resources/disturbance.ssv"/>\n'
+                         '      <ssd:ParameterBinding source="resources/paper.ssv"/>')
+    bound = closed_loop.run(Scenario("both bound", ["fosmc_stc"], stop=0.01), both)
+    given = closed_loop.run(Scenario("given", ["fosmc_stc", "disturbance"], stop=0.01))
+    assert np.max(np.abs(bound["E_x"])) > 0
+    for column in ("x", "u_x", "E_x", "E_y"):
+        assert np.array_equal(bound[column], given[column]), column

@@ -35,3 +35,10 @@ def test_the_command_line_prints_the_description(capsys):
     assert capsys.readouterr().out == gains.describe(0.0, 2.0, 5.0, 2.0) + "\n"
     gains.main([])
     assert capsys.readouterr().out == gains.describe(40.0, 50.0, 60.0, 2.5) + "\n"
+
+
+def test_modes_are_listed_fastest_growing_first_and_a_unit_mode_has_its_damping():
+    # sigma^2 - 3 sigma + 2: sigma = 1 and 2, both on the principal sheet, both growing (damping -1).
+    lines = gains.describe(0.0, -3.0, 2.0, 2.0).splitlines()
+    assert lines[-3:] == ["  +2.0000 +0.0000i   damping ratio -1.000", "  +1.0000 +0.0000i   damping ratio -1.000",
+                          "Matignon verdict: UNSTABLE (margin -90.00 deg)"]

@@ -4,6 +4,7 @@ comparison with fmpy's own SSP master, and the sweeps the report cites."""
 
 import argparse
 import json
+import time
 
 import numpy as np
 import pytest
@@ -29,16 +30,19 @@ def test_the_runs_are_those_the_report_names():
 
 def test_one_run_writes_its_trace_and_measures_it(tmp_path):
     scenario = Scenario("stc_disturbance", ["fosmc_stc", "disturbance"], 1e-3, 1.1)
-    name, m = main.run_one(scenario, tmp_path, 20.0)
+    started = time.perf_counter()
+    name, m = main.run_one(scenario, tmp_path, 100.0)
+    took = time.perf_counter() - started
     assert name == "stc_disturbance"
     trace = main.load(tmp_path, name)
     result = closed_loop.run(scenario)
     assert list(trace) == closed_loop.columns_of(result)
     for column in trace:
         assert np.array_equal(trace[column], result[column]), column
-    expected = metrics.compute(result, 20.0)
+    expected = metrics.compute(result, 100.0)
     assert {k: m[k] for k in expected} == pytest.approx(expected, rel=0, abs=0, nan_ok=True)
-    assert m["completed"] is True and m["seconds"] > 0
+    assert expected["hf_u_x"] != metrics.compute(result)["hf_u_x"], "the cutoff given is the one used"
+    assert m["completed"] is True and 0 < m["seconds"] <= took
     assert m["max_E"] == max(np.max(np.abs(result["E_x"])), np.max(np.abs(result["E_y"]))) and m["max_E"] > 0.05
 
 
@@ -46,6 +50,10 @@ def test_a_run_that_diverges_or_ends_early_is_not_completed(tmp_path):
     diverging = Scenario("explicit", ["fosmc_stc"], stop=0.1, overrides={"controller.implicit_top_order": "false"})
     _, m = main.run_one(diverging, tmp_path, 1.0)
     assert m["completed"] is False and m["stop"] < 0.1
+    # Diverging at the very last point is diverging too.
+    diverging.stop = closed_loop.run(diverging)["diverged_at"]
+    _, m = main.run_one(diverging, tmp_path, 1.0)
+    assert m["completed"] is False and main.load(tmp_path, "explicit")["time"][-1] == diverging.stop
     _, m = main.run_one(Scenario("short", ["fosmc"], stop=0.001), tmp_path, 1.0)
     assert m["completed"] is True and m["max_E"] == 0.0
 
@@ -56,7 +64,8 @@ def test_the_surface_check_measures_the_largest_gap_to_the_reference():
     t, e = surface_reference.solve(e0, w0, 40.0, 50.0, 60.0, 10.0, 2.5, 1.2, 0.5, 1e-3)
     # A trace sampled twice as finely, linear between the reference's points: interpolation gives them back.
     fine = np.linspace(0.0, 0.5, 1001)
-    trace = {"time": fine, "e_x": np.interp(fine, t, e), "s_x": np.full(fine.size, w0)}
+    # s_x is w0 at the start only: the reference starts from the first sample's surface value.
+    trace = {"time": fine, "e_x": np.interp(fine, t, e), "s_x": np.concatenate([[w0], np.full(fine.size - 1, 5.0)])}
     found = main.surface_check(trace, g, 0.5)
     assert found["horizon"] == 0.5 and found["deviation"] < 1e-15 and found["peak"] == np.max(np.abs(e))
     trace["e_x"] = trace["e_x"] + np.where(fine > 0.25, 0.01, 0.0)
@@ -69,29 +78,32 @@ def test_the_surface_check_measures_the_largest_gap_to_the_reference():
 
 def test_the_comparison_with_fmpys_ssp_master_aligns_its_rows_one_step_later():
     """simulate_ssp's row k holds the outputs at t_(k+1): a Gauss-Seidel trace built from its rows, one
-    row later, differs by nothing, and by exactly what is added to one of them."""
+    row later (and one row longer than needed), differs by nothing, and by exactly what is added to a row;
+    rows from stop / 2 on (that instant included) are the late ones."""
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssv
     stop, step = 0.01, 1e-4
     theirs = simulate_ssp(str(closed_loop.SSP), stop_time=stop, step_size=step,
                           parameter_set=read_ssv(str(closed_loop.SSP), resource="resources/paper.ssv"))
     n = theirs.size
-    seidel = {"time": np.arange(n + 1) * step}
+    seidel = {"time": np.arange(n + 2) * step}
+    seidel["time"][50] = stop / 2
     for column in ("e_x", "e_y", "u_x", "u_y"):
-        seidel[column] = np.concatenate([[123.0], theirs[f"controller.{column}"]])
+        seidel[column] = np.concatenate([[123.0], theirs[f"controller.{column}"], [999.0]])
+    started = time.perf_counter()
     found = main.fmpy_simulate_ssp(closed_loop.SSP, stop, step, seidel)
-    assert found["stop"] == stop and found["step"] == step and found["rows"] == n and found["seconds"] > 0
+    assert 0 < found["seconds"] <= time.perf_counter() - started
+    assert found["stop"] == stop and found["step"] == step and found["rows"] == n == 101, "fmpy's 100 steps of 1e-4 sum to below 0.01: a 101st"
     assert all(found[f"{kind}_{c}"] == 0.0 for kind in ("delta", "late_delta") for c in ("e_x", "e_y", "u_x", "u_y"))
     assert found["first_u_x"] == theirs["controller.u_x"][0] == found["our_first_u_x"]
-    early, late = 10, n - 5
-    seidel["u_y"] = seidel["u_y"].copy()
-    seidel["u_y"][early] += 2.0
-    seidel["e_x"] = seidel["e_x"].copy()
-    seidel["e_x"][late] -= 0.5
+    for column, row, change in (("u_y", 10, 2.0), ("e_y", 40, 0.125), ("u_x", 50, 0.25), ("e_x", n, -0.5)):
+        seidel[column] = seidel[column].copy()
+        seidel[column][row] += change
     found = main.fmpy_simulate_ssp(closed_loop.SSP, stop, step, seidel)
-    assert (found["delta_u_y"], found["late_delta_u_y"]) == (2.0, 0.0), "row 10 is before stop / 2"
-    assert (found["delta_e_x"], found["late_delta_e_x"]) == (0.5, 0.5)
-    assert found["delta_e_y"] == found["delta_u_x"] == 0.0
+    assert (found["delta_u_y"], found["late_delta_u_y"]) == (2.0, 0.0), "t = 0.001 is early"
+    assert (found["delta_e_y"], found["late_delta_e_y"]) == (0.125, 0.0), "t = 0.004 is early"
+    assert (found["delta_u_x"], found["late_delta_u_x"]) == (0.25, 0.25), "t = stop / 2 is late"
+    assert (found["delta_e_x"], found["late_delta_e_x"]) == (0.5, 0.5), "the last row is compared"
     # A trace shorter than fmpy's (a run that diverged) is compared over its length.
     cut = {k: v[: 3 * n // 4] for k, v in seidel.items()}
     found = main.fmpy_simulate_ssp(closed_loop.SSP, stop, step, cut)
@@ -101,10 +113,11 @@ def test_the_comparison_with_fmpys_ssp_master_aligns_its_rows_one_step_later():
 
 
 def test_fmpys_ssp_master_is_told_the_step_the_controller_samples_at():
-    """At a step other than the SSP's, the controller refuses fmpy's master unless its sample period is set."""
-    seidel = closed_loop.run(Scenario("coarse", step=1e-3, stop=0.01))
-    found = main.fmpy_simulate_ssp(closed_loop.SSP, 0.01, 1e-3, seidel)
-    assert found["rows"] == 10 and found["first_u_x"] != 0.0
+    """At a step other than the SSP's, fmpy's master (which adds the step to the time) leaves the
+    controller's sample grid by t = 0.5 unless the controller's sample period is the step."""
+    seidel = closed_loop.run(Scenario("coarse", step=1e-3, stop=0.5))
+    found = main.fmpy_simulate_ssp(closed_loop.SSP, 0.5, 1e-3, seidel)
+    assert found["rows"] == 500 and np.isfinite(found["late_delta_e_x"])
 
 
 def test_the_sweeps_the_report_cites_run_by_their_commands(tmp_path):

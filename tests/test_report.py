@@ -37,7 +37,7 @@ def measured_runs():
     runs.update({
         "fosmc_nominal": f, "stc_nominal": c,
         "stc_disturbance": metrics(**axes("rms_e", 0.42, 0.3), max_E=0.5),
-        "stc_plus10": metrics(**axes("rms_e", 0.45, 0.2)),
+        "stc_plus10": metrics(**axes("rms_e", 0.779, 0.2)),  # 1.9 times the nominal: a 90 % mismatch
         "stc_minus10": metrics(**axes("rms_e", 0.39, 0.1)),
         "fosmc_alternative": metrics(**axes("rms_e", 0.03, 0.025)),
         "stc_alternative": metrics(**axes("rms_e", 0.02, 0.018), **axes("max_u", 300.0, 250.0), undershoot_y=0.07),
@@ -45,7 +45,7 @@ def measured_runs():
         # Faster and slower than every other run: the run times quoted leave these two out.
         "stc_jacobi": metrics(**axes("rms_e", 0.5, 0.6), **axes("max_u", 120.0, 230.0), seconds=0.5,
                               **axes("delta_e", 1e-3, 2e-3), **axes("delta_u", 0.5, 0.25)),
-        "stc_extrapolated": metrics(**axes("rms_e", 0.33, 0.43), **axes("max_u", 150.0, 250.0), **axes("tv_u", 600.0, 700.0),
+        "stc_extrapolated": metrics(**axes("rms_e", 0.33, 0.45059), **axes("max_u", 150.0, 250.0), **axes("tv_u", 600.0, 700.0),
                                     **axes("hf_u", 0.03, 0.04), **axes("delta_e", 3e-4, 1e-4), **axes("delta_u", 0.1, 0.2),
                                     seconds=90.0),
     })
@@ -83,7 +83,7 @@ def sweeps():
 
 
 def measurements():
-    return {"surface": {"deviation": 0.002, "peak": 0.8, "horizon": 5.0},
+    return {"surface": {"deviation": 0.00792, "peak": 0.8, "horizon": 5.0},
             "fmpy_simulate_ssp": {"stop": 1.0, "seconds": 12.34, **axes("delta_e", 1e-5, 2e-5), **axes("delta_u", 0.1, 0.3),
                                   **axes("late_delta_e", 1e-6, 3e-6), **axes("late_delta_u", 0.01, 0.02),
                                   "first_u_x": 1.23456e8, "our_first_u_x": 55.5},
@@ -96,7 +96,7 @@ def render(monkeypatch, tmp_path, runs, measured=None):
     template = tmp_path / "template.md"
     template.write_text("\x1e".join(f"{n}=${{{n}}}" for n in names))
     monkeypatch.setattr(report, "TEMPLATE", template)
-    analyses = {"paper": analysis([complex(-0.5, 3.0), complex(-0.06, 1.0)], 2.5),
+    analyses = {"paper": analysis([complex(-0.5, 3.0), complex(-0.06, 2.0)], 2.5),
                 "alternative": analysis([complex(-10.0, 0.0), complex(-2.0, -4.0)], 40.0)}
     text = report.reproduction(runs, "TABLE", analyses, {"paper": "PAPER TEXT", "alternative": "ALT TEXT"}, {"alpha": 40.0},
                                {"alpha": 0.05, "beta": 10.0, "gamma": 2000.0}, 1e-4, 10.0, measured or measurements())
@@ -109,21 +109,21 @@ EXPECTED = {
     "hf_f": "20.00%", "hf_c": "2.00%", "tv_f": "2000", "tv_c": "500", "tv_ratio": "0.250",
     "chattering_verdict": "**holds**", "stc_verdict": "**holds**",
     "peak_change": "0.800", "peaks_verdict": "**holds**", "peak_percent": "20.0",
-    "worst_robust": "0.45", "disturbance_effect": "0.01", "mismatch_percent": "10",
+    "worst_robust": "0.779", "disturbance_effect": "0.01", "mismatch_percent": "90",
     "bounded_verdict": "every run stays bounded", "max_e_f": "0.9", "rms_ca": "0.02", "rms_fa": "0.03",
     "run_seconds_min": "2", "run_seconds_max": "7.5", "omega": "18.8",
-    "slow_re": "-0.0600", "slow_im": "1.0000", "slow_period": "6.3", "slow_tau": "17",
+    "slow_re": "-0.0600", "slow_im": "2.0000", "slow_period": "3.1", "slow_tau": "17",
     "rms_fx": "0.3", "rms_fy": "0.4",
-    "surface_deviation": "0.002", "surface_peak": "0.8", "surface_percent": "0.25", "surface_horizon": "5",
+    "surface_deviation": "0.0079", "surface_peak": "0.8", "surface_percent": "0.99", "surface_horizon": "5",
     "max_u_f": "200", "overshoot_fx": "0.5", "overshoot_cx": "0.25", "undershoot_fy": "0.4", "undershoot_cy": "0.32",
-    "e_ratio": "2.4e-03", "rms_plus": "0.45", "rms_minus": "0.39",
+    "e_ratio": "2.4e-03", "rms_plus": "0.779", "rms_minus": "0.39",
     "paper_gains": "PAPER TEXT", "alternative_gains": "ALT TEXT", "margin": "2.50",
     "alt_alpha": "0.05", "alt_beta": "10", "alt_gamma": "2000",
     "slow_alt_decay": "2.00", "slow_decay": "0.060", "max_u_ca": "300", "undershoot_cay": "0.07",
     "alt_damping": "0.45", "alt_frequency": "4.0",
     "rms_j": "0.6", "max_u_j": "230", "max_u_c": "210", "delta_e_j": "0.002", "delta_u_j": "0.5", "jacobi_time_ratio": "0.17",
-    "rms_x": "0.43", "max_u_x": "250", "tv_x": "700", "hf_x": "4.00%", "delta_e_x": "0.0003", "delta_u_x": "0.2",
-    "rms_change_x": "+4.9",
+    "rms_x": "0.451", "max_u_x": "250", "tv_x": "700", "hf_x": "4.00%", "delta_e_x": "0.0003", "delta_u_x": "0.2",
+    "rms_change_x": "+9.9",
     "fmpy_stop": "1", "fmpy_seconds": "12.3", "fmpy_delta_e": "2e-05", "fmpy_delta_u": "0.3",
     "fmpy_late_delta_e": "3e-06", "fmpy_late_delta_u": "0.02", "fmpy_first_u": "1.235e+08", "our_first_u": "55.5",
 }
@@ -162,6 +162,9 @@ def test_the_verdicts_turn_with_the_measurements(monkeypatch, tmp_path):
     assert render(monkeypatch, tmp_path, runs)["tracking_verdict"] == "**does not hold**"
     runs["fosmc_nominal"].update(axes("rms_e", 0.01, 0.0499))
     assert render(monkeypatch, tmp_path, runs)["tracking_verdict"] == "**holds**"
+    for rms_stc in (0.05, 0.5):
+        runs["stc_nominal"].update(axes("rms_e", 0.01, rms_stc))
+        assert render(monkeypatch, tmp_path, runs)["tracking_verdict"] == "**does not hold**", rms_stc
 
 
 def test_the_real_template_is_filled_without_a_placeholder_left(tmp_path):

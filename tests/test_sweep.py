@@ -533,3 +533,34 @@ def test_progress_goes_to_standard_error_as_it_is_when_printed(monkeypatch, tmp_
         monkeypatch.setattr(sys, "stderr", later)
         sweep.Progress(1)({"status": "ok"})
     assert path.read_text().startswith("[1/1] 100.0 %")
+
+
+def test_a_diverging_run_is_recorded_with_the_time_it_diverged():
+    """A FOSMC+STC run with the explicit top order (which diverges, tests/test_ssp.py): diverged at the time
+    the fmpy runner finds, with no metrics."""
+    case = sweep.Case(0, "fosmc_stc", "explicit", {}, {"controller.implicit_top_order": "false"})
+    alone = closed_loop.run(closed_loop.Scenario("explicit", ["fosmc_stc"], stop=0.2, overrides=case.overrides))
+    for backend in ("native", "fmpy"):
+        record = sweep.run_case(case, sweep.make_payload(closed_loop.SSP, backend, 0.2), 1.0)
+        assert record["status"] == "diverged" and record["error"] is None, backend
+        assert record["diverged_at"] == alone["diverged_at"] < 0.2
+        assert all(record[k] is None for k in sweep._metric_names())
+
+
+def test_both_backends_run_the_payloads_ssp(tmp_path):
+    from test_closed_loop import rewritten_ssp
+    later = rewritten_ssp(tmp_path, 'startTime="0"', 'startTime="0.5"')
+    case = sweep.robustness_cases(1, seed=3)[1]
+    native = sweep.run_case(case, sweep.make_payload(later, "native", 0.6), 1.0)
+    through_fmpy = sweep.run_case(case, sweep.make_payload(later, "fmpy", 0.6), 1.0)
+    from_zero = sweep.run_case(case, sweep.make_payload(closed_loop.SSP, "fmpy", 0.6), 1.0)
+    assert native["status"] == through_fmpy["status"] == from_zero["status"] == "ok"
+    assert native["max_u_x"] == through_fmpy["max_u_x"] != from_zero["max_u_x"]
+
+
+def test_the_grid_varies_the_last_gain_fastest_and_ranks_correlate_as_spearman_says():
+    assert sweep.grid(9, 2).tolist() == [[0.0, 0.0], [0.0, 0.5], [0.0, 1.0], [0.5, 0.0], [0.5, 0.5], [0.5, 1.0],
+                                         [1.0, 0.0], [1.0, 0.5], [1.0, 1.0]]
+    assert sweep.rank_correlation(np.array([1.0, 2.0, 3.0, 4.0]), np.array([40.0, 30.0, 20.0, 10.0])) == pytest.approx(-1.0)
+    # 1 - 6 sum d^2 / (n (n^2 - 1)) with d = (0, 1, -1, 0): 1 - 12 / 60.
+    assert sweep.rank_correlation(np.array([1.0, 2.0, 3.0, 4.0]), np.array([0.1, 0.3, 0.2, 0.4])) == pytest.approx(0.8)
