@@ -402,7 +402,7 @@ def test_the_command_line_lists_the_sets_refuses_no_output_and_says_where_a_run_
 
 
 def test_the_command_line_runs_another_ssp(tmp_path, capsys):
-    later = rewritten_ssp(tmp_path, 'startTime="0"', 'startTime="0.5"')
+    later = rewritten_ssp(tmp_path, 'startTime="0" stopTime="10"', 'startTime="0.5" stopTime="0.51"')
     out = tmp_path / "later.csv"
     closed_loop.main(["--ssp", str(later), "--stop", "0.502", "--out", str(out)])
     data = np.genfromtxt(out, delimiter=",", names=True)

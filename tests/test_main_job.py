@@ -120,8 +120,20 @@ def test_fmpys_ssp_master_is_told_the_step_the_controller_samples_at():
     assert found["rows"] == 500 and np.isfinite(found["late_delta_e_x"])
 
 
-def test_the_sweeps_the_report_cites_run_by_their_commands(tmp_path):
-    args = argparse.Namespace(out=tmp_path / "results", docs=tmp_path / "docs", jobs=1, sweep_parts=2, sweep_gains=4)
+def test_the_sweeps_the_report_cites_run_by_their_commands(tmp_path, monkeypatch):
+    """Each sweep by its command; here run serially instead of on a cluster of --jobs workers (the slow
+    end-to-end test below runs them on clusters)."""
+    commands, real_main = [], sweep.main
+
+    def serially(argv):
+        commands.append(list(argv))
+        at = argv.index("--workers")
+        return real_main(argv[:at] + ["--serial"] + argv[at + 2:])
+
+    monkeypatch.setattr(sweep, "main", serially)
+    drawn = []
+    monkeypatch.setattr(sweep, "plot", lambda table, folder, prefix: drawn.append((folder, prefix)) or [])
+    args = argparse.Namespace(out=tmp_path / "results", docs=tmp_path / "docs", jobs=3, sweep_parts=2, sweep_gains=4)
     results = {name: {"rms_e_x": 3.0, "rms_e_y": 3.5} for name in ("fosmc_nominal", "stc_nominal")}
     results.update({name: {"rms_e_x": 0.02, "rms_e_y": 0.01} for name in ("fosmc_alternative", "stc_alternative")})
     found = main.run_sweeps(args, results, 1.05)
@@ -130,7 +142,14 @@ def test_the_sweeps_the_report_cites_run_by_their_commands(tmp_path):
         table, info = sweep.read(tmp_path / "results" / "sweeps" / f"{name}.parquet")
         assert found[name]["runs"] == table.num_rows == runs and found[name]["wall_seconds"] == info["wall_seconds"]
         assert found[name]["command"].startswith("python -m cosim.sweep ") and str(ROOT) not in found[name]["command"]
-        assert "--seed 1 --workers 1 --stop 1.05" in found[name]["command"] and info["stop"] == 1.05
+        assert "--seed 1 --serial --stop 1.05" in found[name]["command"] and info["stop"] == 1.05
+    figures, parquet = str(tmp_path / "docs" / "figures"), str(tmp_path / "results" / "sweeps")
+    common = ["--seed", "1", "--workers", "3", "--stop", "1.05", "--plots", figures]
+    assert commands == [["robustness", "--runs", "2", *common, "--out", f"{parquet}/robustness_paper.parquet"],
+                        ["robustness", "--runs", "2", "--parameter-set", "alternative_gains", *common,
+                         "--out", f"{parquet}/robustness_alternative.parquet"],
+                        ["gains", "--runs", "4", "--refine", "5", "--refine-runs", "1", *common,
+                         "--out", f"{parquet}/gains.parquet"]]
     assert "--parameter-set alternative_gains" in found["robustness_alternative"]["command"]
     assert "--refine 5 --refine-runs 1" in found["gains"]["command"] and found["gains"]["refined"] == 1
     paper, _ = sweep.read(tmp_path / "results" / "sweeps" / "robustness_paper.parquet")
@@ -138,7 +157,7 @@ def test_the_sweeps_the_report_cites_run_by_their_commands(tmp_path):
                                          **{k: found["robustness_paper"][k] for k in ("command", "wall_seconds", "runs")}}
     alternative, _ = sweep.read(tmp_path / "results" / "sweeps" / "robustness_alternative.parquet")
     assert found["robustness_alternative"]["fosmc"] == sweep.robustness_findings(alternative, {"fosmc": 0.02, "fosmc_stc": 0.02})["fosmc"]
-    assert sorted(p.name for p in (tmp_path / "docs" / "figures").glob("gains*.png"))
+    assert drawn == [(tmp_path / "docs" / "figures", name) for name in ("robustness_paper", "robustness_alternative", "gains")]
 
 
 @pytest.mark.slow

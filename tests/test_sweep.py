@@ -373,29 +373,82 @@ def test_a_one_worker_cluster_gives_the_serial_table():
     assert sweep.read_info(distributed)[1]["executor"] == "LocalCluster of 1 workers"
 
 
-def test_the_command_line_passes_every_option(tmp_path, capsys):
+def test_the_command_line_runs_a_sweep_and_says_what_came_of_it(tmp_path, capsys):
     out = tmp_path / "r.parquet"
     table = sweep.main(["robustness", "--runs", "1", "--seed", "2", "--serial", "--stop", str(SHORT), "--mode", "fosmc",
-                        "--tolerance", "0.02", "--omega-range", "0.2:0.3", "--amplitude-max", "0.1",
                         "--parameter-set", "alternative_gains", "--out", str(out)])
     assert capsys.readouterr().out.splitlines()[-1] == f"1 runs: 1 ok, 0 diverged, 0 failed; wrote {out}"
     row = table.to_pylist()[0]
-    assert row["mode"] == "fosmc" and 0.2 <= row["Omega_z"] <= 0.3 and abs(row["d_k_xx"]) <= 0.02
-    assert row["E_x_amplitude"] <= 0.1 and row["rms_e"] < 0.1, "the alternative gains track"
-    info = sweep.read(out)[1]
-    assert info["command"].startswith("python -m cosim.sweep robustness --runs 1 --seed 2 --serial")
-    out = tmp_path / "g.parquet"
-    table = sweep.main(["gains", "--runs", "2", "--seed", "1", "--serial", "--stop", str(SHORT), "--design", "lhs",
-                        "--range", "alpha=1:2", "--range", "k_2=3:4", "--also", "gamma=7,k_2=3", "--mode", "fosmc",
-                        "--refine", "1", "--refine-runs", "1", "--out", str(out)])
-    rows = table.to_pylist()
-    assert [r["label"] for r in rows][:5] == ["drawn", "drawn", "paper", "alternative", "extra"] and rows[5]["stage"] == 1
-    assert all(1 <= r["alpha"] <= 2 and 3 <= r["k_2"] <= 4 for r in rows[:2] + rows[5:])
-    assert (rows[4]["gamma"], rows[4]["k_2"], rows[4]["beta"]) == (7.0, 3.0, 50.0) and len(rows) == 6
-    assert {r["mode"] for r in rows} == {"fosmc"}
-    grid = sweep.main(["gains", "--runs", "64", "--seed", "1", "--serial", "--stop", "0.001", "--design", "grid",
-                       "--out", str(tmp_path / "grid.parquet")])
-    assert grid.num_rows == 66
+    assert row["mode"] == "fosmc" and row["rms_e"] < 0.1, "the alternative gains track"
+    assert sweep.read(out)[0].equals(table)
+
+
+class Recorder:
+    """Stands in for sweep.sweep (and sweep.plot): records the call, returns a table of three runs."""
+
+    def __init__(self):
+        self.calls = []
+
+    def sweep(self, *args, **kwargs):
+        self.calls.append((args, kwargs))
+        return sweep.to_table([{"run": i, "status": s} for i, s in enumerate(("ok", "diverged", "error"))], {"study": "x"})
+
+    def plot(self, table, folder, prefix):
+        self.calls.append(((table.num_rows, folder, prefix), {}))
+        return [pathlib.Path(folder) / f"{prefix}_a.png", pathlib.Path(folder) / f"{prefix}_b.png"]
+
+
+def test_the_command_line_passes_every_option(tmp_path, capsys, monkeypatch):
+    record = Recorder()
+    monkeypatch.setattr(sweep, "sweep", record.sweep)
+    monkeypatch.setattr(sweep, "plot", record.plot)
+    out, plots, ssp = tmp_path / "r.parquet", tmp_path / "plots", tmp_path / "other.ssp"
+    argv = ["robustness", "--runs", "3", "--seed", "2", "--workers", "5", "--backend", "fmpy", "--stop", "1.5",
+            "--ssp", str(ssp), "--mode", "fosmc", "--tolerance", "0.02", "--omega-range", "0.2:0.3",
+            "--amplitude-max", "0.1", "--parameter-set", "alternative_gains", "--parameter-set", "disturbance",
+            "--out", str(out), "--plots", str(plots)]
+    sweep.main(argv)
+    args, kwargs = record.calls[0]
+    assert args == ("robustness", 3, 2)
+    assert kwargs == {"workers": 5, "scheduler": None, "backend": "fmpy", "out": out, "stop": 1.5, "serial": False,
+                      "ssp_path": ssp, "command": "python -m cosim.sweep " + " ".join(argv), "tolerance": 0.02,
+                      "omega_range": (0.2, 0.3), "amplitude_max": 0.1, "modes": ("fosmc",),
+                      "parameter_sets": ["alternative_gains", "disturbance"]}
+    assert record.calls[1] == ((3, plots, "r"), {})
+    assert capsys.readouterr().out.splitlines() == [f"3 runs: 1 ok, 1 diverged, 1 failed; wrote {out}",
+                                                    str(plots / "r_a.png"), str(plots / "r_b.png")]
+    sweep.main(["robustness", "--runs", "1", "--seed", "0", "--scheduler", "tcp://host:8786", "--out", str(out)])
+    args, kwargs = record.calls[2]
+    assert kwargs["scheduler"] == "tcp://host:8786" and kwargs["workers"] is None and kwargs["backend"] == "native"
+    assert kwargs["stop"] is None and kwargs["ssp_path"] == closed_loop.SSP and len(record.calls) == 3
+    assert (kwargs["tolerance"], kwargs["omega_range"], kwargs["amplitude_max"], kwargs["modes"], kwargs["parameter_sets"]) == (
+        0.1, (0.05, 0.15), 0.5, sweep.MODES, [])
+    argv = ["gains", "--runs", "4", "--seed", "1", "--serial", "--design", "grid", "--range", "alpha=1:2", "--range",
+            "k_2=3:4", "--also", "gamma=7,k_2=3", "--also", "beta=2", "--mode", "fosmc", "--refine", "2",
+            "--refine-runs", "6", "--out", str(out)]
+    sweep.main(argv)
+    args, kwargs = record.calls[3]
+    assert args == ("gains", 4, 1) and kwargs["serial"] is True
+    assert {k: kwargs[k] for k in ("design", "mode", "extra", "refine", "refine_runs", "ranges")} == {
+        "design": "grid", "mode": "fosmc", "extra": [{"gamma": 7.0, "k_2": 3.0}, {"beta": 2.0}], "refine": 2,
+        "refine_runs": 6, "ranges": {"alpha": (1.0, 2.0), "k_2": (3.0, 4.0)}}
+    sweep.main(["gains", "--runs", "4", "--seed", "1", "--out", str(out)])
+    _, kwargs = record.calls[4]
+    assert {k: kwargs[k] for k in ("design", "mode", "extra", "refine", "refine_runs", "ranges")} == {
+        "design": "lhs", "mode": "fosmc_stc", "extra": [], "refine": 0, "refine_runs": None, "ranges": {}}
+    # plot: the figures of a written table, redrawn.
+    import pyarrow.parquet as pq
+    written = tmp_path / "written.parquet"
+    pq.write_table(sweep.to_table([{"run": 0, "status": "ok"}, {"run": 1, "status": "ok"}], {"study": "robustness"}), written)
+    capsys.readouterr()
+    again = sweep.main(["plot", str(written), "--out", str(plots)])
+    assert again.num_rows == 2 and record.calls[5] == ((2, plots, "written"), {})
+    assert capsys.readouterr().out.splitlines() == [str(plots / "written_a.png"), str(plots / "written_b.png")]
+
+
+def test_the_command_line_refuses_two_places_to_run():
+    with pytest.raises(SystemExit):
+        sweep.main(["robustness", "--runs", "1", "--seed", "0", "--serial", "--workers", "2", "--out", "x.parquet"])
 
 
 def stand_in_payload(folder, script):
@@ -564,3 +617,12 @@ def test_the_grid_varies_the_last_gain_fastest_and_ranks_correlate_as_spearman_s
     assert sweep.rank_correlation(np.array([1.0, 2.0, 3.0, 4.0]), np.array([40.0, 30.0, 20.0, 10.0])) == pytest.approx(-1.0)
     # 1 - 6 sum d^2 / (n (n^2 - 1)) with d = (0, 1, -1, 0): 1 - 12 / 60.
     assert sweep.rank_correlation(np.array([1.0, 2.0, 3.0, 4.0]), np.array([0.1, 0.3, 0.2, 0.4])) == pytest.approx(0.8)
+
+
+def test_an_axis_without_samples_leaves_the_larger_of_the_two_undefined():
+    nan, inf = math.nan, math.inf
+    per_axis = {f"{k}_{a}": 1.0 for k in sweep.SUMMARY for a in "xy"}
+    per_axis.update(rms_e_x=2.0, rms_e_y=nan, max_e_x=nan, max_e_y=3.0, max_u_x=inf, max_u_y=inf, tv_u_y=4.0, stop=9.0)
+    out = sweep.summarize(per_axis)
+    assert math.isnan(out["rms_e"]) and math.isnan(out["max_e"]) and out["max_u"] == inf and out["tv_u"] == 4.0
+    assert "stop" not in out and out["rms_e_x"] == 2.0

@@ -149,7 +149,7 @@ def read_python(results):
     """{module: {status: [mutant names]}} from `mutmut results --all true`, and the patterns run."""
     path = results / "python.txt"
     if not path.exists():
-        return None, []
+        return None, [], "?"
     modules = {}
     for line in path.read_text().splitlines():
         if ": " not in line:
@@ -157,11 +157,12 @@ def read_python(results):
         name, status = line.strip().rsplit(": ", 1)
         module = name.rsplit(".", 1)[0]
         modules.setdefault(module, {}).setdefault(status, []).append(name)
-    scope = results / "python.scope"
-    return modules, (scope.read_text().split() if scope.exists() else [])
+    scope, seconds = results / "python.scope", results / "python.seconds"
+    took = f"{int(seconds.read_text()) / 60:.0f} min" if seconds.exists() else "?"
+    return modules, (scope.read_text().split() if scope.exists() else []), took
 
 
-def write_python(modules, patterns, explained):
+def write_python(modules, patterns, explained, took="?"):
     """The cosim/ section: per module the counts by status, every survivor with its reason, and the
     modules without tests with the reason."""
     equivalent = explained.get("python_equivalent", {})
@@ -169,7 +170,8 @@ def write_python(modules, patterns, explained):
     statuses = ["killed", "survived", "no tests", "timeout", "not checked"]
     lines = ["", "## cosim/ (Python, mutmut)", "",
              f"`bash tests/mutation/run_python.sh` (mutmut, configured in `setup.cfg`) ran the mutants matching "
-             f"{', '.join(f'`{p}`' for p in patterns) or 'every pattern'}; \"not checked\" are those outside them.", "",
+             f"{', '.join(f'`{p}`' for p in patterns) or 'every pattern'} (it took {took}); \"not checked\" are those "
+             "outside them.", "",
              "| module | " + " | ".join(statuses) + " |", "|---|" + "---|" * len(statuses)]
     problems = []
     for module, by_status in sorted(modules.items()):
@@ -224,9 +226,9 @@ def main(argv=None):
         parser.error(f"no <crate>/mutants.out/outcomes.json or python.txt under {args.results}")
     explained = tomllib.loads(args.explained.read_text()) if args.explained.exists() else {}
     text, problems = write(results, explained, args.command, args.sample)
-    modules, patterns = read_python(args.results)
+    modules, patterns, took = read_python(args.results)
     if modules is not None:
-        python_lines, python_problems = write_python(modules, patterns, explained)
+        python_lines, python_problems = write_python(modules, patterns, explained, took)
         text += "\n".join(python_lines) + "\n"
         problems += python_problems
     if args.out:

@@ -3,8 +3,9 @@
 # mutant tested by its own crate's tests and those of the crates built on it; then docs/MUTATION.md.
 #   bash tests/mutation/run.sh                  # every mutant of every crate, then cosim/ with mutmut
 #                                               # (tests/mutation/run_python.sh): hours on 2 cores
-#   bash tests/mutation/run.sh --sample N       # shard 0 of N of each crate, mutated in place (what CI
-#                                               # runs, N = 100); writes target/mutation/MUTATION-sample.md
+#   bash tests/mutation/run.sh --sample N       # shard 0 of N of each crate, mutated in place, and a fixed
+#                                               # set of cosim/'s functions (what CI runs, N = 100); writes
+#                                               # target/mutation-sample/MUTATION-sample.md
 #   bash tests/mutation/run.sh --only CRATE ... # these crates again (with --sample N: a shard of them),
 #                                               # keeping the other crates' results
 #   bash tests/mutation/run.sh --retest CRATE REGEX  # the crate's mutants matching REGEX again, after a fix:
@@ -36,6 +37,11 @@ targets=(
     "fmi2-framework:fmi2-framework,fmu-plant,fmu-excitation,fmu-controller"
 )
 out=target/mutation
+# The sample's results go apart, so that running the tests leaves the full run's results in place.
+if [ -n "$shards" ] && [ ${#only[@]} -eq 0 ]; then out=target/mutation-sample; fi
+# cosim/'s fixed sample: every mutant of these functions (mutmut names; run_python.sh runs them).
+python_sample=("cosim.metrics.*" "cosim.closed_loop.x_communication_points*" "cosim.closed_loop.x_exchange_order*"
+               "cosim.report.x_sweep_values*" "cosim.sweep.x_grid*")
 if [ -n "$retest" ]; then
     for target in "${targets[@]}"; do
         [ "${target%%:*}" = "$retest" ] || continue
@@ -84,6 +90,7 @@ for target in "${targets[@]}"; do
     tail -1 "$out/$crate.log"
 done
 if [ -n "$shards" ] && [ ${#only[@]} -eq 0 ]; then
+    MUTATION_OUT="$out" bash tests/mutation/run_python.sh "${python_sample[@]}"
     .venv/bin/python tests/mutation/report.py --results "$out" --out "$out/MUTATION-sample.md" --check \
         --command "bash tests/mutation/run.sh --sample $shards"
 else

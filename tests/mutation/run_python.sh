@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Mutation testing of cosim/ with mutmut (configured in setup.cfg), the results written to
-# target/mutation/python.txt for tests/mutation/report.py:
+# $MUTATION_OUT/python.txt (default target/mutation) for tests/mutation/report.py:
 #   bash tests/mutation/run_python.sh                 # every mutant of cosim/
 #   bash tests/mutation/run_python.sh "cosim.gains*"  # the named mutants only
 # Needs the packaged FMUs and the native master (bash tests/run_all.sh builds them).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+out="${MUTATION_OUT:-target/mutation}"
 .venv/bin/pip install -q -r tests/mutation/requirements.txt
 patterns=("$@")
 if [ ${#patterns[@]} -eq 0 ]; then
@@ -13,9 +14,11 @@ if [ ${#patterns[@]} -eq 0 ]; then
 fi
 rm -rf target/mutmut
 # mutmut copies single files without their folders: the native master and the report template need theirs first.
-mkdir -p target/mutmut/target/release target/mutmut/docs target/mutation
+mkdir -p target/mutmut/target/release target/mutmut/docs "$out"
+started=$(date +%s)
 # A mutant that grows a list without end fails on memory (8 GiB of address space) instead of the machine.
-(ulimit -v 8388608 && .venv/bin/mutmut run --max-children 2 "${patterns[@]}") >target/mutation/mutmut.log 2>&1 || true
-.venv/bin/mutmut results --all true >target/mutation/python.txt.new && mv target/mutation/python.txt.new target/mutation/python.txt
-printf '%s\n' "${patterns[@]}" >target/mutation/python.scope
-grep -c ": killed" target/mutation/python.txt | sed 's/^/killed: /'
+(ulimit -v 8388608 && .venv/bin/mutmut run --max-children 2 "${patterns[@]}") >"$out/mutmut.log" 2>&1 || true
+.venv/bin/mutmut results --all true >"$out/python.txt.new" && mv "$out/python.txt.new" "$out/python.txt"
+printf '%s\n' "${patterns[@]}" >"$out/python.scope"
+echo $(( $(date +%s) - started )) >"$out/python.seconds"
+grep -c ": killed" "$out/python.txt" | sed 's/^/killed: /'
