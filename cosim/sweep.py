@@ -706,8 +706,9 @@ def _gains(text):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m cosim.sweep",
-                                     description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m cosim.sweep",
+        description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="study", required=True)
     for study in ("robustness", "gains"):
         p = commands.add_parser(study)
@@ -717,7 +718,8 @@ def main(argv=None):
         where = p.add_mutually_exclusive_group()
         where.add_argument("--workers", type=int,
                            help="LocalCluster worker processes (default: the cores)")
-        where.add_argument("--scheduler", metavar="ADDRESS",
+        where.add_argument("--scheduler",
+                           metavar="ADDRESS",
                            help="an existing Dask cluster's scheduler")
         where.add_argument("--serial", action="store_true",
                            help="in this process, without Dask")
@@ -732,22 +734,27 @@ def main(argv=None):
     robustness = commands.choices["robustness"]
     robustness.add_argument("--tolerance", type=float, default=0.1,
                             help="relative, on each k and d (default 0.1)")
-    robustness.add_argument("--omega-range", type=_range, default=(0.05, 0.15), metavar="LOW:HIGH")
+    robustness.add_argument("--omega-range", type=_range, default=(0.05, 0.15),
+                            metavar="LOW:HIGH")
     robustness.add_argument("--amplitude-max", type=float, default=0.5,
                             help="of each axis's sine E")
     robustness.add_argument("--mode", choices=MODES + ("both",), default="both")
-    robustness.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
+    robustness.add_argument("--parameter-set", action="append", default=[],
+                            metavar="NAME",
                             help="an SSP parameter set applied to every run (e.g. alternative_gains); repeatable")
     g = commands.choices["gains"]
     g.add_argument("--design", choices=("lhs", "grid"), default="lhs")
-    g.add_argument("--range", action="append", default=[], metavar="GAIN=LOW:HIGH",
+    g.add_argument("--range", action="append", default=[],
+                   metavar="GAIN=LOW:HIGH",
                    help=f"override a range (defaults: {DEFAULT_GAIN_RANGES})")
     g.add_argument("--mode", choices=MODES, default="fosmc_stc")
-    g.add_argument("--refine", type=int, default=0, metavar="K",
+    g.add_argument("--refine", type=int, default=0,
+                   metavar="K",
                    help="refine around the K best runs")
     g.add_argument("--refine-runs", type=int,
                    help="runs of the refinement (default: --runs)")
-    g.add_argument("--also", action="append", default=[], type=_gains, metavar="GAIN=V,...",
+    g.add_argument("--also", action="append", default=[], type=_gains,
+                   metavar="GAIN=V,...",
                    help="a gain set to run as well; repeatable")
     p = commands.add_parser("plot",
                             help="redraw the figures of a sweep's Parquet file")

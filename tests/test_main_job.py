@@ -104,6 +104,8 @@ def test_the_comparison_with_fmpys_ssp_master_aligns_its_rows_one_step_later():
     assert (found["delta_e_y"], found["late_delta_e_y"]) == (0.125, 0.0), "t = 0.004 is early"
     assert (found["delta_u_x"], found["late_delta_u_x"]) == (0.25, 0.25), "t = stop / 2 is late"
     assert (found["delta_e_x"], found["late_delta_e_x"]) == (0.5, 0.5), "the last row is compared"
+    exact = {k: v[: n + 1] for k, v in seidel.items()}
+    assert main.fmpy_simulate_ssp(closed_loop.SSP, stop, step, exact)["delta_e_x"] == 0.5, "as long as fmpy's: the last row too"
     # A trace shorter than fmpy's (a run that diverged) is compared over its length.
     cut = {k: v[: 3 * n // 4] for k, v in seidel.items()}
     found = main.fmpy_simulate_ssp(closed_loop.SSP, stop, step, cut)
@@ -120,7 +122,7 @@ def test_fmpys_ssp_master_is_told_the_step_the_controller_samples_at():
     assert found["rows"] == 500 and np.isfinite(found["late_delta_e_x"])
 
 
-def test_the_sweeps_the_report_cites_run_by_their_commands(tmp_path, monkeypatch):
+def test_the_sweeps_the_report_cites_run_by_their_commands(tmp_path, monkeypatch, capsys):
     """Each sweep by its command; here run serially instead of on a cluster of --jobs workers (the slow
     end-to-end test below runs them on clusters)."""
     commands, real_main = [], sweep.main
@@ -133,6 +135,8 @@ def test_the_sweeps_the_report_cites_run_by_their_commands(tmp_path, monkeypatch
     monkeypatch.setattr(sweep, "main", serially)
     drawn = []
     monkeypatch.setattr(sweep, "plot", lambda table, folder, prefix: drawn.append((folder, prefix)) or [])
+    # The commands recorded name the files relative to the checkout.
+    monkeypatch.setattr(main, "ROOT", tmp_path)
     args = argparse.Namespace(out=tmp_path / "results", docs=tmp_path / "docs", jobs=3, sweep_parts=2, sweep_gains=4)
     results = {name: {"rms_e_x": 3.0, "rms_e_y": 3.5} for name in ("fosmc_nominal", "stc_nominal")}
     results.update({name: {"rms_e_x": 0.02, "rms_e_y": 0.01} for name in ("fosmc_alternative", "stc_alternative")})
@@ -141,7 +145,8 @@ def test_the_sweeps_the_report_cites_run_by_their_commands(tmp_path, monkeypatch
     for name, runs in (("robustness_paper", 4), ("robustness_alternative", 4), ("gains", 7)):
         table, info = sweep.read(tmp_path / "results" / "sweeps" / f"{name}.parquet")
         assert found[name]["runs"] == table.num_rows == runs and found[name]["wall_seconds"] == info["wall_seconds"]
-        assert found[name]["command"].startswith("python -m cosim.sweep ") and str(ROOT) not in found[name]["command"]
+        assert found[name]["command"].startswith("python -m cosim.sweep ") and str(tmp_path) not in found[name]["command"]
+        assert found[name]["command"].endswith(f" --plots docs/figures --out results/sweeps/{name}.parquet")
         assert "--seed 1 --serial --stop 1.05" in found[name]["command"] and info["stop"] == 1.05
     figures, parquet = str(tmp_path / "docs" / "figures"), str(tmp_path / "results" / "sweeps")
     common = ["--seed", "1", "--workers", "3", "--stop", "1.05", "--plots", figures]
@@ -157,6 +162,8 @@ def test_the_sweeps_the_report_cites_run_by_their_commands(tmp_path, monkeypatch
                                          **{k: found["robustness_paper"][k] for k in ("command", "wall_seconds", "runs")}}
     alternative, _ = sweep.read(tmp_path / "results" / "sweeps" / "robustness_alternative.parquet")
     assert found["robustness_alternative"]["fosmc"] == sweep.robustness_findings(alternative, {"fosmc": 0.02, "fosmc_stc": 0.02})["fosmc"]
+    printed = [line for line in capsys.readouterr().out.splitlines() if line.startswith("sweep: ")]
+    assert printed == ["sweep: python -m cosim.sweep " + " ".join(c) for c in commands]
     assert drawn == [(tmp_path / "docs" / "figures", name) for name in ("robustness_paper", "robustness_alternative", "gains")]
 
 

@@ -626,3 +626,120 @@ def test_an_axis_without_samples_leaves_the_larger_of_the_two_undefined():
     out = sweep.summarize(per_axis)
     assert math.isnan(out["rms_e"]) and math.isnan(out["max_e"]) and out["max_u"] == inf and out["tv_u"] == 4.0
     assert "stop" not in out and out["rms_e_x"] == 2.0
+
+
+def test_robustness_findings_at_their_boundaries():
+    """Three modes: three completed parts (and one diverged, one failed), two completed parts, none."""
+    def part(mode, e, u, omega, d_k_xx, amplitude, status="ok"):
+        return {"run": 0, "mode": mode, "d_k_xx": d_k_xx, "Omega_z": omega, "E_x_amplitude": amplitude, "status": status,
+                "rms_e": e if status == "ok" else None, "max_u": u if status == "ok" else None}
+    records = [part("fosmc", 0.05, 10.0, 3.0, 1.0, 2.0), part("fosmc", 0.1, 20.0, 2.0, 3.0, 1.0),
+               part("fosmc", 2.1, 40.0, 1.0, 2.0, 3.0), part("fosmc", 0, 0, 0.5, 0.5, 0.5, "diverged"),
+               part("fosmc", 0, 0, 0.5, 0.5, 0.5, "error"),
+               part("fosmc_stc", 1.0, 1.0, 1.0, 1.0, 1.0), part("fosmc_stc", 2.0, 2.0, 2.0, 2.0, 2.0),
+               part("none", 0, 0, 1.0, 1.0, 1.0, "diverged")]
+    table = sweep.to_table(records, {"study": "robustness"})
+    assert sweep.input_columns(table) == ["d_k_xx", "Omega_z", "E_x_amplitude"]
+    found = sweep.robustness_findings(table, {"fosmc": 2.0, "fosmc_stc": 1.0, "none": 1.0})
+    f = found["fosmc"]
+    assert (f["parts"], f["ok"], f["diverged"], f["failed"]) == (5, 3, 1, 1)
+    e, u = [0.05, 0.1, 2.1], [10.0, 20.0, 40.0]
+    assert f["rms_e_p5"] == pytest.approx(0.055) and f["rms_e_median"] == 0.1 and f["rms_e_max"] == 2.1
+    assert f["rms_e_p95"] == pytest.approx(np.percentile(e, 95)) and f["max_u_p95"] == pytest.approx(38.0)
+    assert f["max_u_median"] == 20.0
+    assert f["within_10_percent"] == pytest.approx(0.2), "2.1 is within 10 % of 2; 0.05 and 0.1 are not"
+    assert f["tracking"] == pytest.approx(0.2), "0.05 tracks, 0.1 does not (below a tenth)"
+    # Omega_z falls as the error rises (rho -1); the others correlate by 0.5.
+    assert f["strongest_input"] == "Omega_z" and f["strongest_rho"] == pytest.approx(-1.0)
+    c = found["fosmc_stc"]
+    assert c["strongest_input"] is None and math.isnan(c["strongest_rho"]), "two parts are too few to rank"
+    n = found["none"]
+    assert (n["parts"], n["ok"], n["tracking"]) == (1, 0, 0.0) and all(math.isnan(n[k]) for k in ("rms_e_median", "max_u_p95"))
+    assert sweep.input_columns(sweep.to_table([{"e_x": 1.0, "alpha": 2.0, "omega_z": 0.0, "E_y_phase": 1.0}], {})) == [
+        "alpha", "E_y_phase"]
+
+
+def test_gains_findings_at_their_boundaries():
+    def run(i, label, rms_e, rms_u, stable=True, status="ok", stage=0):
+        return {"run": i, "stage": stage, "label": label, **dict.fromkeys(sweep.GAIN_NAMES, 1.0 + i), "status": status,
+                "rms_e": rms_e if status == "ok" else None, "rms_u": rms_u if status == "ok" else None,
+                "matignon_stable": stable, "matignon_margin_deg": 1.0}
+    records = [run(0, "drawn", 0.1, 50.0), run(1, "drawn", 2.0, 90.0), run(2, "drawn", 1.0, 100.0),
+               run(3, "drawn", 0, 0, status="error"), run(4, "paper", 2.0, 100.0),
+               run(5, "alternative", 0, 0, status="diverged")]
+    g = sweep.gains_findings(sweep.to_table(records, {}))
+    assert (g["failed"], g["tracking"]) == (0.25, 0.0), "an RMS error of exactly a tenth does not track"
+    assert math.isnan(g["tracking_if_unstable"]), "no unstable draw"
+    # The paper's (2.0, 100): beaten in error by 0.1 and 1.0 (2.0 only ties), in both by 0.1 alone (1.0
+    # only ties its effort, 2.0 its error).
+    assert g["paper"]["better_error"] == pytest.approx(2 / 3) and g["paper"]["dominated_by"] == 1
+    alternative = dict(g["alternative"])
+    assert math.isnan(alternative.pop("better_error"))
+    assert alternative == {"status": "diverged", "rms_e": None, "rms_u": None, "dominated_by": None}
+    none_done = sweep.gains_findings(sweep.to_table([run(0, "drawn", 0, 0, status="diverged"), run(1, "paper", 1.0, 1.0),
+                                                     run(2, "alternative", 1.0, 1.0)], {}))
+    assert none_done["pareto_size"] == 0 and "best" not in none_done
+    assert sweep.pareto_front(np.array([1.0, 1.0, 0.5]), np.array([1.0, 2.0, 3.0])) == [0, 2], "a tie in error is beaten"
+
+
+def test_refinement_fills_its_box_and_numbers_from_zero():
+    low, high = (math.log(v) for v in sweep.DEFAULT_GAIN_RANGES["alpha"])
+    half = sweep.REFINE_WIDTH * (high - low) / 2
+    middle = {g: math.sqrt(a * b) for g, (a, b) in sweep.DEFAULT_GAIN_RANGES.items()}
+    edge = {**middle, "alpha": sweep.DEFAULT_GAIN_RANGES["alpha"][0]}
+    records = [{"run": 0, "label": "drawn", "status": "ok", "mode": "fosmc", "rms_e": 1.0, **middle},
+               {"run": 1, "label": "drawn", "status": "ok", "mode": "fosmc", "rms_e": 2.0, **edge}]
+    cases = sweep.refinement_cases(records, runs=100, best=2, seed=4)
+    assert [c.run for c in cases] == list(range(100)) and {c.mode for c in cases} == {"fosmc"}
+    around_middle = np.log([c.inputs["alpha"] for c in cases if c.label == "refined around run 0"]) - math.log(middle["alpha"])
+    assert -half <= around_middle.min() < -0.95 * half and 0.95 * half < around_middle.max() <= half
+    around_edge = np.log([c.inputs["alpha"] for c in cases if c.label == "refined around run 1"]) - low
+    assert 0 <= around_edge.min() < 0.05 * half and 0.95 * half < around_edge.max() <= half, "clipped to the range"
+    again = sweep.refinement_cases(records, runs=100, best=2, seed=4)
+    assert [c.inputs for c in again] == [c.inputs for c in cases]
+    assert sweep.refinement_cases(records, runs=100, best=2, seed=5)[0].inputs != cases[0].inputs
+
+
+def test_draws_repeat_with_their_seed():
+    assert np.array_equal(sweep.latin_hypercube(5, 2, 3), sweep.latin_hypercube(5, 2, 3))
+    assert not np.array_equal(sweep.latin_hypercube(5, 2, 3), sweep.latin_hypercube(5, 2, 4))
+    assert [c.inputs for c in sweep.gains_cases(3, seed=1)] == [c.inputs for c in sweep.gains_cases(3, seed=1)]
+
+
+def test_a_gain_set_without_modes_has_no_slowest_pole(monkeypatch):
+    from cosim import gains
+    monkeypatch.setattr(gains, "analyse", lambda *args: gains.Analysis(0.5, [1.0], np.array([-1.0]), True, []))
+    r = sweep.with_verdicts({"alpha": 1.0, "beta": 1.0, "gamma": 1.0}, 2.5)
+    assert math.isnan(r["slowest_pole_re"]) and math.isnan(r["slowest_pole_im"]) and r["poles_re"] == r["poles_im"] == []
+
+
+@pytest.mark.parametrize("argv", [
+    ["robustness", "--seed", "0", "--out", "x.parquet"],
+    ["robustness", "--runs", "1", "--out", "x.parquet"],
+    ["robustness", "--runs", "1", "--seed", "0"],
+    ["robustness", "--runs", "1", "--seed", "0", "--out", "x.parquet", "--backend", "ssh"],
+    ["robustness", "--runs", "1", "--seed", "0", "--out", "x.parquet", "--mode", "pid"],
+    ["gains", "--runs", "1", "--seed", "0", "--out", "x.parquet", "--design", "sobol"],
+    ["gains", "--runs", "1", "--seed", "0", "--out", "x.parquet", "--mode", "both"],
+    ["plot", "x.parquet"],
+    [],
+], ids=["no runs", "no seed", "no out", "backend", "mode", "design", "gain mode", "plot without out", "no study"])
+def test_the_command_line_refuses_what_it_cannot_run(argv, monkeypatch):
+    monkeypatch.setattr(sweep, "sweep", Recorder().sweep)
+    with pytest.raises(SystemExit) as refused:
+        sweep.main(argv)
+    assert refused.value.code == 2
+
+
+def test_the_package_zip_holds_every_module_under_cosim():
+    import zipfile
+    path = sweep._package_zip()
+    try:
+        assert path.name == "cosim.zip" and path.parent.name.startswith("gyroscope-sweep-client-")
+        modules = sorted(p.name for p in (ROOT / "cosim").glob("*.py"))
+        with zipfile.ZipFile(path) as archive:
+            assert archive.namelist() == [f"cosim/{m}" for m in modules] and "sweep.py" in modules
+            assert archive.read("cosim/sweep.py") == (ROOT / "cosim" / "sweep.py").read_bytes()
+    finally:
+        import shutil
+        shutil.rmtree(path.parent)
