@@ -366,6 +366,7 @@ def test_a_serial_gain_sweep_refines_around_its_best_draws_and_carries_the_verdi
     assert str(table.schema.field("poles_re").type) == "list<item: double>"
 
 
+@pytest.mark.slow  # a LocalCluster does not start in mutmut's forked test processes: left out of mutation runs
 def test_a_one_worker_cluster_gives_the_serial_table():
     serial = sweep.sweep("robustness", 1, seed=9, serial=True, stop=SHORT, **quiet())
     distributed = sweep.sweep("robustness", 1, seed=9, workers=1, stop=SHORT, **quiet())
@@ -444,6 +445,18 @@ def test_the_command_line_passes_every_option(tmp_path, capsys, monkeypatch):
     again = sweep.main(["plot", str(written), "--out", str(plots)])
     assert again.num_rows == 2 and record.calls[5] == ((2, plots, "written"), {})
     assert capsys.readouterr().out.splitlines() == [str(plots / "written_a.png"), str(plots / "written_b.png")]
+
+
+def test_the_command_line_takes_its_defaults_by_name_and_records_how_it_was_called(monkeypatch):
+    record = Recorder()
+    monkeypatch.setattr(sweep, "sweep", record.sweep)
+    sweep.main(["robustness", "--runs", "1", "--seed", "0", "--backend", "native", "--mode", "both", "--out", "r.parquet"])
+    sweep.main(["gains", "--runs", "1", "--seed", "0", "--design", "lhs", "--mode", "fosmc_stc", "--out", "g.parquet"])
+    assert record.calls[0][1]["backend"] == "native" and record.calls[0][1]["modes"] == sweep.MODES
+    assert record.calls[1][1]["design"] == "lhs" and record.calls[1][1]["mode"] == "fosmc_stc"
+    monkeypatch.setattr(sys, "argv", ["/somewhere/cosim/sweep.py", "robustness", "--runs", "1", "--seed", "0", "--out", "r.parquet"])
+    sweep.main()
+    assert record.calls[2][1]["command"] == "python -m cosim.sweep robustness --runs 1 --seed 0 --out r.parquet"
 
 
 def test_the_command_line_refuses_two_places_to_run():
