@@ -100,3 +100,19 @@ def test_a_retest_drops_the_mutants_its_regex_matches_that_no_longer_exist(tmp_p
     (results / "demo.rerun.regex").write_text("in g$\n")
     assert report.main(args) == 0
     assert "| demo | all; 0 re-tested after a fix, 1 of the run's gone with the code they mutated | 1 | 1 | 0 |" in out.read_text()
+
+
+def test_a_python_rerun_replaces_the_outcomes_of_the_mutants_it_checked(tmp_path):
+    results = make_results(tmp_path, [], python_lines=[
+        "    cosim.m.x_f__mutmut_1: survived", "    cosim.m.x_f__mutmut_2: survived", "    cosim.n.x_g__mutmut_1: killed"])
+    (results / "python.scope").write_text("cosim.*\n")
+    (results / "python.seconds").write_text("1200\n")
+    (results / "python.rerun.txt").write_text(
+        "    cosim.m.x_f__mutmut_1: killed\n    cosim.m.x_f__mutmut_2: survived\n    cosim.n.x_g__mutmut_1: not checked\n")
+    (results / "python.rerun.scope").write_text("cosim.m.*\n")
+    (results / "python.rerun.seconds").write_text("300\n")
+    modules, patterns, took = report.read_python(results)
+    assert modules == {"cosim.m": {"killed": ["cosim.m.x_f__mutmut_1"], "survived": ["cosim.m.x_f__mutmut_2"]},
+                       "cosim.n": {"killed": ["cosim.n.x_g__mutmut_1"]}}, "a mutant the rerun did not check keeps its outcome"
+    assert patterns == ["cosim.*"]
+    assert took == "20 min; then the 2 mutants matching `cosim.m.*` re-run after tests were added, 5 min"

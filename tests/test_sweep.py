@@ -344,18 +344,33 @@ def test_a_serial_sweep_records_each_run_as_the_fmpy_runner_measures_it(tmp_path
     assert re.fullmatch(r"\[4/4\] 100\.0 %, \d+\.\d\d runs/s, 0 diverged, 0 failed", last), last
 
 
-def test_a_serial_gain_sweep_refines_around_its_best_draws_and_carries_the_verdicts():
+def test_a_serial_gain_sweep_refines_around_its_best_draws_and_carries_the_verdicts(tmp_path):
     from cosim import gains
-    table = sweep.sweep("gains", 3, seed=2, serial=True, stop=SHORT, refine=2, refine_runs=3, mode="fosmc",
-                        extra=[{"gamma": 7.0}], **quiet())
+    from test_closed_loop import rewritten_ssp
+    # The SSP's own paper gains (alpha 41 here) and the given ranges, also for the refinement.
+    ssp = rewritten_ssp(tmp_path, r'(<ssv:Parameter name="controller.alpha">\s*<ssv:Real value=")40(")', r"\g<1>41\g<2>",
+                        member="resources/paper.ssv")
+    progress = tmp_path / "progress.txt"
+    started = time.perf_counter()
+    with open(progress, "w") as stream:
+        table = sweep.sweep("gains", 3, seed=2, serial=True, stop=SHORT, refine=2, refine_runs=3, mode="fosmc",
+                            extra=[{"gamma": 7.0}], ranges={"alpha": (1.0, 2.0)}, ssp_path=ssp, stream=stream)
+    took = time.perf_counter() - started
     rows = table.to_pylist()
+    assert [r["alpha"] for r in rows[3:6]] == [41.0, 0.05, 41.0], "the paper's, the alternative, the extra set on the paper's"
+    assert all(1.0 <= r["alpha"] <= 2.0 for r in rows[:3] + rows[6:])
+    drawn = [c.inputs for c in sweep.gains_cases(3, seed=2, ranges={"alpha": (1.0, 2.0)}, ssp_path=ssp)][:3]
+    assert [{g: r[g] for g in sweep.GAIN_NAMES} for r in rows[:3]] == drawn
+    assert not any(r["status"] == "error" for r in rows), [r["error"] for r in rows]
+    assert progress.read_text().splitlines()[-1].startswith("[9/9] 100.0 %"), "the total counts the refinement"
+    assert 0 < sweep.read_info(table)[1]["wall_seconds"] <= took
     assert [r["label"] for r in rows][:6] == ["drawn"] * 3 + ["paper", "alternative", "extra"]
     assert [r["run"] for r in rows] == list(range(9)) and [r["stage"] for r in rows] == [0] * 6 + [1] * 3
     assert {r["mode"] for r in rows} == {"fosmc"}
     best = sorted((r for r in rows[:3] if r["status"] == "ok"), key=lambda r: r["rms_e"])[:2]
     assert {r["label"] for r in rows[6:]} == {f"refined around run {r['run']}" for r in best}
-    assert rows[5]["gamma"] == 7.0 and rows[5]["alpha"] == 40.0
-    mu = closed_loop.controller_parameters(closed_loop.SSP)["mu"]
+    assert rows[5]["gamma"] == 7.0
+    mu = closed_loop.controller_parameters(ssp)["mu"]
     for r in rows:
         a = gains.analyse(r["alpha"], r["beta"], r["gamma"], mu)
         assert r["matignon_stable"] == a.stable and r["matignon_margin_deg"] == a.margin_degrees()
@@ -744,8 +759,9 @@ def test_the_command_line_refuses_what_it_cannot_run(argv, monkeypatch):
     assert refused.value.code == 2
 
 
-def test_the_package_zip_holds_every_module_under_cosim():
+def test_the_package_zip_holds_every_module_under_cosim(tmp_path, monkeypatch):
     import zipfile
+    monkeypatch.chdir(tmp_path)  # wherever the client runs from
     path = sweep._package_zip()
     try:
         assert path.name == "cosim.zip" and path.parent.name.startswith("gyroscope-sweep-client-")
@@ -756,3 +772,40 @@ def test_the_package_zip_holds_every_module_under_cosim():
     finally:
         import shutil
         shutil.rmtree(path.parent)
+
+
+def test_progress_prints_every_two_seconds_at_the_rate_since_the_start(monkeypatch, tmp_path):
+    clock = iter([100.0, 101.0, 102.5, 104.5, 105.0, 106.0])
+    monkeypatch.setattr(sweep.time, "perf_counter", lambda: next(clock))
+    path = tmp_path / "p.txt"
+    with open(path, "w") as stream:
+        progress = sweep.Progress(5, stream)
+        for _ in range(5):
+            progress({"status": "ok"})
+    # Printed at 102.5 (2.5 s after the start), 104.5 (2 s after that) and at the last run, not at 101 or 105.
+    assert path.read_text().splitlines() == ["[2/5]  40.0 %, 0.80 runs/s, 0 diverged, 0 failed",
+                                             "[3/5]  60.0 %, 0.67 runs/s, 0 diverged, 0 failed",
+                                             "[5/5] 100.0 %, 0.83 runs/s, 0 diverged, 0 failed"]
+
+
+def test_the_tables_metadata_takes_what_json_does_not(tmp_path):
+    table = sweep.to_table([{"run": 0}], {"ssp": tmp_path / "loop.ssp"})
+    assert sweep.read_info(table)[1] == {"ssp": str(tmp_path / "loop.ssp")}
+
+
+def test_robustness_draws_cover_their_default_ranges():
+    cases = sweep.robustness_cases(300, seed=2)[::2]
+    d = np.array([[c.inputs[f"d_{n}"] for n in sweep.PLANT_COEFFICIENTS] for c in cases])
+    assert d.min() >= -0.1 and d.max() <= 0.1 and d.min() < -0.099 and d.max() > 0.099
+    omega = np.array([c.inputs["Omega_z"] for c in cases])
+    assert omega.min() >= 0.05 and omega.max() <= 0.15 and omega.min() < 0.051 and omega.max() > 0.149
+    for axis in "xy":
+        a = np.array([c.inputs[f"E_{axis}_amplitude"] for c in cases])
+        phase = np.array([c.inputs[f"E_{axis}_phase"] for c in cases])
+        assert a.max() <= 0.5 and a.max() > 0.49 and phase.min() < 0.05 and phase.max() > 2 * math.pi - 0.05
+        assert {c.overrides[f"excitation.E_{axis}_frequency"] for c in cases} == {"1.0"}
+
+
+def test_a_master_that_says_something_undecodable_is_quoted_with_replacements(tmp_path):
+    said = stand_in_payload(tmp_path / "bytes", "#!/bin/sh\nprintf 'bad \\377 byte' >&2\nexit 1\n")
+    assert sweep.run_case(sweep.robustness_cases(1, seed=0)[0], said, 1.0)["error"] == "RuntimeError: bad \ufffd byte"

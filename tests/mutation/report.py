@@ -145,21 +145,42 @@ def write(results, explained, command, sample):
     return "\n".join(lines), problems
 
 
+def _statuses(path):
+    """{mutant name: status} of `mutmut results --all true`."""
+    statuses = {}
+    for line in path.read_text().splitlines():
+        if ": " in line:
+            name, status = line.strip().rsplit(": ", 1)
+            statuses[name] = status
+    return statuses
+
+
+def _took(path):
+    return f"{int(path.read_text()) / 60:.0f} min" if path.exists() else "?"
+
+
 def read_python(results):
-    """{module: {status: [mutant names]}} from `mutmut results --all true`, and the patterns run."""
+    """{module: {status: [mutant names]}} from `mutmut results --all true`, the patterns run, and how long
+    it took. A rerun (`run_python.sh --rerun PATTERN...`, after tests were added) replaces the outcomes of
+    the mutants it checked."""
     path = results / "python.txt"
     if not path.exists():
         return None, [], "?"
+    statuses = _statuses(path)
+    scope = results / "python.scope"
+    patterns = scope.read_text().split() if scope.exists() else []
+    took = _took(results / "python.seconds")
+    rerun = results / "python.rerun.txt"
+    if rerun.exists():
+        checked = {n: s for n, s in _statuses(rerun).items() if s != "not checked"}
+        statuses.update(checked)
+        again = (results / "python.rerun.scope").read_text().split()
+        took += (f"; then the {len(checked)} mutants matching {', '.join(f'`{p}`' for p in again)} re-run after "
+                 f"tests were added, {_took(results / 'python.rerun.seconds')}")
     modules = {}
-    for line in path.read_text().splitlines():
-        if ": " not in line:
-            continue
-        name, status = line.strip().rsplit(": ", 1)
-        module = name.rsplit(".", 1)[0]
-        modules.setdefault(module, {}).setdefault(status, []).append(name)
-    scope, seconds = results / "python.scope", results / "python.seconds"
-    took = f"{int(seconds.read_text()) / 60:.0f} min" if seconds.exists() else "?"
-    return modules, (scope.read_text().split() if scope.exists() else []), took
+    for name, status in statuses.items():
+        modules.setdefault(name.rsplit(".", 1)[0], {}).setdefault(status, []).append(name)
+    return modules, patterns, took
 
 
 def write_python(modules, patterns, explained, took="?"):
