@@ -116,3 +116,10 @@ def test_a_python_rerun_replaces_the_outcomes_of_the_mutants_it_checked(tmp_path
                        "cosim.n": {"killed": ["cosim.n.x_g__mutmut_1"]}}, "a mutant the rerun did not check keeps its outcome"
     assert patterns == ["cosim.*"]
     assert took == "20 min; then the 2 mutants matching `cosim.m.*` re-run after tests were added, 5 min"
+    # A second rerun comes after the first (and the tenth after the second).
+    for k, status in ((2, "killed"), (10, "survived")):
+        (results / f"python.rerun{k}.txt").write_text(f"    cosim.m.x_f__mutmut_2: {status}\n")
+        (results / f"python.rerun{k}.scope").write_text("cosim.m.x_f*\n")
+        (results / f"python.rerun{k}.seconds").write_text("60\n")
+    modules, _, took = report.read_python(results)
+    assert modules["cosim.m"]["survived"] == ["cosim.m.x_f__mutmut_2"] and took.count("re-run after") == 3

@@ -491,7 +491,7 @@ def stand_in_payload(folder, script):
 def test_a_native_run_that_ends_early_without_diverging_is_an_error(tmp_path):
     case = sweep.robustness_cases(1, seed=0)[0]
     early = stand_in_payload(tmp_path / "early", f"#!{sys.executable}\nimport struct, sys\n"
-                             "sys.stdout.buffer.write(b'time,x\\ndiverged_at -\\n' + struct.pack('<4d', 0.0, 1.0, 0.5, 2.0))\n")
+                             "sys.stdout.buffer.write(b'time,x\\ndiverged_at -\\n' + struct.pack('<6d', 0.0, 1.0, 0.25, 2.0, 0.5, 3.0))\n")
     record = sweep.run_case(case, early, 1.0)
     assert record["status"] == "error" and record["error"] == "RuntimeError: the run ended at t = 0.5, before the stop time 1.0"
     said = stand_in_payload(tmp_path / "said", "#!/bin/sh\necho 'first line' >&2\necho 'error: no such parameter set' >&2\nexit 3\n")
@@ -809,3 +809,24 @@ def test_robustness_draws_cover_their_default_ranges():
 def test_a_master_that_says_something_undecodable_is_quoted_with_replacements(tmp_path):
     said = stand_in_payload(tmp_path / "bytes", "#!/bin/sh\nprintf 'bad \\377 byte' >&2\nexit 1\n")
     assert sweep.run_case(sweep.robustness_cases(1, seed=0)[0], said, 1.0)["error"] == "RuntimeError: bad \ufffd byte"
+
+
+def test_progress_counts_no_refinement_when_none_is_asked_and_a_rate_within_the_first_second(monkeypatch, tmp_path):
+    path = tmp_path / "p.txt"
+    with open(path, "w") as stream:
+        sweep.sweep("gains", 1, seed=0, serial=True, stop=0.001, stream=stream)
+    assert path.read_text().splitlines()[-1].startswith("[3/3] 100.0 %"), "one draw, the paper's and the alternative"
+    clock = iter([10.0, 10.25])
+    monkeypatch.setattr(sweep.time, "perf_counter", lambda: next(clock))
+    with open(path, "w") as stream:
+        sweep.Progress(1, stream)({"status": "ok"})
+    assert path.read_text() == "[1/1] 100.0 %, 4.00 runs/s, 0 diverged, 0 failed\n"
+
+
+def test_a_record_has_no_value_where_a_metric_does_not_apply_and_its_own_duration():
+    case = sweep.robustness_cases(1, seed=0)[0]
+    started = time.perf_counter()
+    record = sweep.run_case(case, sweep.make_payload(closed_loop.SSP, "native", 0.01), 1.0)
+    took = time.perf_counter() - started
+    assert record["status"] == "ok" and record["rms_e"] is None and record["rms_e_x"] is None, "no samples after t = 1"
+    assert record["max_u"] is not None and 0 < record["seconds"] <= took

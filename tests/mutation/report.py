@@ -161,8 +161,8 @@ def _took(path):
 
 def read_python(results):
     """{module: {status: [mutant names]}} from `mutmut results --all true`, the patterns run, and how long
-    it took. A rerun (`run_python.sh --rerun PATTERN...`, after tests were added) replaces the outcomes of
-    the mutants it checked."""
+    it took. Each rerun (`run_python.sh --rerun PATTERN...`, after tests were added), in the order they
+    ran, replaces the outcomes of the mutants it checked."""
     path = results / "python.txt"
     if not path.exists():
         return None, [], "?"
@@ -170,13 +170,13 @@ def read_python(results):
     scope = results / "python.scope"
     patterns = scope.read_text().split() if scope.exists() else []
     took = _took(results / "python.seconds")
-    rerun = results / "python.rerun.txt"
-    if rerun.exists():
+    reruns = sorted(results.glob("python.rerun*.txt"), key=lambda p: int(p.stem.removeprefix("python.rerun") or 1))
+    for rerun in reruns:
         checked = {n: s for n, s in _statuses(rerun).items() if s != "not checked"}
         statuses.update(checked)
-        again = (results / "python.rerun.scope").read_text().split()
+        again = rerun.with_suffix(".scope").read_text().split()
         took += (f"; then the {len(checked)} mutants matching {', '.join(f'`{p}`' for p in again)} re-run after "
-                 f"tests were added, {_took(results / 'python.rerun.seconds')}")
+                 f"tests were added, {_took(rerun.with_suffix('.seconds'))}")
     modules = {}
     for name, status in statuses.items():
         modules.setdefault(name.rsplit(".", 1)[0], {}).setdefault(status, []).append(name)

@@ -4,18 +4,21 @@
 #   bash tests/mutation/run_python.sh                    # every mutant of cosim/
 #   bash tests/mutation/run_python.sh "cosim.gains*"     # the named mutants only
 #   bash tests/mutation/run_python.sh --rerun "cosim.sweep.*"   # those again after tests were added: their
-#                                                        # outcomes replace the last run's (python.rerun.txt)
+#                                                        # outcomes replace the last run's (python.rerun*.txt,
+#                                                        # applied in the order they ran)
 # Needs the packaged FMUs and the native master (bash tests/run_all.sh builds them).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out="${MUTATION_OUT:-target/mutation}"
 name=python
 if [ "${1:-}" = "--rerun" ]; then
-    name=python.rerun
     shift
     [ $# -gt 0 ] || { echo "--rerun needs the patterns of the mutants to run again"; exit 2; }
+    name=python.rerun
+    k=2
+    while [ -e "$out/$name.txt" ]; do name="python.rerun$k"; k=$((k + 1)); done
 else
-    rm -f "$out"/python.rerun.*
+    rm -f "$out"/python.rerun*
 fi
 .venv/bin/pip install -q -r tests/mutation/requirements.txt
 patterns=("$@")
