@@ -340,23 +340,22 @@ def test_a_diverging_run_is_the_native_masters_up_to_where_both_stop(tmp_path):
     assert np.all(np.isfinite(rows[:-1])) and np.max(np.abs(rows[:-1])) <= closed_loop.DIVERGED
 
 
-def test_a_run_leaves_no_extracted_files(monkeypatch):
+def recording_extractions(monkeypatch):
+    """The folders closed_loop extracts archives into, recorded as it makes them."""
     extracted = []
     original = closed_loop.extract
+    monkeypatch.setattr(closed_loop, "extract", lambda path: extracted.append(original(path)) or extracted[-1])
+    return extracted
 
-    def recording(path, *args, **kwargs):
-        extracted.append(original(path, *args, **kwargs))
-        return extracted[-1]
 
-    monkeypatch.setattr(closed_loop, "extract", recording)
+def test_a_run_leaves_no_extracted_files(monkeypatch):
+    extracted = recording_extractions(monkeypatch)
     closed_loop.run(Scenario("tidy", stop=0.001))
     assert len(extracted) == 4 and not any(os.path.exists(d) for d in extracted)
 
 
 def test_a_run_that_fails_before_it_starts_says_why_and_frees_its_fmus(monkeypatch):
-    extracted = []
-    original = closed_loop.extract
-    monkeypatch.setattr(closed_loop, "extract", lambda path: extracted.append(original(path)) or extracted[-1])
+    extracted = recording_extractions(monkeypatch)
     with pytest.raises(ValueError, match="plant has no variable 'k_zz'"):
         closed_loop.run(Scenario("misspelt", stop=0.001, overrides={"plant.k_zz": "1"}))
     assert len(extracted) == 4 and not any(os.path.exists(d) for d in extracted)
