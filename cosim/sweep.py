@@ -225,7 +225,7 @@ def make_payload(ssp_path, backend, stop):
     master = b""
     if backend == "native":
         if not NATIVE_MASTER.exists():
-            raise FileNotFoundError(f"{NATIVE_MASTER} is missing: cargo build --release -p cosim-master")
+            raise FileNotFoundError(f"{NATIVE_MASTER} is missing: cargo build --release -p packaging")
         master = NATIVE_MASTER.read_bytes()
     digest = hashlib.sha256(ssp + master).hexdigest()
     stop = closed_loop.read_experiment(ssp_path).stop if stop is None else float(stop)

@@ -1,7 +1,9 @@
 """Shared helpers of the fmpy test suite: where the packaged FMUs are, and an independent model of the
 plant (numpy/scipy, written from the paper, not from the Rust code)."""
 
+import functools
 import pathlib
+import subprocess
 
 import numpy as np
 import pytest
@@ -14,6 +16,16 @@ CONTROLLER_FMU = DIST / "FosmcStcController.fmu"
 # Section V of the paper.
 PAPER = dict(m=1.8e-7, k_xx=63.955, k_yy=95.92, k_xy=12.779, d_xx=1.8e-6, d_yy=1.8e-6, d_xy=3.6e-7,
              omega_0=1000.0)
+
+
+@functools.cache
+def catalog():
+    """The model identifiers of the workspace's FMUs, from the one list (packaging's CATALOG)."""
+    lister = ROOT / "target" / "release" / "package-fmus"
+    if not lister.exists():
+        pytest.fail(f"{lister} is missing: run `cargo build --release -p packaging` first")
+    lines = subprocess.run([str(lister), "--list"], check=True, capture_output=True, text=True).stdout.splitlines()
+    return tuple(line.split()[0] for line in lines)
 
 
 def require(path):

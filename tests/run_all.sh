@@ -15,6 +15,6 @@ cargo test --release --workspace
 .venv/bin/python -m pytest tests -q
 bash tests/wine/run_tests.sh
 valgrind --quiet --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=1 \
-    target/release/lifecycle dist/GyroscopePlant.fmu dist/FosmcStcController.fmu dist/GyroscopeExcitation.fmu
+    target/release/lifecycle --dist dist
 bash fuzz/run.sh "${FUZZ_SECONDS:-60}"
 bash tests/mutation/run.sh --sample 100

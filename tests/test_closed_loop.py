@@ -27,7 +27,7 @@ SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
 
 def native_run(tmp_path, *arguments, ssp=closed_loop.SSP):
     """The native master's trace, exact (its binary format), as {column: array} and diverged_at."""
-    assert NATIVE_MASTER.exists(), "cargo build --release -p cosim-master first (tests/run_all.sh does)"
+    assert NATIVE_MASTER.exists(), "cargo build --release -p packaging first (tests/run_all.sh does)"
     out = tmp_path / "native.bin"
     subprocess.run([str(NATIVE_MASTER), "--ssp", str(ssp), "--format", "binary", "--out", str(out), *arguments],
                    check=True, capture_output=True)

@@ -67,7 +67,7 @@ def read_csv(path):
 def test_fmpy_runner_and_native_master_agree_bit_for_bit(tmp_path, sets, jacobi, backend):
     """Two masters written apart, in Python over fmpy and in Rust over the C ABI or the models called
     directly, run the same SSP to the same bits."""
-    assert NATIVE_MASTER.exists(), "cargo build --release -p cosim-master first (tests/run_all.sh does)"
+    assert NATIVE_MASTER.exists(), "cargo build --release -p packaging first (tests/run_all.sh does)"
     native_csv = tmp_path / "native.csv"
     command = [str(NATIVE_MASTER), "--ssp", str(closed_loop.SSP), "--backend", backend, "--stop", "1", "--out", str(native_csv)]
     command += [a for name in sets for a in ("--parameter-set", name)] + (["--jacobi"] if jacobi else [])

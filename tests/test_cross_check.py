@@ -10,7 +10,8 @@ from fmpy.cross_check import validate_result
 from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
 from fmpy.util import read_csv, read_ref_opt_file
 
-from conftest import ROOT, plant_matrices
+from conftest import DIST, ROOT, catalog, plant_matrices
+from fmpy import read_model_description
 from scipy.integrate import solve_ivp
 
 LAYOUT = ROOT / "dist" / "cross-check" / "fmus" / "2.0"
@@ -19,10 +20,11 @@ MODEL_DIRS = sorted(p.parent for p in LAYOUT.glob("*/*/*/*/*/*_ref.csv"))
 
 def test_the_layout_has_every_model_interface_and_platform():
     found = {(p.parts[-5], p.parts[-4], p.name) for p in MODEL_DIRS}
-    expected = {(interface, platform, model)
-                for platform in ("linux64", "win64")
-                for interface, model in [("cs", "GyroscopePlant"), ("me", "GyroscopePlant"),
-                                         ("cs", "FosmcStcController"), ("cs", "GyroscopeExcitation")]}
+    interfaces = []
+    for model in catalog():
+        description = read_model_description(str(DIST / f"{model}.fmu"))
+        interfaces += [("cs", model)] + ([("me", model)] if description.modelExchange else [])
+    expected = {(interface, platform, model) for platform in ("linux64", "win64") for interface, model in interfaces}
     assert found == expected, sorted(found ^ expected)
 
 

@@ -56,6 +56,6 @@ def test_every_measured_number_names_its_test_or_benchmark():
 
 def test_the_check_sees_an_unbacked_number():
     assert list(blocks("Steps move e by 2.5e-3 over T = 1.\n")) and MEASURED.search("by 2.5e-3 over")
-    unbacked = [b for b in blocks("A claim of 1.5e-11.\n\nBacked 1.5e-11 (`cosim-master/tests/any_master.rs`).\n")
+    unbacked = [b for b in blocks("A claim of 1.5e-11.\n\nBacked 1.5e-11 (`packaging/tests/any_master.rs`).\n")
                 if not any(BACKING.search(n) for n in named_files(b))]
     assert unbacked == ["A claim of 1.5e-11."]

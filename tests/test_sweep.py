@@ -535,7 +535,7 @@ def test_a_payload_holds_the_ssp_and_the_master_and_names_them_by_digest(tmp_pat
     with pytest.raises(ValueError, match="^backend 'ssh' is neither 'fmpy' nor 'native'$"):
         sweep.make_payload(closed_loop.SSP, "ssh", None)
     monkeypatch.setattr(sweep, "NATIVE_MASTER", tmp_path / "nowhere")
-    with pytest.raises(FileNotFoundError, match="nowhere is missing: cargo build --release -p cosim-master"):
+    with pytest.raises(FileNotFoundError, match="nowhere is missing: cargo build --release -p packaging"):
         sweep.make_payload(closed_loop.SSP, "native", None)
 
 

@@ -1,6 +1,6 @@
-//! The FMUs of this workspace: the one list that packaging builds and archives, and that the native
-//! master instantiates directly when asked to run the models in-process. Adding an FMU is one line here
-//! and its dependency in this crate's manifest.
+//! What a master needs to know of the models it may run in-process: a catalog of FMU crates, handed to
+//! it by the crate that links them (the workspace's composition root, `packaging`). The master itself
+//! links no model.
 
 use crate::unit::{Direct, Unit};
 use fmi2_framework::Model;
@@ -15,7 +15,7 @@ pub struct Entry {
 }
 
 impl Entry {
-    const fn of<M: Model>(package: &'static str) -> Entry {
+    pub const fn of<M: Model>(package: &'static str) -> Entry {
         Entry { package, description: M::description, direct: direct::<M> }
     }
 
@@ -33,15 +33,45 @@ fn direct<M: Model>(name: &str) -> Result<Box<dyn Unit>, String> {
     Ok(Box::new(Direct::<M>::new(name)?))
 }
 
-pub const FMUS: &[Entry] = &[
-    Entry::of::<fmu_plant::GyroscopePlant>("fmu-plant"),
-    Entry::of::<fmu_controller::FosmcStcController>("fmu-controller"),
-    Entry::of::<fmu_excitation::GyroscopeExcitation>("fmu-excitation"),
-];
+/// The FMUs a program links, by model identifier.
+#[derive(Clone, Copy)]
+pub struct Catalog(pub &'static [Entry]);
 
-pub fn by_identifier(identifier: &str) -> Result<&'static Entry, String> {
-    FMUS.iter().find(|e| e.identifier() == identifier).ok_or_else(|| {
-        let known: Vec<&str> = FMUS.iter().map(|e| e.identifier()).collect();
-        format!("no FMU '{identifier}' in this workspace (known: {})", known.join(", "))
-    })
+impl Catalog {
+    pub fn entries(&self) -> &'static [Entry] {
+        self.0
+    }
+
+    pub fn identifiers(&self) -> Vec<&'static str> {
+        self.0.iter().map(Entry::identifier).collect()
+    }
+
+    pub fn by_identifier(&self, identifier: &str) -> Result<&'static Entry, String> {
+        self.0.iter().find(|e| e.identifier() == identifier).ok_or_else(|| {
+            format!("no FMU '{identifier}' in this program's catalog (known: {})", self.identifiers().join(", "))
+        })
+    }
+
+    /// The model descriptions of the given identifiers, in their order.
+    pub fn descriptions<'a>(
+        &self,
+        identifiers: impl IntoIterator<Item = &'a str>,
+    ) -> Result<Vec<&'static ModelDescription>, String> {
+        identifiers.into_iter().map(|id| self.by_identifier(id).map(|e| (e.description)())).collect()
+    }
 }
+
+impl std::fmt::Debug for Catalog {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_tuple("Catalog").field(&self.identifiers()).finish()
+    }
+}
+
+/// Two catalogs are the same when they list the same models in the same order.
+impl PartialEq for Catalog {
+    fn eq(&self, other: &Catalog) -> bool {
+        self.identifiers() == other.identifiers()
+    }
+}
+
+impl Eq for Catalog {}

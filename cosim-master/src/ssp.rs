@@ -1,7 +1,7 @@
-//! The closed loop described once, as an SSP 1.0 archive (`GyroscopeLoop.ssp`): the FMUs under
-//! `resources/`, every connection, the experiment, and the scenarios of the report as parameter sets
-//! (`.ssv`). [`gyroscope_loop`] is the one description; [`write`] turns it into the archive, and every
-//! master, this crate's and the Python runner, reads the archive.
+//! A system described as an SSP 1.0 archive: the FMUs under `resources/`, every connection, the
+//! experiment, and parameter sets (`.ssv`). A [`LoopDescription`] (the gyroscope loop's is
+//! `packaging::gyroscope_loop`) is turned into the archive by [`write`], and every master, this crate's
+//! and the Python runner, reads the archive.
 //!
 //! SSP 1.0 has no element for a master's step, so it travels as an annotation of `DefaultExperiment`
 //! (type [`MASTER_ANNOTATION`]): the communication step, and the parameter that must equal it (the
@@ -91,92 +91,14 @@ pub struct System {
     pub bound: Vec<String>,
 }
 
-/// The loop of the paper: plant, controller and the excitation the plant is subjected to.
+/// A loop: its system and the parameter sets that travel with it.
 pub struct LoopDescription {
     pub system: System,
     pub parameter_sets: Vec<ParameterSet>,
 }
 
-fn connection(from: &str, output: &str, to: &str, input: &str) -> Connection {
+pub fn connection(from: &str, output: &str, to: &str, input: &str) -> Connection {
     Connection { from: (from.into(), output.into()), to: (to.into(), input.into()) }
-}
-
-fn reals(prefix: &str, pairs: &[(&str, f64)]) -> Vec<(String, Value)> {
-    pairs.iter().map(|(name, x)| (format!("{prefix}.{name}"), Value::Real(*x))).collect()
-}
-
-fn set(name: &str, description: &str, values: Vec<(String, Value)>) -> ParameterSet {
-    ParameterSet { name: name.into(), description: description.into(), values }
-}
-
-/// The plant's stiffness and damping scaled by a factor, the controller keeping its nominal model.
-fn mismatch(name: &str, factor: f64) -> ParameterSet {
-    let p = gyroscope_dynamics::PhysicalParameters::PAPER;
-    let scaled = [("k_xx", p.k_xx), ("k_yy", p.k_yy), ("k_xy", p.k_xy), ("d_xx", p.d_xx), ("d_yy", p.d_yy), ("d_xy", p.d_xy)]
-        .map(|(n, x)| (n, x * factor));
-    let percent = (factor - 1.0) * 100.0;
-    set(name, &format!("Plant stiffness and damping {percent:+.0} % off the controller's nominal model"), reals("plant", &scaled))
-}
-
-pub fn gyroscope_loop() -> LoopDescription {
-    use fmu_controller::law::Gains;
-    let g = Gains::PAPER;
-    let component = |name: &str, model: &ModelDescription| Component { name: name.into(), model_identifier: model.info.model_identifier.into() };
-    let mut connections = Vec::new();
-    for q in ["x", "y", "v_x", "v_y"] {
-        connections.push(connection("plant", q, "controller", q));
-    }
-    for u in ["u_x", "u_y"] {
-        connections.push(connection("controller", u, "plant", u));
-    }
-    for signal in ["Omega_z", "E_x", "E_y"] {
-        connections.push(connection("excitation", signal, "plant", signal));
-    }
-    let system = System {
-        name: "GyroscopeLoop".into(),
-        description: "MEMS gyroscope (Rahmani, eqs. 1-10) under FOSMC / FOSMC+STC (eqs. 11-23), with its angular rate and disturbance".into(),
-        components: vec![
-            component("plant", fmu_plant::description()),
-            component("controller", fmu_controller::description()),
-            component("excitation", fmu_excitation::description()),
-        ],
-        connections,
-        experiment: Experiment {
-            start_time: 0.0,
-            stop_time: gyroscope_dynamics::paper::STOP_TIME,
-            step: gyroscope_dynamics::paper::SAMPLE_PERIOD,
-            step_parameter: Some("controller.sample_period".into()),
-        },
-        bound: vec!["paper".into()],
-    };
-    let parameter_sets = vec![
-        set("paper", "The parameters of section V of the paper: the controller gains and the angular rate", {
-            let mut v = reals("controller", &[
-                ("alpha", g.alpha), ("beta", g.beta), ("gamma", g.gamma), ("K_s", g.k_s), ("mu", g.mu),
-                ("exponent_r", g.exponent_r), ("exponent_m", g.exponent_m), ("k_1", g.k_1), ("k_2", g.k_2),
-            ]);
-            v.extend(reals("excitation", &[("Omega_z_offset", gyroscope_dynamics::paper::OMEGA_Z)]));
-            v
-        }),
-        set("fosmc", "Control law FOSMC, eq. (15)", vec![("controller.mode".into(), Value::Integer(1))]),
-        set("fosmc_stc", "Control law FOSMC+STC, eq. (22)", vec![("controller.mode".into(), Value::Integer(2))]),
-        set("alternative_gains", "Surface gains chosen with the gain analysis for a faster slow mode (docs/REPRODUCTION.md)",
-            reals("controller", &[("alpha", 0.05), ("beta", 10.0), ("gamma", 2000.0)])),
-        mismatch("plant_plus10", 1.1),
-        mismatch("plant_minus10", 0.9),
-        set("disturbance", "E = 0.5 [sin t, cos t], unknown to the controller", {
-            let mut v = vec![
-                ("excitation.E_x_shape".to_string(), Value::Integer(fmu_excitation::Shape::Sine as i32)),
-                ("excitation.E_y_shape".to_string(), Value::Integer(fmu_excitation::Shape::Sine as i32)),
-            ];
-            v.extend(reals("excitation", &[
-                ("E_x_amplitude", 0.5), ("E_x_frequency", 1.0), ("E_x_phase", 0.0),
-                ("E_y_amplitude", 0.5), ("E_y_frequency", 1.0), ("E_y_phase", std::f64::consts::FRAC_PI_2),
-            ]));
-            v
-        }),
-    ];
-    LoopDescription { system, parameter_sets }
 }
 
 fn io(e: impl std::fmt::Display) -> String {
@@ -301,13 +223,15 @@ pub fn ssv(set: &ParameterSet) -> Result<String, String> {
 }
 
 /// Writes the SSP archive of `description` with the given `.fmu` files (one per model identifier).
-pub fn write(description: &LoopDescription, fmus: &[(String, std::path::PathBuf)], out: &Path) -> Result<(), String> {
+/// The catalog gives the model descriptions of the components (their connectors' types and units).
+pub fn write(
+    description: &LoopDescription,
+    catalog: crate::catalog::Catalog,
+    fmus: &[(String, std::path::PathBuf)],
+    out: &Path,
+) -> Result<(), String> {
     let system = &description.system;
-    let tables: Vec<&ModelDescription> = system
-        .components
-        .iter()
-        .map(|c| crate::catalog::by_identifier(&c.model_identifier).map(|e| (e.description)()))
-        .collect::<Result<_, _>>()?;
+    let tables = catalog.descriptions(system.components.iter().map(|c| c.model_identifier.as_str()))?;
     let file = std::fs::File::create(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let mut zip = zip::ZipWriter::new(file);
     let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);

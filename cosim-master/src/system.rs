@@ -5,7 +5,7 @@
 //! exchange must visit the elements (an element whose outputs depend directly on an input comes after
 //! the element that feeds it, as ModelStructure declares), and the output columns.
 
-use crate::catalog;
+use crate::catalog::Catalog;
 use crate::ssp::{Ssp, System};
 use crate::unit::{Fmu, Loaded, Unit, archive_description};
 use fmi2_framework::model_description::ParsedDescription;
@@ -15,8 +15,8 @@ use std::rc::Rc;
 pub enum Backend {
     /// The FMU binaries of the SSP, loaded through their C ABI.
     Fmi,
-    /// The models of this workspace called directly (their GUIDs must equal the SSP's FMUs').
-    Direct,
+    /// The models of a catalog called directly (their GUIDs must equal the SSP's FMUs').
+    Direct(Catalog),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -209,10 +209,10 @@ impl Simulation {
             let archive = std::io::Cursor::new(ssp.entry(&component.source())?);
             let unit: Box<dyn Unit> = match options.backend {
                 Backend::Fmi => Box::new(Loaded::new(Rc::new(Fmu::unpack(archive, &component.source())?), &component.name)?),
-                Backend::Direct => {
+                Backend::Direct(catalog) => {
                     // Only the archive's GUID is needed: its binary is neither unpacked nor loaded.
                     let guid = archive_description(archive, &component.source())?.guid;
-                    let unit = (catalog::by_identifier(&component.model_identifier)?.direct)(&component.name)?;
+                    let unit = (catalog.by_identifier(&component.model_identifier)?.direct)(&component.name)?;
                     if unit.description().guid != guid {
                         return Err(format!(
                             "{}: the SSP's FMU has GUID {guid}, the model linked into this master {}: they are different builds",

@@ -9,23 +9,7 @@ use crate::state::{self, Interface, State, States};
 use crate::types::*;
 use model_description::BaseType;
 use std::any::TypeId;
-use std::collections::BTreeMap;
 use std::ffi::{CStr, CString};
-use std::sync::Mutex;
-
-/// The instances alive in this process, with their model type: a pointer the framework did not hand
-/// out, one already freed, or one of another model is refused instead of dereferenced.
-static INSTANCES: Mutex<BTreeMap<usize, TypeId>> = Mutex::new(BTreeMap::new());
-
-fn registered<M: Model>(c: fmi2Component) -> bool {
-    let instances = INSTANCES.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    instances.get(&(c as usize)) == Some(&TypeId::of::<M>())
-}
-
-/// Empties the registry when the library unloads (no instance is alive then).
-pub(crate) fn forget_registry() {
-    drop(std::mem::take(&mut *INSTANCES.lock().unwrap_or_else(|poisoned| poisoned.into_inner())));
-}
 
 /// Runs `body` on a checked instance in an allowed state and turns its result into a status, logging
 /// every failure with the function's name.
@@ -35,7 +19,7 @@ fn call<M: Model>(
     allowed: States,
     body: impl FnOnce(&mut Instance<M>) -> Result<(), Failure>,
 ) -> fmi2Status {
-    if !registered::<M>(c) {
+    if !crate::library::is_registered(c as usize, TypeId::of::<M>()) {
         // No instance, so no logger: the status is all that can be said.
         return fmi2Status::Error;
     }
@@ -246,10 +230,7 @@ pub unsafe fn instantiate<M: Model>(
         let instance = Box::new(Instance::<M>::new(logger, resources, interface));
         instance.logger.event(&format!("fmi2Instantiate: '{name}' instantiated"));
         let pointer = Box::into_raw(instance) as fmi2Component;
-        INSTANCES
-            .lock()
-            .unwrap_or_else(|poisoned| poisoned.into_inner())
-            .insert(pointer as usize, TypeId::of::<M>());
+        crate::library::register(pointer as usize, TypeId::of::<M>());
         pointer
     });
     outcome.unwrap_or(std::ptr::null_mut())
@@ -258,11 +239,7 @@ pub unsafe fn instantiate<M: Model>(
 /// # Safety
 /// `c` must be NULL or a component; anything else that was never instantiated is ignored.
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
-    let removed = {
-        let mut instances = INSTANCES.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        instances.get(&(c as usize)) == Some(&TypeId::of::<M>()) && instances.remove(&(c as usize)).is_some()
-    };
-    if removed {
+    if crate::library::unregister(c as usize, TypeId::of::<M>()) {
         let _ = crate::library::guarded(|| {
             // SAFETY: the registry held this pointer from `Box::into_raw`; it is now removed.
             let instance = unsafe { Box::from_raw(c as *mut Instance<M>) };

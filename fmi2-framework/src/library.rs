@@ -6,7 +6,9 @@
 //! Every such value therefore lives in a [`LibraryStatic`], which `export_fmi2!` releases from a
 //! destructor that runs when the library unloads, and only when no instance is alive.
 
+use std::any::TypeId;
 use std::cell::{Cell, UnsafeCell};
+use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, PanicHookInfo, catch_unwind};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Mutex, OnceLock};
@@ -65,6 +67,31 @@ impl<T: Send + Sync> Releasable for LibraryStatic<T> {
     }
 }
 
+/// The instances alive in this process, with their model type: a pointer the framework did not hand
+/// out, one already freed, or one of another model is refused instead of dereferenced. It lives as long
+/// as the library, and is emptied when the library unloads.
+static INSTANCES: Mutex<BTreeMap<usize, TypeId>> = Mutex::new(BTreeMap::new());
+
+fn instances() -> std::sync::MutexGuard<'static, BTreeMap<usize, TypeId>> {
+    INSTANCES.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// Records a component handed out to the master, with its model's type.
+pub(crate) fn register(component: usize, model: TypeId) {
+    instances().insert(component, model);
+}
+
+/// Whether `component` was handed out for `model` and not freed since.
+pub(crate) fn is_registered(component: usize, model: TypeId) -> bool {
+    instances().get(&component) == Some(&model)
+}
+
+/// Forgets `component` if it is an instance of `model`; true if it was.
+pub(crate) fn unregister(component: usize, model: TypeId) -> bool {
+    let mut instances = instances();
+    instances.get(&component) == Some(&model) && instances.remove(&component).is_some()
+}
+
 /// Counts the instances alive, so that the library keeps its statics while any of them may use them.
 pub(crate) fn instance_created() {
     LIVE_INSTANCES.fetch_add(1, Ordering::SeqCst);
@@ -87,7 +114,7 @@ pub unsafe fn release_at_unload() {
     if live_instances() != 0 {
         return;
     }
-    crate::ffi::forget_registry();
+    drop(std::mem::take(&mut *instances()));
     restore_panic_hook();
     let registered = std::mem::take(&mut *REGISTERED.lock().unwrap_or_else(|p| p.into_inner()));
     for value in registered {

@@ -1,11 +1,29 @@
 //! Builds an FMU's release binaries and writes the `.fmu` archive: `modelDescription.xml` at the root,
 //! `binaries/linux64/<modelIdentifier>.so`, `binaries/win64/<modelIdentifier>.dll` and
 //! `documentation/index.html`; and the SSP of the loop.
-//! The FMUs are those of `cosim_master::catalog`, the workspace's one list.
+//!
+//! This crate is the workspace's composition root: the one list of FMUs ([`CATALOG`]), the loop and its
+//! scenarios ([`gyroscope_loop`]), and the programs that link every model (`cosim-master`, `bench`,
+//! `worst_cases`, `lifecycle`). The master crate is generic and is handed the catalog.
 
-use cosim_master::catalog::Entry;
+use cosim_master::catalog::{Catalog, Entry};
 use fmi2_framework::model_description::{ModelDescription, documentation_html};
 pub mod cross_check;
+pub mod gyroscope_loop;
+
+pub use gyroscope_loop::gyroscope_loop;
+
+/// The FMUs of this workspace: the one list that packaging builds and archives, that the SSP writer
+/// takes descriptions from, and that the masters instantiate directly when asked to run the models
+/// in-process. Adding an FMU is one line here and its dependency in this crate's manifest.
+pub const CATALOG: Catalog = Catalog(&[
+    Entry::of::<fmu_plant::GyroscopePlant>("fmu-plant"),
+    Entry::of::<fmu_controller::FosmcStcController>("fmu-controller"),
+    Entry::of::<fmu_excitation::GyroscopeExcitation>("fmu-excitation"),
+]);
+
+/// The master's backend that calls this workspace's models in-process.
+pub const DIRECT: cosim_master::Backend = cosim_master::Backend::Direct(CATALOG);
 
 pub use fmi2_host::Platform;
 
@@ -183,7 +201,7 @@ pub fn write_archive(entry: &Entry, binaries: &[(Platform, PathBuf)], out_dir: &
 
 /// Writes `<out_dir>/GyroscopeLoop.ssp` around the archives already in `out_dir`.
 pub fn write_loop(out_dir: &Path) -> Result<PathBuf, String> {
-    let description = cosim_master::ssp::gyroscope_loop();
+    let description = gyroscope_loop();
     let fmus: Vec<(String, PathBuf)> = description
         .system
         .components
@@ -191,6 +209,6 @@ pub fn write_loop(out_dir: &Path) -> Result<PathBuf, String> {
         .map(|c| (c.model_identifier.clone(), out_dir.join(format!("{}.fmu", c.model_identifier))))
         .collect();
     let path = out_dir.join(format!("{}.ssp", description.system.name));
-    cosim_master::ssp::write(&description, &fmus, &path)?;
+    cosim_master::ssp::write(&description, CATALOG, &fmus, &path)?;
     Ok(path)
 }

@@ -1,6 +1,6 @@
 use clap::Parser;
-use cosim_master::catalog::{self, Entry};
-use packaging::Platform;
+use cosim_master::catalog::Entry;
+use packaging::{CATALOG, Platform};
 use std::path::PathBuf;
 
 /// Builds the release binaries of the FMUs, writes the .fmu archives and the SSP of the loop.
@@ -18,15 +18,25 @@ struct Arguments {
     /// Platforms to carry binaries for (default: linux64 and win64).
     #[arg(long = "platform", value_name = "PLATFORM", value_parser = ["linux64", "win64"])]
     platforms: Vec<String>,
+    /// Print the catalog (model identifier, cargo package, archive name) and stop: the one list of FMUs
+    /// that scripts and tests ask for.
+    #[arg(long)]
+    list: bool,
 }
 
 fn main() {
     let arguments = Arguments::parse();
     let run = || -> Result<(), String> {
+        if arguments.list {
+            for entry in CATALOG.entries() {
+                println!("{} {} {}.fmu", entry.identifier(), entry.package, entry.identifier());
+            }
+            return Ok(());
+        }
         let entries: Vec<&Entry> = if arguments.models.is_empty() {
-            catalog::FMUS.iter().collect()
+            CATALOG.entries().iter().collect()
         } else {
-            arguments.models.iter().map(|m| catalog::by_identifier(m)).collect::<Result<_, _>>()?
+            arguments.models.iter().map(|m| CATALOG.by_identifier(m)).collect::<Result<_, _>>()?
         };
         let platforms: Vec<Platform> = if arguments.platforms.is_empty() {
             Platform::ALL.to_vec()

@@ -1,6 +1,5 @@
 //! The archive layout, and a clear error for a missing build output.
 
-use cosim_master::catalog;
 use packaging::Platform;
 use std::io::Read;
 use std::path::PathBuf;
@@ -8,7 +7,7 @@ use std::path::PathBuf;
 #[test]
 fn a_missing_binary_is_a_clear_error() {
     let out = std::env::temp_dir().join(format!("packaging-test-missing-{}", std::process::id()));
-    let plant = catalog::by_identifier("GyroscopePlant").unwrap();
+    let plant = packaging::CATALOG.by_identifier("GyroscopePlant").unwrap();
     let missing = [(Platform::native(), PathBuf::from("/nonexistent/libfmu_plant.so"))];
     let err = packaging::write_archive(plant, &missing, &out).unwrap_err();
     assert!(err.contains("missing") && err.contains("cargo build --release -p fmu-plant"), "{err}");
@@ -18,7 +17,7 @@ fn a_missing_binary_is_a_clear_error() {
 fn the_archive_holds_the_three_entries_with_forward_slashes() {
     let out = std::env::temp_dir().join(format!("packaging-test-{}", std::process::id()));
     let binary = fmi2_conformance::built_library("fmu-plant");
-    let plant = catalog::by_identifier("GyroscopePlant").unwrap();
+    let plant = packaging::CATALOG.by_identifier("GyroscopePlant").unwrap();
     let path = packaging::write_archive(plant, &[(Platform::native(), binary)], &out).unwrap();
     let mut zip = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
     let mut names: Vec<String> = zip.file_names().map(String::from).collect();
@@ -41,7 +40,7 @@ fn every_fmu_of_the_workspace_is_in_the_catalog() {
         .filter(|n| n.starts_with("fmu-") && root.join(n).join("Cargo.toml").is_file())
         .collect();
     folders.sort();
-    let mut listed: Vec<String> = catalog::FMUS.iter().map(|e| e.package.to_string()).collect();
+    let mut listed: Vec<String> = packaging::CATALOG.entries().iter().map(|e| e.package.to_string()).collect();
     listed.sort();
     assert_eq!(folders, listed);
 }

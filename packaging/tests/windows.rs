@@ -1,7 +1,6 @@
 //! The win64 binaries in the packaged archives (`dist/`, written by the packaging command before the
 //! tests run): exactly the FMI functions exported, undecorated, and only Windows' own DLLs imported.
 
-use cosim_master::catalog;
 use packaging::{Platform, check_pe_tables, fmi2_functions, pe_tables};
 use std::io::Read;
 
@@ -15,7 +14,7 @@ fn win64_binary(identifier: &str) -> Vec<u8> {
 
 #[test]
 fn every_archive_carries_a_dll_with_exactly_the_fmi_functions() {
-    for entry in catalog::FMUS {
+    for entry in packaging::CATALOG.entries() {
         let description = (entry.description)();
         let (exports, imports) = pe_tables(&win64_binary(entry.identifier())).unwrap();
         let expected = fmi2_functions(description);

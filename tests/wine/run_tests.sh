@@ -8,9 +8,12 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 target=x86_64-pc-windows-gnu
 export CARGO_TARGET_X86_64_PC_WINDOWS_GNU_RUNNER="$PWD/tests/wine/run.sh"
-cargo test --release --target "$target" -p fmu-plant -p fmu-controller -p fmu-excitation --test c_abi
-cargo build --release --target "$target" -p cosim-master --bin cosim-master
-cargo build --release -p cosim-master --bin cosim-master
+# The FMU crates, from the catalog (package-fmus --list: identifier, package, archive).
+mapfile -t packages < <(cargo run --release -q -p packaging -- --list | awk '{print "-p"; print $2}')
+((${#packages[@]})) || { echo "package-fmus --list named no FMU" >&2; exit 1; }
+cargo test --release --target "$target" "${packages[@]}" --test c_abi
+cargo build --release --target "$target" -p packaging --bin cosim-master
+cargo build --release -p packaging --bin cosim-master
 out=target/wine/traces
 mkdir -p "$out"
 for case in "paper" "fosmc_stc disturbance" "fosmc alternative_gains"; do

@@ -6,7 +6,7 @@
 //! step, free and unload it.
 //!
 //!     valgrind --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=1 \
-//!         target/release/lifecycle dist/GyroscopePlant.fmu dist/FosmcStcController.fmu
+//!         target/release/lifecycle          # every FMU of the catalog, from dist/
 
 use clap::Parser;
 use cosim_master::unit::Fmu;
@@ -17,8 +17,11 @@ use std::path::PathBuf;
 #[derive(Parser)]
 #[command(about = "Instantiate-to-free and load-to-unload cycles of FMUs, for memory checkers")]
 struct Arguments {
-    /// The .fmu archives.
+    /// The .fmu archives (default: every FMU of the catalog in `--dist`).
     fmus: Vec<PathBuf>,
+    /// Where the packaged archives are, when none is named.
+    #[arg(long, default_value = "dist")]
+    dist: PathBuf,
     #[arg(long, default_value_t = 1000)]
     cycles: usize,
     #[arg(long, default_value_t = 100)]
@@ -99,7 +102,12 @@ fn model_exchange_life(binary: &std::sync::Arc<Binary>, guid: &str, states: &[u3
 
 fn main() -> Result<(), String> {
     let arguments = Arguments::parse();
-    for archive in &arguments.fmus {
+    let archives: Vec<PathBuf> = if arguments.fmus.is_empty() {
+        packaging::CATALOG.entries().iter().map(|e| arguments.dist.join(format!("{}.fmu", e.identifier()))).collect()
+    } else {
+        arguments.fmus.clone()
+    };
+    for archive in &archives {
         let Fmu { folder, description, binary } = Fmu::open(archive)?;
         let reals: Vec<u32> = description.variables.iter().filter(|v| v.type_name == "Real").map(|v| v.value_reference).collect();
         let (states, derivatives): (Vec<u32>, Vec<u32>) = description.states_and_derivatives().into_iter().unzip();

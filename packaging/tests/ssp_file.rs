@@ -4,11 +4,11 @@
 mod common;
 
 use cosim_master::ssp::{self, Value};
-use cosim_master::{Backend, Options, Simulation};
+use cosim_master::{Options, Simulation};
 
 #[test]
 fn the_archive_reads_back_to_the_description() {
-    let description = ssp::gyroscope_loop();
+    let description = packaging::gyroscope_loop();
     let mut archive = common::open();
     assert_eq!(archive.system, description.system);
     let mut names: Vec<String> = description.parameter_sets.iter().map(|s| s.name.clone()).collect();
@@ -34,10 +34,10 @@ fn the_archive_reads_back_to_the_description() {
 
 #[test]
 fn columns_come_from_the_fmus_outputs_in_the_ssp_order() {
-    let simulation = Simulation::new(&mut common::open(), &Options::new(Backend::Direct)).unwrap();
+    let simulation = Simulation::new(&mut common::open(), &Options::new(packaging::DIRECT)).unwrap();
     let mut expected = vec!["time".to_string()];
     for entry in ["GyroscopePlant", "FosmcStcController", "GyroscopeExcitation"] {
-        let table = (cosim_master::catalog::by_identifier(entry).unwrap().description)();
+        let table = (packaging::CATALOG.by_identifier(entry).unwrap().description)();
         expected.extend(table.variables.iter().filter(|v| v.causality.as_str() == "output").map(|v| v.name.to_string()));
     }
     assert_eq!(simulation.columns(), expected.as_slice());
@@ -47,11 +47,11 @@ fn columns_come_from_the_fmus_outputs_in_the_ssp_order() {
 fn a_feedthrough_loop_is_refused() {
     // Plant -> controller -> plant has feedthrough only in the controller; two controllers feeding each
     // other through u -> x would be an algebraic loop.
-    let mut system = ssp::gyroscope_loop().system;
+    let mut system = packaging::gyroscope_loop().system;
     system.components.push(ssp::Component { name: "second".into(), model_identifier: "FosmcStcController".into() });
     system.connections.push(ssp::Connection { from: ("controller".into(), "u_x".into()), to: ("second".into(), "x".into()) });
     system.connections.push(ssp::Connection { from: ("second".into(), "u_x".into()), to: ("controller".into(), "v_x".into()) });
-    let tables: Vec<_> = system.components.iter().map(|c| (cosim_master::catalog::by_identifier(&c.model_identifier).unwrap().description)()).collect();
+    let tables: Vec<_> = system.components.iter().map(|c| (packaging::CATALOG.by_identifier(&c.model_identifier).unwrap().description)()).collect();
     let xml = ssp::ssd(&system, &tables).unwrap();
     let read = ssp::parse_ssd(&xml).unwrap();
     assert_eq!(read, system);
@@ -59,6 +59,6 @@ fn a_feedthrough_loop_is_refused() {
     let refs: Vec<_> = descriptions.iter().collect();
     let err = cosim_master::system::exchange_order(&read, &refs).unwrap_err();
     assert!(err.contains("algebraic loop"), "{err}");
-    let plain = ssp::gyroscope_loop().system;
+    let plain = packaging::gyroscope_loop().system;
     assert_eq!(cosim_master::system::exchange_order(&plain, &refs[..3]).unwrap(), [0, 1, 2], "plant before controller");
 }

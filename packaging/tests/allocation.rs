@@ -3,7 +3,7 @@
 
 mod common;
 
-use cosim_master::{Backend, Options, Simulation};
+use cosim_master::{Options, Simulation};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -36,7 +36,7 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn allocations_in_steady_state(memory: i32) -> usize {
-    let mut options = Options::new(Backend::Direct).with_sets(&["fosmc_stc", "disturbance"]);
+    let mut options = Options::new(packaging::DIRECT).with_sets(&["fosmc_stc", "disturbance"]);
     options.stop = Some(1.0);
     options.overrides.push(("controller.memory".into(), memory.to_string()));
     let mut lp = Simulation::new(&mut common::open(), &options).unwrap();

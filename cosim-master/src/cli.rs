@@ -1,6 +1,10 @@
+//! The `cosim-master` command line, for the program that links the catalog's models (the composition
+//! root's `cosim-master` binary), which calls [`main`].
+
+use crate::catalog::Catalog;
+use crate::ssp::Ssp;
+use crate::{Backend, Coupling, Options, Simulation};
 use clap::{Parser, ValueEnum};
-use cosim_master::ssp::Ssp;
-use cosim_master::{Backend, Coupling, Options, Simulation};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -22,6 +26,7 @@ enum BackendArg {
 
 /// Runs the system of an SSP archive (by default the gyroscope loop) and writes its trace as CSV.
 #[derive(Parser)]
+#[command(name = "cosim-master")]
 struct Arguments {
     #[arg(long, default_value = "dist/GyroscopeLoop.ssp")]
     ssp: PathBuf,
@@ -57,7 +62,8 @@ fn parse_pair(text: &str) -> Result<(String, String), String> {
     Ok((name.to_string(), value.to_string()))
 }
 
-fn main() {
+/// Parses the process's arguments and runs; `catalog` serves `--backend direct`.
+pub fn main(catalog: Catalog) {
     let a = Arguments::parse();
     let run = || -> Result<(), String> {
         let mut ssp = Ssp::open(&a.ssp)?;
@@ -69,7 +75,7 @@ fn main() {
         }
         let backend = match a.backend {
             BackendArg::Fmi => Backend::Fmi,
-            BackendArg::Direct => Backend::Direct,
+            BackendArg::Direct => Backend::Direct(catalog),
         };
         let mut options = Options::new(backend);
         options.coupling = if a.jacobi { Coupling::Jacobi } else { Coupling::GaussSeidel };

@@ -3,10 +3,9 @@
 mod common;
 
 use common::{column, run};
-use cosim_master::Backend;
 
 fn errors(mode: &str, step: f64, memory: &[(&str, &str)]) -> (Vec<f64>, Vec<f64>) {
-    let trace = run(Backend::Direct, &[mode], |o| {
+    let trace = run(packaging::DIRECT, &[mode], |o| {
         o.step = Some(step);
         o.overrides.extend(memory.iter().map(|(n, v)| (format!("controller.{n}"), v.to_string())));
     });

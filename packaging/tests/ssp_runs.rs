@@ -43,7 +43,7 @@ const BEFORE: [(&str, &[&str], Option<f64>, Option<f64>, bool, &str); 8] = [
 #[test]
 fn both_backends_reproduce_the_loops_before_the_ssp_bit_for_bit() {
     for (label, sets, step, stop, jacobi, expected) in BEFORE {
-        for backend in [Backend::Fmi, Backend::Direct] {
+        for backend in [Backend::Fmi, packaging::DIRECT] {
             let trace = run(backend, sets, |o| {
                 o.step = step;
                 o.stop = stop;
@@ -83,9 +83,9 @@ fn the_step_parameter_follows_the_step() {
 #[test]
 fn an_unknown_parameter_set_or_variable_is_a_clear_error() {
     use cosim_master::{Options, Simulation};
-    let err = Simulation::new(&mut common::open(), &Options::new(Backend::Direct).with_sets(&["nonexistent"])).err().unwrap();
+    let err = Simulation::new(&mut common::open(), &Options::new(packaging::DIRECT).with_sets(&["nonexistent"])).err().unwrap();
     assert!(err.contains("nonexistent") && err.contains("alternative_gains"), "{err}");
-    let mut options = Options::new(Backend::Direct);
+    let mut options = Options::new(packaging::DIRECT);
     options.overrides.push(("controller.no_such".into(), "1".into()));
     let err = Simulation::new(&mut common::open(), &options).err().unwrap();
     assert!(err.contains("no_such"), "{err}");

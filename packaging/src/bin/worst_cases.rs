@@ -1,7 +1,7 @@
 //! The worst cases of time and memory a single call can take for an accepted input, written to
 //! `benchmarks/WORST_CASES.md`: the exponential-sum memory design at the longest horizon, controller
 //! initialization at the memory limits, and FMU-state restore. Run from the workspace root after
-//! `cargo run --release -p packaging`: `cargo run --release -p cosim-master --bin worst_cases`.
+//! `cargo run --release -p packaging`: `cargo run --release -p packaging --bin worst_cases`.
 
 use cosim_master::unit::Fmu;
 use fmi2_host::{Slave, heap_in_use};
@@ -69,7 +69,7 @@ fn restore(fmu: &Fmu, steps: usize) -> (f64, usize) {
 
 fn main() {
     let mut md = String::new();
-    writeln!(md, "# Worst cases of one call\n\nWritten by `cargo run --release -p cosim-master --bin worst_cases` on this machine (2 cores); \
+    writeln!(md, "# Worst cases of one call\n\nWritten by `cargo run --release -p packaging --bin worst_cases` on this machine (2 cores); \
         wall-clock seconds of one run each, so a shared machine adds noise upward.\n").unwrap();
 
     writeln!(md, "## Exponential-sum memory design at the longest horizon ({MAX_DESIGN_HORIZON} samples)\n").unwrap();

@@ -1,6 +1,6 @@
 //! Benchmarks of the fractional operators and of the closed loop through the native master, written to
 //! `benchmarks/RESULTS.md` and `benchmarks/results.json`. Run from the workspace root after
-//! `cargo run --release -p packaging`: `cargo run --release -p cosim-master --bin bench`.
+//! `cargo run --release -p packaging`: `cargo run --release -p packaging --bin bench`.
 
 use clap::Parser;
 use cosim_master::ssp::Ssp;
@@ -206,7 +206,7 @@ fn main() {
 
     let mut md = String::new();
     let _ = writeln!(md, "# Benchmarks\n");
-    let _ = writeln!(md, "Written by `cargo run --release -p cosim-master --bin bench` (one run, {machine}).");
+    let _ = writeln!(md, "Written by `cargo run --release -p packaging --bin bench` (one run, {machine}).");
     let _ = writeln!(md, "Wall-clock figures of one run on a shared 2-core machine: compare within the table, not across machines.\n");
     let _ = writeln!(md, "## Fractional operators (split form, order-0.5 kernel), ns per step at n past samples\n");
     let _ = writeln!(md, "| method | alpha | n = 1e3 | n = 1e4 | n = 1e5 | n = 1e6 | state bytes at 1e6 | steps timed at 1e6 |");
