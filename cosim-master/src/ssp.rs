@@ -153,10 +153,17 @@ fn type_element(type_name: &str) -> &'static str {
 pub fn ssd(system: &System, descriptions: &[&ModelDescription]) -> Result<String, String> {
     let mut x = Xml::new()?;
     let tool = format!("cosim-master {}", env!("CARGO_PKG_VERSION"));
-    x.open("ssd:SystemStructureDescription", &[
-        ("xmlns:ssc", SSC_NAMESPACE), ("xmlns:ssd", SSD_NAMESPACE), ("xmlns:ssv", SSV_NAMESPACE),
-        ("version", "1.0"), ("name", &system.name), ("generationTool", &tool),
-    ])?;
+    x.open(
+        "ssd:SystemStructureDescription",
+        &[
+            ("xmlns:ssc", SSC_NAMESPACE),
+            ("xmlns:ssd", SSD_NAMESPACE),
+            ("xmlns:ssv", SSV_NAMESPACE),
+            ("version", "1.0"),
+            ("name", &system.name),
+            ("generationTool", &tool),
+        ],
+    )?;
     x.open("ssd:System", &[("name", &system.name), ("description", &system.description)])?;
     if !system.bound.is_empty() {
         x.open("ssd:ParameterBindings", &[])?;
@@ -167,7 +174,10 @@ pub fn ssd(system: &System, descriptions: &[&ModelDescription]) -> Result<String
     }
     x.open("ssd:Elements", &[])?;
     for (component, description) in system.components.iter().zip(descriptions) {
-        x.open("ssd:Component", &[("name", &component.name), ("type", "application/x-fmu-sharedlibrary"), ("source", &component.source())])?;
+        x.open(
+            "ssd:Component",
+            &[("name", &component.name), ("type", "application/x-fmu-sharedlibrary"), ("source", &component.source())],
+        )?;
         x.open("ssd:Connectors", &[])?;
         for v in &description.variables {
             let connected = system.connections.iter().any(|c| c.to == (component.name.clone(), v.name.to_string()));
@@ -186,12 +196,23 @@ pub fn ssd(system: &System, descriptions: &[&ModelDescription]) -> Result<String
     x.close("ssd:Elements")?;
     x.open("ssd:Connections", &[])?;
     for c in &system.connections {
-        x.empty("ssd:Connection", &[("startElement", &c.from.0), ("startConnector", &c.from.1), ("endElement", &c.to.0), ("endConnector", &c.to.1)])?;
+        x.empty(
+            "ssd:Connection",
+            &[
+                ("startElement", &c.from.0),
+                ("startConnector", &c.from.1),
+                ("endElement", &c.to.0),
+                ("endConnector", &c.to.1),
+            ],
+        )?;
     }
     x.close("ssd:Connections")?;
     x.close("ssd:System")?;
     let e = &system.experiment;
-    x.open("ssd:DefaultExperiment", &[("startTime", &format_real(e.start_time)), ("stopTime", &format_real(e.stop_time))])?;
+    x.open(
+        "ssd:DefaultExperiment",
+        &[("startTime", &format_real(e.start_time)), ("stopTime", &format_real(e.stop_time))],
+    )?;
     x.open("ssd:Annotations", &[])?;
     x.open("ssc:Annotation", &[("type", MASTER_ANNOTATION)])?;
     let step = format_real(e.step);
@@ -209,7 +230,16 @@ pub fn ssd(system: &System, descriptions: &[&ModelDescription]) -> Result<String
 
 pub fn ssv(set: &ParameterSet) -> Result<String, String> {
     let mut x = Xml::new()?;
-    x.open("ssv:ParameterSet", &[("xmlns:ssc", SSC_NAMESPACE), ("xmlns:ssv", SSV_NAMESPACE), ("version", "1.0"), ("name", &set.name), ("description", &set.description)])?;
+    x.open(
+        "ssv:ParameterSet",
+        &[
+            ("xmlns:ssc", SSC_NAMESPACE),
+            ("xmlns:ssv", SSV_NAMESPACE),
+            ("version", "1.0"),
+            ("name", &set.name),
+            ("description", &set.description),
+        ],
+    )?;
     x.open("ssv:Parameters", &[])?;
     for (name, value) in &set.values {
         x.open("ssv:Parameter", &[("name", name)])?;
@@ -234,7 +264,9 @@ pub fn write(
     let tables = catalog.descriptions(system.components.iter().map(|c| c.model_identifier.as_str()))?;
     let file = std::fs::File::create(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let mut zip = zip::ZipWriter::new(file);
-    let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .unix_permissions(0o644);
     let mut entry = |name: &str, bytes: &[u8]| -> Result<(), String> {
         zip.start_file(name, options).map_err(io)?;
         zip.write_all(bytes).map_err(io)
@@ -281,7 +313,8 @@ fn number(text: &str, what: &str) -> Result<f64, String> {
 impl Ssp {
     pub fn open(path: &Path) -> Result<Ssp, String> {
         let bytes = std::fs::read(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
-        let mut archive = zip::ZipArchive::new(std::io::Cursor::new(bytes)).map_err(|e| format!("{} is not a zip archive: {e}", path.display()))?;
+        let mut archive = zip::ZipArchive::new(std::io::Cursor::new(bytes))
+            .map_err(|e| format!("{} is not a zip archive: {e}", path.display()))?;
         let ssd = read_entry(&mut archive, "SystemStructure.ssd")?;
         let system = parse_ssd(&String::from_utf8_lossy(&ssd))?;
         Ok(Ssp { archive, system })
@@ -304,9 +337,9 @@ impl Ssp {
 
     /// The values of `resources/<name>.ssv`, as type and text.
     pub fn parameter_set(&mut self, name: &str) -> Result<Vec<(String, String, String)>, String> {
-        let bytes = self.entry(&parameter_set_resource(name)).map_err(|e| {
-            format!("{e} (parameter sets in this SSP: {})", self.parameter_set_names().join(", "))
-        })?;
+        let bytes = self
+            .entry(&parameter_set_resource(name))
+            .map_err(|e| format!("{e} (parameter sets in this SSP: {})", self.parameter_set_names().join(", ")))?;
         parse_ssv(&String::from_utf8_lossy(&bytes))
     }
 }
@@ -358,17 +391,22 @@ pub fn parse_ssd(xml: &str) -> Result<System, String> {
             "System" => return Err("nested systems are not supported by this master".into()),
             "ParameterBinding" if depth == depth_of_system + 1 => {
                 let source = get(&a, "source", "ParameterBinding")?;
-                let name = source.strip_prefix("resources/").and_then(|s| s.strip_suffix(".ssv")).ok_or_else(|| {
-                    format!("parameter binding '{source}' is not a resources/<name>.ssv file")
-                })?;
+                let name = source
+                    .strip_prefix("resources/")
+                    .and_then(|s| s.strip_suffix(".ssv"))
+                    .ok_or_else(|| format!("parameter binding '{source}' is not a resources/<name>.ssv file"))?;
                 system.bound.push(name.into());
             }
             "Component" => {
                 let source = get(&a, "source", "Component")?;
-                let identifier = source.strip_prefix("resources/").and_then(|s| s.strip_suffix(".fmu")).ok_or_else(|| {
-                    format!("component source '{source}' is not a resources/<model>.fmu file")
-                })?;
-                system.components.push(Component { name: get(&a, "name", "Component")?.into(), model_identifier: identifier.into() });
+                let identifier = source
+                    .strip_prefix("resources/")
+                    .and_then(|s| s.strip_suffix(".fmu"))
+                    .ok_or_else(|| format!("component source '{source}' is not a resources/<model>.fmu file"))?;
+                system.components.push(Component {
+                    name: get(&a, "name", "Component")?.into(),
+                    model_identifier: identifier.into(),
+                });
             }
             "Connection" => system.connections.push(Connection {
                 from: (get(&a, "startElement", "Connection")?.into(), get(&a, "startConnector", "Connection")?.into()),

@@ -186,7 +186,10 @@ pub fn exchange_order(system: &System, descriptions: &[&ParsedDescription]) -> R
     let n = system.components.len();
     let mut before: Vec<Vec<usize>> = vec![Vec::new(); n];
     for c in &system.connections {
-        let (from, to) = (index(&c.from.0).ok_or(format!("no element '{}'", c.from.0))?, index(&c.to.0).ok_or(format!("no element '{}'", c.to.0))?);
+        let (from, to) = (
+            index(&c.from.0).ok_or(format!("no element '{}'", c.from.0))?,
+            index(&c.to.0).ok_or(format!("no element '{}'", c.to.0))?,
+        );
         if descriptions[to].feeds_through(&c.to.1) {
             before[to].push(from);
         }
@@ -208,7 +211,9 @@ impl Simulation {
         for component in &system.components {
             let archive = std::io::Cursor::new(ssp.entry(&component.source())?);
             let unit: Box<dyn Unit> = match options.backend {
-                Backend::Fmi => Box::new(Loaded::new(Rc::new(Fmu::unpack(archive, &component.source())?), &component.name)?),
+                Backend::Fmi => {
+                    Box::new(Loaded::new(Rc::new(Fmu::unpack(archive, &component.source())?), &component.name)?)
+                }
                 Backend::Direct(catalog) => {
                     // Only the archive's GUID is needed: its binary is neither unpacked nor loaded.
                     let guid = archive_description(archive, &component.source())?.guid;
@@ -216,7 +221,8 @@ impl Simulation {
                     if unit.description().guid != guid {
                         return Err(format!(
                             "{}: the SSP's FMU has GUID {guid}, the model linked into this master {}: they are different builds",
-                            component.source(), unit.description().guid
+                            component.source(),
+                            unit.description().guid
                         ));
                     }
                     unit
@@ -244,10 +250,15 @@ impl Simulation {
             let output_vrs: Vec<u32> = d.outputs().map(|v| v.value_reference).collect();
             let mut inputs = Vec::new();
             for c in system.connections.iter().filter(|c| c.to.0 == system.components[i].name) {
-                let from = system.components.iter().position(|e| e.name == c.from.0).ok_or(format!("no element '{}'", c.from.0))?;
-                let slot = descriptions[from].outputs().position(|v| v.name == c.from.1).ok_or_else(|| {
-                    format!("connection from {}.{}: no such output", c.from.0, c.from.1)
-                })?;
+                let from = system
+                    .components
+                    .iter()
+                    .position(|e| e.name == c.from.0)
+                    .ok_or(format!("no element '{}'", c.from.0))?;
+                let slot = descriptions[from]
+                    .outputs()
+                    .position(|v| v.name == c.from.1)
+                    .ok_or_else(|| format!("connection from {}.{}: no such output", c.from.0, c.from.1))?;
                 let input = d.variable(&c.to.1).map_err(|e| format!("{}: {e}", c.to.0))?;
                 if input.causality != "input" {
                     return Err(format!("connection to {}.{}: not an input", c.to.0, c.to.1));
@@ -282,23 +293,23 @@ impl Simulation {
         }
 
         let position = |i: usize| order.iter().position(|&o| o == i).expect("every element is ordered");
-        let earlier = (0..elements.len()).map(|i| (0..elements.len()).map(|j| position(j) < position(i)).collect()).collect();
-        let mut simulation =
-            Simulation {
-                elements,
-                order,
-                earlier,
-                coupling: options.coupling,
-                columns,
-                start: e.start_time,
-                step,
-                steps: ((stop - e.start_time) / step).round() as usize,
-                k: 0,
-                clock: options.clock.clone(),
-                stop,
-                time: e.start_time,
-                done: false,
-            };
+        let earlier =
+            (0..elements.len()).map(|i| (0..elements.len()).map(|j| position(j) < position(i)).collect()).collect();
+        let mut simulation = Simulation {
+            elements,
+            order,
+            earlier,
+            coupling: options.coupling,
+            columns,
+            start: e.start_time,
+            step,
+            steps: ((stop - e.start_time) / step).round() as usize,
+            k: 0,
+            clock: options.clock.clone(),
+            stop,
+            time: e.start_time,
+            done: false,
+        };
         for el in &mut simulation.elements {
             el.unit.setup_experiment(e.start_time, options.announce_stop.then_some(stop))?;
             el.unit.enter_initialization()?;
@@ -313,8 +324,13 @@ impl Simulation {
     }
 
     fn assign(&mut self, name: &str, text: &str) -> Result<(), String> {
-        let (element, variable) = name.split_once('.').ok_or_else(|| format!("parameter '{name}' is not <element>.<variable>"))?;
-        let el = self.elements.iter_mut().find(|e| e.name == element).ok_or_else(|| format!("parameter '{name}': no element '{element}'"))?;
+        let (element, variable) =
+            name.split_once('.').ok_or_else(|| format!("parameter '{name}' is not <element>.<variable>"))?;
+        let el = self
+            .elements
+            .iter_mut()
+            .find(|e| e.name == element)
+            .ok_or_else(|| format!("parameter '{name}': no element '{element}'"))?;
         match value_of(el.unit.description(), element, variable, text)? {
             Typed::Real(vr, x) => el.unit.set_reals(&[vr], &[x]),
             Typed::Integer(vr, k) => el.unit.set_integers(&[vr], &[k]),

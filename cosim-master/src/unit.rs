@@ -36,7 +36,11 @@ impl<M: Model> Direct<M> {
     pub fn new(name: &str) -> Result<Direct<M>, String> {
         let table = M::description();
         let logger = Logger::new(None, std::ptr::null_mut(), name, false, &table.info.log_categories);
-        Ok(Direct { name: name.to_string(), instance: Instance::new(logger, None, fmi2_framework::Interface::CoSimulation), description: parse_description(&table.xml())? })
+        Ok(Direct {
+            name: name.to_string(),
+            instance: Instance::new(logger, None, fmi2_framework::Interface::CoSimulation),
+            description: parse_description(&table.xml())?,
+        })
     }
 
     fn check(&self, call: &str, outcome: Result<(), Failure>) -> Result<(), String> {
@@ -113,7 +117,10 @@ impl Drop for TemporaryFolder {
 }
 
 /// The `modelDescription.xml` of an `.fmu` archive, read without unpacking the archive.
-pub fn archive_description<R: std::io::Read + std::io::Seek>(reader: R, label: &str) -> Result<ParsedDescription, String> {
+pub fn archive_description<R: std::io::Read + std::io::Seek>(
+    reader: R,
+    label: &str,
+) -> Result<ParsedDescription, String> {
     use std::io::Read;
     let mut zip = zip::ZipArchive::new(reader).map_err(|e| format!("{label} is not a zip archive: {e}"))?;
     let mut xml = String::new();
@@ -167,7 +174,12 @@ pub struct Loaded {
 
 impl Loaded {
     pub fn new(fmu: std::rc::Rc<Fmu>, name: &str) -> Result<Loaded, String> {
-        Ok(Loaded { name: name.to_string(), slave: fmu.instantiate(name)?, description: fmu.description.clone(), _fmu: fmu })
+        Ok(Loaded {
+            name: name.to_string(),
+            slave: fmu.instantiate(name)?,
+            description: fmu.description.clone(),
+            _fmu: fmu,
+        })
     }
 
     fn check(&self, call: &str, status: fmi2Status) -> Result<(), String> {

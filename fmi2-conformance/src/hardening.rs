@@ -42,10 +42,19 @@ pub fn status_queries_discard(subject: &Subject) {
         assert_eq!((f.get_real_status)(s.component, FMI2_DO_STEP_STATUS, &mut real), fmi2Status::Discard);
         let mut boolean = 0;
         assert_eq!((f.get_boolean_status)(s.component, FMI2_LAST_SUCCESSFUL_TIME, &mut boolean), fmi2Status::Discard);
-        assert_eq!((f.get_status)(s.component, FMI2_DO_STEP_STATUS, &mut status), OK, "the answered kind still answers");
+        assert_eq!(
+            (f.get_status)(s.component, FMI2_DO_STEP_STATUS, &mut status),
+            OK,
+            "the answered kind still answers"
+        );
         assert_eq!(status, OK);
     }
-    assert_eq!(s.do_step(subject.step, subject.step), OK, "the instance is usable after a Discard: {}", s.last_message());
+    assert_eq!(
+        s.do_step(subject.step, subject.step),
+        OK,
+        "the instance is usable after a Discard: {}",
+        s.last_message()
+    );
     assert_eq!(s.get_real(&[subject.output], &mut [0.0]), OK);
     assert_eq!(s.terminate(), OK);
 }
@@ -60,7 +69,8 @@ fn categories_logged(s: &Slave) -> Vec<String> {
 fn set_logging(s: &Slave, on: bool, categories: &[&str]) {
     let names: Vec<CString> = categories.iter().map(|c| CString::new(*c).unwrap()).collect();
     let pointers: Vec<fmi2String> = names.iter().map(|c| c.as_ptr()).collect();
-    let status = unsafe { (s.f().set_debug_logging)(s.component, on as fmi2Boolean, pointers.len(), pointers.as_ptr()) };
+    let status =
+        unsafe { (s.f().set_debug_logging)(s.component, on as fmi2Boolean, pointers.len(), pointers.as_ptr()) };
     assert_eq!(status, OK, "{}", s.last_message());
     // What the call itself logged was decided under the previous switches.
     s.clear_messages();
@@ -268,21 +278,86 @@ pub fn state_meaning(subject: &Subject) {
     };
     let output = subject.output;
     let output_name = description.variables[output as usize].name;
-    refused(&|s| { s.set_real(output, f64::NAN); }, &format!("'{output_name}' holds the non-finite value NaN"));
-    refused(&|s| { s.set_state_code(6); }, "Fatal");
-    refused(&|s| { s.set_state_code(9); }, "unknown instance state code 9");
-    refused(&|s| { s.set_interface_code(0); }, "state StepComplete does not exist in Model Exchange");
+    refused(
+        &|s| {
+            s.set_real(output, f64::NAN);
+        },
+        &format!("'{output_name}' holds the non-finite value NaN"),
+    );
+    refused(
+        &|s| {
+            s.set_state_code(6);
+        },
+        "Fatal",
+    );
+    refused(
+        &|s| {
+            s.set_state_code(9);
+        },
+        "unknown instance state code 9",
+    );
+    refused(
+        &|s| {
+            s.set_interface_code(0);
+        },
+        "state StepComplete does not exist in Model Exchange",
+    );
     // State codes 7 and 8: EventMode and ContinuousTimeMode, Model Exchange states.
-    refused(&|s| { s.set_state_code(7); }, "state EventMode does not exist in co-simulation");
-    refused(&|s| { s.set_state_code(8); }, "state ContinuousTimeMode does not exist in co-simulation");
-    refused(&|s| { s.set_interface_code(7); }, "unknown interface code 7");
+    refused(
+        &|s| {
+            s.set_state_code(7);
+        },
+        "state EventMode does not exist in co-simulation",
+    );
+    refused(
+        &|s| {
+            s.set_state_code(8);
+        },
+        "state ContinuousTimeMode does not exist in co-simulation",
+    );
+    refused(
+        &|s| {
+            s.set_interface_code(7);
+        },
+        "unknown interface code 7",
+    );
     // state_after runs to stop time 10: a co-simulation state cannot be past it.
-    refused(&|s| { s.set_time(11.0); }, "stop time 10 is before the start 0 or the current time 11");
-    refused(&|s| { s.set_stop_time(-1.0); }, "stop time -1 is before the start 0");
-    refused(&|s| { s.set_last_successful_time(5.0); }, "times out of order");
-    refused(&|s| { s.set_last_successful_time(-1.0); }, "times out of order");
-    refused(&|s| { s.set_start_time(5.0); }, "times out of order");
-    refused(&|s| { s.set_start_time(f64::INFINITY); }, "start time inf is not finite");
+    refused(
+        &|s| {
+            s.set_time(11.0);
+        },
+        "stop time 10 is before the start 0 or the current time 11",
+    );
+    refused(
+        &|s| {
+            s.set_stop_time(-1.0);
+        },
+        "stop time -1 is before the start 0",
+    );
+    refused(
+        &|s| {
+            s.set_last_successful_time(5.0);
+        },
+        "times out of order",
+    );
+    refused(
+        &|s| {
+            s.set_last_successful_time(-1.0);
+        },
+        "times out of order",
+    );
+    refused(
+        &|s| {
+            s.set_start_time(5.0);
+        },
+        "times out of order",
+    );
+    refused(
+        &|s| {
+            s.set_start_time(f64::INFINITY);
+        },
+        "start time inf is not finite",
+    );
     input_slopes_in_state(subject, &bytes);
     if let Some(calculated) = subject.calculated {
         let name = description.variables[calculated as usize].name;
@@ -303,10 +378,18 @@ pub fn state_meaning(subject: &Subject) {
         let above = v.max.map(|max| max + 1.0 + max.abs());
         for x in [below, above].into_iter().flatten() {
             match v.kind.base_type() {
-                BaseType::Real => refused(&|s| { s.set_real(v.value_reference, x); }, &format!("of '{}'", v.name)),
-                BaseType::Integer if x.abs() < i32::MAX as f64 => {
-                    refused(&|s| { s.set_integer(v.value_reference, x as i32); }, &format!("'{}'", v.name))
-                }
+                BaseType::Real => refused(
+                    &|s| {
+                        s.set_real(v.value_reference, x);
+                    },
+                    &format!("of '{}'", v.name),
+                ),
+                BaseType::Integer if x.abs() < i32::MAX as f64 => refused(
+                    &|s| {
+                        s.set_integer(v.value_reference, x as i32);
+                    },
+                    &format!("'{}'", v.name),
+                ),
                 _ => {}
             }
         }
@@ -316,7 +399,9 @@ pub fn state_meaning(subject: &Subject) {
 /// Large numbers in messages print in exponent form: a value outside a declared range, set.
 pub fn messages_print_numbers_short(subject: &Subject) {
     let bounded = subject.description.variables.iter().find(|v| {
-        v.kind.base_type() == BaseType::Real && v.causality == Causality::Parameter && (v.min.is_some() || v.max.is_some())
+        v.kind.base_type() == BaseType::Real
+            && v.causality == Causality::Parameter
+            && (v.min.is_some() || v.max.is_some())
     });
     let Some(v) = bounded else { return };
     let x = if v.min.is_some() { -1e300 } else { 1e300 };
@@ -393,9 +478,21 @@ pub fn declared_extremes_work(subject: &Subject) {
                 _ => continue,
             };
             assert_eq!(status, OK, "'{}' = {x}: {}", v.name, s.last_message());
-            assert_eq!(s.exit_initialization_mode(), OK, "'{}' = {x} is declared but refused: {}", v.name, s.last_message());
+            assert_eq!(
+                s.exit_initialization_mode(),
+                OK,
+                "'{}' = {x} is declared but refused: {}",
+                v.name,
+                s.last_message()
+            );
             let step = if subject.step_parameter == Some(v.value_reference) { x } else { subject.step };
-            assert_eq!(s.do_step(0.0, step), OK, "'{}' = {x} is declared but its step fails: {}", v.name, s.last_message());
+            assert_eq!(
+                s.do_step(0.0, step),
+                OK,
+                "'{}' = {x} is declared but its step fails: {}",
+                v.name,
+                s.last_message()
+            );
             let mut y = [0.0];
             assert_eq!(s.get_real(&[subject.output], &mut y), OK);
             assert!(y[0].is_finite(), "'{}' = {x}", v.name);

@@ -53,7 +53,8 @@ pub const ALL_STATES: [Reached; 5] =
 
 impl Subject {
     pub fn slave(&self) -> Slave {
-        Slave::instantiate(&self.binary, "conformance", &self.guid, None, true).expect("instantiation with the right GUID")
+        Slave::instantiate(&self.binary, "conformance", &self.guid, None, true)
+            .expect("instantiation with the right GUID")
     }
 
     /// A fresh instance brought into the given state by allowed calls only (Error by a call out of order).
@@ -107,16 +108,20 @@ fn allowed(call: &str) -> &'static [Reached] {
         "fmi2GetReal" | "fmi2GetInteger" | "fmi2GetBoolean" | "fmi2GetString" | "fmi2GetDirectionalDerivative" => {
             &[InitializationMode, StepComplete, Terminated, Error]
         }
-        "fmi2SetReal(input)" | "fmi2SetInteger" | "fmi2SetBoolean" | "fmi2SetString" | "fmi2SetRealInputDerivatives" => {
-            &[Instantiated, InitializationMode, StepComplete]
-        }
+        "fmi2SetReal(input)"
+        | "fmi2SetInteger"
+        | "fmi2SetBoolean"
+        | "fmi2SetString"
+        | "fmi2SetRealInputDerivatives" => &[Instantiated, InitializationMode, StepComplete],
         "fmi2SetFMUstate" | "fmi2FreeFMUstate" | "fmi2SerializeFMUstate" | "fmi2DeSerializeFMUstate" => {
             &[Instantiated, InitializationMode, StepComplete, Terminated, Error]
         }
         "fmi2GetStatus" | "fmi2GetBooleanStatus" => &[StepComplete, Terminated],
         "fmi2GetRealOutputDerivatives" => &[StepComplete, Terminated, Error],
         "fmi2CancelStep" => &[],
-        "fmi2GetFMUstate" | "fmi2Reset" | "fmi2SetDebugLogging" => &[Instantiated, InitializationMode, StepComplete, Terminated, Error],
+        "fmi2GetFMUstate" | "fmi2Reset" | "fmi2SetDebugLogging" => {
+            &[Instantiated, InitializationMode, StepComplete, Terminated, Error]
+        }
         "fmi2GetRealStatus" => &[StepComplete, Terminated],
         other => panic!("no table entry for {other}"),
     }
@@ -184,9 +189,20 @@ fn probe(subject: &Subject, s: &Slave, call: &str) -> fmi2Status {
                 (f.get_boolean_status)(c, FMI2_TERMINATED, &mut value)
             }
             "fmi2GetDirectionalDerivative" => (f.get_directional_derivative)(
-                c, std::ptr::null(), 0, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut()),
-            "fmi2SetRealInputDerivatives" => (f.set_real_input_derivatives)(c, std::ptr::null(), 0, std::ptr::null(), std::ptr::null()),
-            "fmi2GetRealOutputDerivatives" => (f.get_real_output_derivatives)(c, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut()),
+                c,
+                std::ptr::null(),
+                0,
+                std::ptr::null(),
+                0,
+                std::ptr::null(),
+                std::ptr::null_mut(),
+            ),
+            "fmi2SetRealInputDerivatives" => {
+                (f.set_real_input_derivatives)(c, std::ptr::null(), 0, std::ptr::null(), std::ptr::null())
+            }
+            "fmi2GetRealOutputDerivatives" => {
+                (f.get_real_output_derivatives)(c, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut())
+            }
             "fmi2CancelStep" => (f.cancel_step)(c),
             other => panic!("no probe for {other}"),
         }
@@ -197,12 +213,33 @@ fn probe(subject: &Subject, s: &Slave, call: &str) -> fmi2Status {
 /// message naming the function and the state, and leave the instance in Error.
 pub fn state_machine(subject: &Subject) {
     let calls = [
-        "fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2Terminate",
-        "fmi2DoStep", "fmi2GetReal", "fmi2SetReal(input)", "fmi2Reset", "fmi2SetDebugLogging", "fmi2GetFMUstate",
-        "fmi2GetRealStatus", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString", "fmi2SetInteger",
-        "fmi2SetBoolean", "fmi2SetString", "fmi2SetFMUstate", "fmi2FreeFMUstate", "fmi2SerializeFMUstate",
-        "fmi2DeSerializeFMUstate", "fmi2GetStatus", "fmi2GetBooleanStatus", "fmi2GetDirectionalDerivative",
-        "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives", "fmi2CancelStep",
+        "fmi2SetupExperiment",
+        "fmi2EnterInitializationMode",
+        "fmi2ExitInitializationMode",
+        "fmi2Terminate",
+        "fmi2DoStep",
+        "fmi2GetReal",
+        "fmi2SetReal(input)",
+        "fmi2Reset",
+        "fmi2SetDebugLogging",
+        "fmi2GetFMUstate",
+        "fmi2GetRealStatus",
+        "fmi2GetInteger",
+        "fmi2GetBoolean",
+        "fmi2GetString",
+        "fmi2SetInteger",
+        "fmi2SetBoolean",
+        "fmi2SetString",
+        "fmi2SetFMUstate",
+        "fmi2FreeFMUstate",
+        "fmi2SerializeFMUstate",
+        "fmi2DeSerializeFMUstate",
+        "fmi2GetStatus",
+        "fmi2GetBooleanStatus",
+        "fmi2GetDirectionalDerivative",
+        "fmi2SetRealInputDerivatives",
+        "fmi2GetRealOutputDerivatives",
+        "fmi2CancelStep",
     ];
     // Capabilities the FMU does not declare: fmi2Error in the states that allow the call, with the
     // capability named.
@@ -268,18 +305,33 @@ pub fn instantiation(subject: &Subject) {
             subject.description.info.capabilities.model_exchange,
             "the 10 Model Exchange functions are exported exactly when the interface is declared"
         );
-        let model_exchange = (f.instantiate)(name.as_ptr(), FMI2_MODEL_EXCHANGE, guid.as_ptr(), std::ptr::null(), &cb, 0, 0);
-        assert_eq!(!model_exchange.is_null(), subject.description.info.capabilities.model_exchange, "Model Exchange exactly when declared");
+        let model_exchange =
+            (f.instantiate)(name.as_ptr(), FMI2_MODEL_EXCHANGE, guid.as_ptr(), std::ptr::null(), &cb, 0, 0);
+        assert_eq!(
+            !model_exchange.is_null(),
+            subject.description.info.capabilities.model_exchange,
+            "Model Exchange exactly when declared"
+        );
         if !model_exchange.is_null() {
             (f.free_instance)(model_exchange);
         }
         assert!((f.instantiate)(name.as_ptr(), 7, guid.as_ptr(), std::ptr::null(), &cb, 0, 0).is_null());
-        assert!((f.instantiate)(std::ptr::null(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), &cb, 0, 0).is_null());
-        assert!((f.instantiate)(name.as_ptr(), FMI2_CO_SIMULATION, std::ptr::null(), std::ptr::null(), &cb, 0, 0).is_null());
-        assert!((f.instantiate)(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0).is_null());
+        assert!(
+            (f.instantiate)(std::ptr::null(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), &cb, 0, 0).is_null()
+        );
+        assert!(
+            (f.instantiate)(name.as_ptr(), FMI2_CO_SIMULATION, std::ptr::null(), std::ptr::null(), &cb, 0, 0).is_null()
+        );
+        assert!(
+            (f.instantiate)(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0)
+                .is_null()
+        );
         let mut no_logger = cb;
         no_logger.logger = None;
-        assert!((f.instantiate)(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), &no_logger, 0, 0).is_null());
+        assert!(
+            (f.instantiate)(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), &no_logger, 0, 0)
+                .is_null()
+        );
         let texts: Vec<String> = log.lock().unwrap().iter().map(|m| m.text.clone()).collect();
         assert!(texts.iter().any(|t| t.contains("fmi2CoSimulation = 1")), "{texts:?}");
         assert!(texts.iter().any(|t| t.contains("GUID is NULL")), "{texts:?}");
@@ -296,7 +348,8 @@ pub fn bad_arguments(subject: &Subject) {
     // An experiment may stop where it starts, not before.
     assert_eq!(subject.slave().setup_experiment(1.0, Some(1.0)), OK, "stop time = start time");
     // A defined tolerance must be a positive finite number.
-    for (tolerance, accepted) in [(1e-6, true), (0.0, false), (-1e-6, false), (f64::NAN, false), (f64::INFINITY, false)] {
+    for (tolerance, accepted) in [(1e-6, true), (0.0, false), (-1e-6, false), (f64::NAN, false), (f64::INFINITY, false)]
+    {
         let s = subject.slave();
         let status = unsafe { (s.f().setup_experiment)(s.component, FMI2_TRUE, tolerance, 0.0, FMI2_TRUE, 1.0) };
         assert_eq!(status, if accepted { OK } else { ERROR }, "tolerance {tolerance}: {}", s.last_message());
@@ -347,11 +400,19 @@ pub fn bad_arguments(subject: &Subject) {
         assert_eq!(s.set_real(&[calculated], &[1.0]), ERROR, "calculated parameters cannot be set");
     }
     let s = fresh();
-    assert_eq!(s.set_real(&[subject.fixed_parameter.0], &[subject.fixed_parameter.1]), ERROR, "fixed after initialization");
+    assert_eq!(
+        s.set_real(&[subject.fixed_parameter.0], &[subject.fixed_parameter.1]),
+        ERROR,
+        "fixed after initialization"
+    );
     assert!(s.last_message().contains("fixed"), "{}", s.last_message());
 
     let s = subject.slave_in(Reached::InitializationMode);
-    assert_eq!(s.set_real(&[subject.fixed_parameter.0], &[subject.fixed_parameter.1]), OK, "fixed parameters are set before");
+    assert_eq!(
+        s.set_real(&[subject.fixed_parameter.0], &[subject.fixed_parameter.1]),
+        OK,
+        "fixed parameters are set before"
+    );
     assert_eq!(s.set_real(&[subject.fixed_parameter.0], &[f64::NAN]), ERROR);
 
     if let Some(vr) = subject.integer {
@@ -412,11 +473,23 @@ pub fn bad_arguments(subject: &Subject) {
     let s = fresh();
     unsafe {
         let f = s.f();
-        let status = (f.get_directional_derivative)(s.component, null_vr, 0, null_vr, 0, std::ptr::null(), std::ptr::null_mut());
+        let status =
+            (f.get_directional_derivative)(s.component, null_vr, 0, null_vr, 0, std::ptr::null(), std::ptr::null_mut());
         if caps.provides_directional_derivative {
             assert_eq!(status, OK, "an empty Jacobian product: {}", s.last_message());
             let vr = [subject.output];
-            assert_eq!((f.get_directional_derivative)(s.component, vr.as_ptr(), 1, vr.as_ptr(), 1, std::ptr::null(), std::ptr::null_mut()), ERROR);
+            assert_eq!(
+                (f.get_directional_derivative)(
+                    s.component,
+                    vr.as_ptr(),
+                    1,
+                    vr.as_ptr(),
+                    1,
+                    std::ptr::null(),
+                    std::ptr::null_mut()
+                ),
+                ERROR
+            );
             assert!(s.last_message().contains("NULL"), "{}", s.last_message());
         } else {
             assert_eq!(status, ERROR);
@@ -429,13 +502,17 @@ pub fn bad_arguments(subject: &Subject) {
         assert_eq!(status, if caps.can_interpolate_inputs { OK } else { ERROR }, "{}", s.last_message());
         if caps.can_interpolate_inputs {
             let vr = [subject.input.0];
-            assert_eq!((s.f().set_real_input_derivatives)(s.component, vr.as_ptr(), 1, std::ptr::null(), std::ptr::null()), ERROR);
+            assert_eq!(
+                (s.f().set_real_input_derivatives)(s.component, vr.as_ptr(), 1, std::ptr::null(), std::ptr::null()),
+                ERROR
+            );
             assert!(s.last_message().contains("NULL"), "{}", s.last_message());
         }
     }
     let s = fresh();
     unsafe {
-        let status = (s.f().get_real_output_derivatives)(s.component, null_vr, 0, std::ptr::null(), std::ptr::null_mut());
+        let status =
+            (s.f().get_real_output_derivatives)(s.component, null_vr, 0, std::ptr::null(), std::ptr::null_mut());
         assert_eq!(status, if caps.max_output_derivative_order > 0 { OK } else { ERROR }, "{}", s.last_message());
     }
     let s = fresh();

@@ -83,7 +83,11 @@ fn allowed(call: &str) -> &'static [MeReached] {
         "fmi2GetDerivatives" => &[EventMode, ContinuousTimeMode, Terminated, Error],
         "fmi2GetNominalsOfContinuousStates" => &[Instantiated, EventMode, ContinuousTimeMode, Terminated, Error],
         // Co-simulation functions exist in no Model Exchange state.
-        "fmi2DoStep" | "fmi2GetStatus" | "fmi2GetRealStatus" | "fmi2SetRealInputDerivatives" | "fmi2GetRealOutputDerivatives" => &[],
+        "fmi2DoStep"
+        | "fmi2GetStatus"
+        | "fmi2GetRealStatus"
+        | "fmi2SetRealInputDerivatives"
+        | "fmi2GetRealOutputDerivatives" => &[],
         other => panic!("no table entry for {other}"),
     }
 }
@@ -91,9 +95,16 @@ fn allowed(call: &str) -> &'static [MeReached] {
 const CO_SIMULATION_ONLY: [&str; 5] =
     ["fmi2DoStep", "fmi2GetStatus", "fmi2GetRealStatus", "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives"];
 const MODEL_EXCHANGE_ONLY: [&str; 10] = [
-    "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode", "fmi2CompletedIntegratorStep",
-    "fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetDerivatives", "fmi2GetEventIndicators",
-    "fmi2GetContinuousStates", "fmi2GetNominalsOfContinuousStates",
+    "fmi2EnterEventMode",
+    "fmi2NewDiscreteStates",
+    "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep",
+    "fmi2SetTime",
+    "fmi2SetContinuousStates",
+    "fmi2GetDerivatives",
+    "fmi2GetEventIndicators",
+    "fmi2GetContinuousStates",
+    "fmi2GetNominalsOfContinuousStates",
 ];
 
 fn probe(subject: &Subject, s: &Slave, call: &str) -> fmi2Status {
@@ -117,7 +128,9 @@ fn probe(subject: &Subject, s: &Slave, call: &str) -> fmi2Status {
             }
             "fmi2GetReal" => s.get_real(&[subject.output], &mut [0.0]),
             "fmi2SetReal(input)" => s.set_real(&[subject.input.0], &[subject.input.1]),
-            "fmi2GetDirectionalDerivative" => s.directional_derivative(&[subject.output], &[subject.input.0], &[1.0], &mut [0.0]),
+            "fmi2GetDirectionalDerivative" => {
+                s.directional_derivative(&[subject.output], &[subject.input.0], &[1.0], &mut [0.0])
+            }
             "fmi2EnterEventMode" => s.enter_event_mode(),
             "fmi2NewDiscreteStates" => s.new_discrete_states(&mut fmi2EventInfo::default()),
             "fmi2EnterContinuousTimeMode" => s.enter_continuous_time_mode(),
@@ -127,7 +140,9 @@ fn probe(subject: &Subject, s: &Slave, call: &str) -> fmi2Status {
             "fmi2GetContinuousStates" => s.continuous_states(&mut vec![0.0; n]),
             "fmi2GetDerivatives" => s.derivatives(&mut vec![0.0; n]),
             "fmi2GetEventIndicators" => (s.me().get_event_indicators)(c, std::ptr::null_mut(), 0),
-            "fmi2GetNominalsOfContinuousStates" => (s.me().get_nominals_of_continuous_states)(c, vec![0.0; n].as_mut_ptr(), n),
+            "fmi2GetNominalsOfContinuousStates" => {
+                (s.me().get_nominals_of_continuous_states)(c, vec![0.0; n].as_mut_ptr(), n)
+            }
             "fmi2DoStep" => s.do_step(0.0, subject.step),
             "fmi2GetStatus" => {
                 let mut value = OK;
@@ -149,12 +164,31 @@ fn probe(subject: &Subject, s: &Slave, call: &str) -> fmi2Status {
 /// every state with the interface named.
 pub fn state_machine(subject: &Subject) {
     let calls = [
-        "fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2Terminate",
-        "fmi2Reset", "fmi2SetDebugLogging", "fmi2GetFMUstate", "fmi2GetReal", "fmi2SetReal(input)",
-        "fmi2GetDirectionalDerivative", "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
-        "fmi2CompletedIntegratorStep", "fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetContinuousStates",
-        "fmi2GetDerivatives", "fmi2GetEventIndicators", "fmi2GetNominalsOfContinuousStates", "fmi2DoStep",
-        "fmi2GetStatus", "fmi2GetRealStatus", "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives",
+        "fmi2SetupExperiment",
+        "fmi2EnterInitializationMode",
+        "fmi2ExitInitializationMode",
+        "fmi2Terminate",
+        "fmi2Reset",
+        "fmi2SetDebugLogging",
+        "fmi2GetFMUstate",
+        "fmi2GetReal",
+        "fmi2SetReal(input)",
+        "fmi2GetDirectionalDerivative",
+        "fmi2EnterEventMode",
+        "fmi2NewDiscreteStates",
+        "fmi2EnterContinuousTimeMode",
+        "fmi2CompletedIntegratorStep",
+        "fmi2SetTime",
+        "fmi2SetContinuousStates",
+        "fmi2GetContinuousStates",
+        "fmi2GetDerivatives",
+        "fmi2GetEventIndicators",
+        "fmi2GetNominalsOfContinuousStates",
+        "fmi2DoStep",
+        "fmi2GetStatus",
+        "fmi2GetRealStatus",
+        "fmi2SetRealInputDerivatives",
+        "fmi2GetRealOutputDerivatives",
     ];
     for state in ME_STATES {
         for call in calls {
@@ -198,7 +232,11 @@ pub fn interfaces_stay_apart(subject: &Subject) {
         let mut restored: fmi2FMUstate = std::ptr::null_mut();
         assert_eq!(into.deserialize(&bytes, &mut restored), OK, "{}", into.last_message());
         assert_eq!(into.set_fmu_state(restored), ERROR, "a {interface} state");
-        assert!(into.last_message().contains(&format!("taken from a {interface} instance")), "'{}'", into.last_message());
+        assert!(
+            into.last_message().contains(&format!("taken from a {interface} instance")),
+            "'{}'",
+            into.last_message()
+        );
         assert_eq!(into.free_fmu_state(&mut restored), OK);
         assert_eq!(into.reset(), OK);
     }
@@ -239,7 +277,12 @@ pub fn bad_arguments(subject: &Subject) {
     assert_eq!(unsafe { (s.me().get_event_indicators)(s.component, [0.0].as_mut_ptr(), 1) }, ERROR);
     assert!(s.last_message().contains("numberOfEventIndicators"), "'{}'", s.last_message());
     let s = fresh();
-    assert_eq!(unsafe { (s.me().completed_integrator_step)(s.component, FMI2_TRUE, std::ptr::null_mut(), std::ptr::null_mut()) }, ERROR);
+    assert_eq!(
+        unsafe {
+            (s.me().completed_integrator_step)(s.component, FMI2_TRUE, std::ptr::null_mut(), std::ptr::null_mut())
+        },
+        ERROR
+    );
     let s = subject.me_slave_in(MeReached::EventMode);
     assert_eq!(unsafe { (s.me().new_discrete_states)(s.component, std::ptr::null_mut()) }, ERROR);
     assert!(s.last_message().contains("NULL"), "'{}'", s.last_message());
@@ -248,7 +291,11 @@ pub fn bad_arguments(subject: &Subject) {
         assert_eq!(s.set_time(t), ERROR, "time {t}");
     }
     let s = fresh();
-    assert_eq!(s.set_real(&[subject.fixed_parameter.0], &[subject.fixed_parameter.1]), ERROR, "a fixed parameter after initialization");
+    assert_eq!(
+        s.set_real(&[subject.fixed_parameter.0], &[subject.fixed_parameter.1]),
+        ERROR,
+        "a fixed parameter after initialization"
+    );
 
     let mut nominals = vec![0.0; n];
     let s = subject.me_slave();

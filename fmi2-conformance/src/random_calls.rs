@@ -63,25 +63,50 @@ fn step() -> impl Strategy<Value = f64> {
 enum Call {
     /// Setup from 0 without a stop time, enter and exit initialization mode.
     Initialize,
-    Setup { start: f64, stop: Option<f64> },
+    Setup {
+        start: f64,
+        stop: Option<f64>,
+    },
     EnterInitialization,
     ExitInitialization,
     /// From the current time, from another point, or from a random one.
-    DoStep { from: Point, step: f64 },
-    SetReal { variable: usize, value: f64 },
-    SetInteger { variable: usize, value: i32 },
-    SetBoolean { variable: usize, value: bool },
+    DoStep {
+        from: Point,
+        step: f64,
+    },
+    SetReal {
+        variable: usize,
+        value: f64,
+    },
+    SetInteger {
+        variable: usize,
+        value: i32,
+    },
+    SetBoolean {
+        variable: usize,
+        value: bool,
+    },
     GetReals,
     GetIntegers,
     Terminate,
     Reset,
-    Logging { on: bool, events_only: bool },
+    Logging {
+        on: bool,
+        events_only: bool,
+    },
     GetState,
-    SetState { index: usize },
-    FreeState { index: usize },
+    SetState {
+        index: usize,
+    },
+    FreeState {
+        index: usize,
+    },
     /// Serialize a held state and read it back, possibly with one byte changed and the checksum
     /// recomputed, or read bytes of another instance or another FMU.
-    RoundTrip { index: usize, source: Source },
+    RoundTrip {
+        index: usize,
+        source: Source,
+    },
     Statuses,
 }
 
@@ -149,7 +174,12 @@ fn allowed(call: &Call, state: Machine) -> bool {
         Call::GetReals | Call::GetIntegers => state != Instantiated,
         Call::Terminate => matches!(state, StepComplete | StepFailed),
         // Allowed in every state but Fatal, which no call here reaches.
-        Call::Reset | Call::Logging { .. } | Call::GetState | Call::SetState { .. } | Call::FreeState { .. } | Call::RoundTrip { .. } => true,
+        Call::Reset
+        | Call::Logging { .. }
+        | Call::GetState
+        | Call::SetState { .. }
+        | Call::FreeState { .. }
+        | Call::RoundTrip { .. } => true,
         Call::Statuses => matches!(state, StepComplete | StepFailed | Terminated),
     }
 }
@@ -183,7 +213,16 @@ fn fail(message: String) -> TestCaseError {
 
 impl Run<'_> {
     fn new<'a>(subject: &'a Subject, foreign: &'a [Vec<u8>]) -> Run<'a> {
-        Run { coverage: Coverage::default(), subject, foreign, slave: subject.slave(), machine: Some(Instantiated), time: 0.0, states: Vec::new(), taken: Vec::new() }
+        Run {
+            coverage: Coverage::default(),
+            subject,
+            foreign,
+            slave: subject.slave(),
+            machine: Some(Instantiated),
+            time: 0.0,
+            states: Vec::new(),
+            taken: Vec::new(),
+        }
     }
 
     fn vr_of(&self, variable: usize) -> u32 {
@@ -278,7 +317,9 @@ impl Run<'_> {
             Call::RoundTrip { index, source } => {
                 let held = self.states.get(*index).copied();
                 let bytes = match (source, held) {
-                    (Source::Foreign { index }, _) if !self.foreign.is_empty() => self.foreign[index % self.foreign.len()].clone(),
+                    (Source::Foreign { index }, _) if !self.foreign.is_empty() => {
+                        self.foreign[index % self.foreign.len()].clone()
+                    }
                     (Source::Foreign { .. }, _) | (_, None) => return Ok(fmi2Status::OK),
                     (_, Some(state)) => match s.serialize(state) {
                         Ok(bytes) => bytes,

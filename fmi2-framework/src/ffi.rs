@@ -68,7 +68,11 @@ fn call_for<M: Model>(
 ) -> fmi2Status {
     call::<M>(c, function, States::ALL, |inst| {
         if inst.interface() != interface {
-            return Err(Failure::error(format!("a {} function, but the instance was instantiated for {}", interface.name(), inst.interface().name())));
+            return Err(Failure::error(format!(
+                "a {} function, but the instance was instantiated for {}",
+                interface.name(),
+                inst.interface().name()
+            )));
         }
         if !allowed.contains(inst.state()) {
             return Err(Failure::error(format!("not allowed in state {}", inst.state().name())));
@@ -123,7 +127,8 @@ pub fn resource_path(uri: &str) -> Result<String, String> {
 /// writes it.
 pub fn file_uri_path(uri: &str, windows: bool) -> Result<String, String> {
     let not_file = || format!("resource location '{uri}' is not a file:/ or file:/// URI");
-    let rest = uri.get(..5).filter(|scheme| scheme.eq_ignore_ascii_case("file:")).map(|_| &uri[5..]).ok_or_else(not_file)?;
+    let rest =
+        uri.get(..5).filter(|scheme| scheme.eq_ignore_ascii_case("file:")).map(|_| &uri[5..]).ok_or_else(not_file)?;
     // file://host/path (an empty host or localhost is this machine), or file:/path without authority.
     let (host, encoded_path) = match rest.strip_prefix("//") {
         Some(authority_and_path) => {
@@ -135,9 +140,11 @@ pub fn file_uri_path(uri: &str, windows: bool) -> Result<String, String> {
         None => return Err(not_file()),
     };
     let encoded = encoded_path.as_bytes();
-    let escapes_are_hex = encoded.iter().enumerate().filter(|(_, b)| **b == b'%').all(|(i, _)| {
-        encoded.get(i + 1..i + 3).is_some_and(|hex| hex.iter().all(u8::is_ascii_hexdigit))
-    });
+    let escapes_are_hex = encoded
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| **b == b'%')
+        .all(|(i, _)| encoded.get(i + 1..i + 3).is_some_and(|hex| hex.iter().all(u8::is_ascii_hexdigit)));
     if !escapes_are_hex {
         return Err(format!("resource location '{uri}' has a bad percent escape"));
     }
@@ -146,7 +153,9 @@ pub fn file_uri_path(uri: &str, windows: bool) -> Result<String, String> {
         .map_err(|_| format!("resource location '{uri}' does not decode to UTF-8"))?;
     match (host, windows) {
         (None, false) => Ok(path.into_owned()),
-        (Some(host), false) => Err(format!("resource location '{uri}' names the host {host}: only local files can be read here")),
+        (Some(host), false) => {
+            Err(format!("resource location '{uri}' names the host {host}: only local files can be read here"))
+        }
         (None, true) => {
             // "/C:/dir" is the drive path "C:/dir"; a path without a drive stays rooted on the current one.
             let drive = path.len() >= 3 && path.as_bytes()[1].is_ascii_alphabetic() && path.as_bytes()[2] == b':';
@@ -306,7 +315,12 @@ pub fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
 
 /// # Safety
 /// `vr` and `value` must be NULL or hold `nvr` elements.
-pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut fmi2Real) -> fmi2Status {
+pub unsafe fn get_real<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: size_t,
+    value: *mut fmi2Real,
+) -> fmi2Status {
     call::<M>(c, "fmi2GetReal", state::GET_VALUES, |inst| {
         let (vrs, out) = unsafe { (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?) };
         inst.get(BaseType::Real, vrs, out, |v, i| v.reals[i])
@@ -315,7 +329,12 @@ pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference
 
 /// # Safety
 /// `vr` and `value` must be NULL or hold `nvr` elements.
-pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut fmi2Integer) -> fmi2Status {
+pub unsafe fn get_integer<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: size_t,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
     call::<M>(c, "fmi2GetInteger", state::GET_VALUES, |inst| {
         let (vrs, out) = unsafe { (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?) };
         inst.get(BaseType::Integer, vrs, out, |v, i| v.integers[i])
@@ -324,7 +343,12 @@ pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueRefere
 
 /// # Safety
 /// `vr` and `value` must be NULL or hold `nvr` elements.
-pub unsafe fn get_boolean<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut fmi2Boolean) -> fmi2Status {
+pub unsafe fn get_boolean<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: size_t,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
     call::<M>(c, "fmi2GetBoolean", state::GET_VALUES, |inst| {
         let (vrs, out) = unsafe { (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?) };
         inst.get(BaseType::Boolean, vrs, out, |v, i| v.booleans[i] as fmi2Boolean)
@@ -333,7 +357,12 @@ pub unsafe fn get_boolean<M: Model>(c: fmi2Component, vr: *const fmi2ValueRefere
 
 /// # Safety
 /// `vr` and `value` must be NULL or hold `nvr` elements. The strings stay valid until the next call.
-pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut fmi2String) -> fmi2Status {
+pub unsafe fn get_string<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: size_t,
+    value: *mut fmi2String,
+) -> fmi2Status {
     call::<M>(c, "fmi2GetString", state::GET_VALUES, |inst| {
         let (vrs, out) = unsafe { (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?) };
         inst.string_pointers(vrs, out)
@@ -342,7 +371,12 @@ pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReferen
 
 /// # Safety
 /// `vr` and `value` must be NULL or hold `nvr` elements.
-pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *const fmi2Real) -> fmi2Status {
+pub unsafe fn set_real<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: size_t,
+    value: *const fmi2Real,
+) -> fmi2Status {
     call::<M>(c, "fmi2SetReal", state::SET_VALUES, |inst| {
         let (vrs, xs) = unsafe { (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?) };
         inst.set_reals(vrs, xs)
@@ -351,7 +385,12 @@ pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference
 
 /// # Safety
 /// `vr` and `value` must be NULL or hold `nvr` elements.
-pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *const fmi2Integer) -> fmi2Status {
+pub unsafe fn set_integer<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: size_t,
+    value: *const fmi2Integer,
+) -> fmi2Status {
     call::<M>(c, "fmi2SetInteger", state::SET_VALUES, |inst| {
         let (vrs, ks) = unsafe { (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?) };
         inst.set_integers(vrs, ks)
@@ -360,7 +399,12 @@ pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueRefere
 
 /// # Safety
 /// `vr` and `value` must be NULL or hold `nvr` elements.
-pub unsafe fn set_boolean<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *const fmi2Boolean) -> fmi2Status {
+pub unsafe fn set_boolean<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: size_t,
+    value: *const fmi2Boolean,
+) -> fmi2Status {
     call::<M>(c, "fmi2SetBoolean", state::SET_VALUES, |inst| {
         let (vrs, bs) = unsafe { (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?) };
         let bs: Vec<bool> = bs.iter().map(|&b| b != FMI2_FALSE).collect();
@@ -370,7 +414,12 @@ pub unsafe fn set_boolean<M: Model>(c: fmi2Component, vr: *const fmi2ValueRefere
 
 /// # Safety
 /// `vr` and `value` must be NULL or hold `nvr` elements; each string NULL or NUL-terminated.
-pub unsafe fn set_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *const fmi2String) -> fmi2Status {
+pub unsafe fn set_string<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: size_t,
+    value: *const fmi2String,
+) -> fmi2Status {
     call::<M>(c, "fmi2SetString", state::SET_VALUES, |inst| {
         let (vrs, pointers) = unsafe { (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?) };
         let mut texts = Vec::with_capacity(nvr);
@@ -448,7 +497,11 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
 
 /// # Safety
 /// `size` must be NULL or point to a `size_t`.
-pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2FMUstate, size: *mut size_t) -> fmi2Status {
+pub unsafe fn serialized_fmu_state_size<M: Model>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut size_t,
+) -> fmi2Status {
     call::<M>(c, "fmi2SerializedFMUstateSize", state::FMU_STATE, |inst| {
         if size.is_null() {
             return Err(Failure::error("size is NULL"));
@@ -461,7 +514,12 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2F
 
 /// # Safety
 /// `bytes` must be NULL or hold `size` bytes.
-pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate, bytes: *mut fmi2Byte, size: size_t) -> fmi2Status {
+pub unsafe fn serialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    bytes: *mut fmi2Byte,
+    size: size_t,
+) -> fmi2Status {
     call::<M>(c, "fmi2SerializeFMUstate", state::FMU_STATE, |inst| {
         let serialized = Instance::serialize(known_state(inst, state)?);
         if size < serialized.len() {
@@ -478,13 +536,19 @@ pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstat
 
 /// # Safety
 /// `bytes` must be NULL or hold `size` bytes; `state` NULL or point to an `fmi2FMUstate`.
-pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, bytes: *const fmi2Byte, size: size_t, state: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe fn deserialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    bytes: *const fmi2Byte,
+    size: size_t,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
     call::<M>(c, "fmi2DeSerializeFMUstate", state::FMU_STATE, |inst| {
         if state.is_null() {
             return Err(Failure::error("FMUstate is NULL"));
         }
         let input = unsafe { slice(bytes as *const u8, size, "serializedState")? };
-        let snapshot = Instance::<M>::deserialize(input).map_err(|why| Failure::error(format!("cannot read the state: {why}")))?;
+        let snapshot =
+            Instance::<M>::deserialize(input).map_err(|why| Failure::error(format!("cannot read the state: {why}")))?;
         let existing = unsafe { *state };
         if existing.is_null() {
             unsafe { *state = hand_out(inst, snapshot) };
@@ -529,7 +593,8 @@ pub unsafe fn set_real_input_derivatives<M: Model>(
     value: *const fmi2Real,
 ) -> fmi2Status {
     call_for::<M>(c, "fmi2SetRealInputDerivatives", Interface::CoSimulation, state::INPUT_DERIVATIVES, |inst| {
-        let (vrs, orders, slopes) = unsafe { (slice(vr, n, "vr")?, slice(order, n, "order")?, slice(value, n, "value")?) };
+        let (vrs, orders, slopes) =
+            unsafe { (slice(vr, n, "vr")?, slice(order, n, "order")?, slice(value, n, "value")?) };
         inst.set_input_derivatives(vrs, orders, slopes)
     })
 }
@@ -544,16 +609,27 @@ pub unsafe fn get_real_output_derivatives<M: Model>(
     value: *mut fmi2Real,
 ) -> fmi2Status {
     call_for::<M>(c, "fmi2GetRealOutputDerivatives", Interface::CoSimulation, state::OUTPUT_DERIVATIVES, |inst| {
-        let (vrs, orders, out) = unsafe { (slice(vr, n, "vr")?, slice(order, n, "order")?, slice_mut(value, n, "value")?) };
+        let (vrs, orders, out) =
+            unsafe { (slice(vr, n, "vr")?, slice(order, n, "order")?, slice_mut(value, n, "value")?) };
         inst.output_derivatives(vrs, orders, out)
     })
 }
 
 pub fn cancel_step<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsupported::<M>(c, "fmi2CancelStep", state::CANCEL_STEP, "steps run synchronously (canRunAsynchronuously=\"false\")")
+    unsupported::<M>(
+        c,
+        "fmi2CancelStep",
+        state::CANCEL_STEP,
+        "steps run synchronously (canRunAsynchronuously=\"false\")",
+    )
 }
 
-pub fn do_step<M: Model>(c: fmi2Component, current: fmi2Real, step: fmi2Real, _no_set_prior: fmi2Boolean) -> fmi2Status {
+pub fn do_step<M: Model>(
+    c: fmi2Component,
+    current: fmi2Real,
+    step: fmi2Real,
+    _no_set_prior: fmi2Boolean,
+) -> fmi2Status {
     call_for::<M>(c, "fmi2DoStep", Interface::CoSimulation, state::DO_STEP, |inst| inst.do_step(current, step))
 }
 
@@ -566,7 +642,11 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value
         }
         match kind {
             FMI2_DO_STEP_STATUS => unsafe { *value = inst.core.last_step_status },
-            _ => return Err(Failure::discard(format!("status kind {kind} has no fmi2Status answer (fmi2DoStepStatus = 0 has)"))),
+            _ => {
+                return Err(Failure::discard(format!(
+                    "status kind {kind} has no fmi2Status answer (fmi2DoStepStatus = 0 has)"
+                )));
+            }
         }
         Ok(())
     })
@@ -581,7 +661,11 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, 
         }
         match kind {
             FMI2_LAST_SUCCESSFUL_TIME => unsafe { *value = inst.core.last_successful_time },
-            _ => return Err(Failure::discard(format!("status kind {kind} has no real answer (fmi2LastSuccessfulTime = 2 has)"))),
+            _ => {
+                return Err(Failure::discard(format!(
+                    "status kind {kind} has no real answer (fmi2LastSuccessfulTime = 2 has)"
+                )));
+            }
         }
         Ok(())
     })
@@ -595,7 +679,11 @@ pub fn get_integer_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind) -> f
 
 /// # Safety
 /// `value` must be NULL or point to an `fmi2Boolean`.
-pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
+pub unsafe fn get_boolean_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
     call_for::<M>(c, "fmi2GetBooleanStatus", Interface::CoSimulation, state::GET_STATUS, |inst| {
         if value.is_null() {
             return Err(Failure::error("value is NULL"));
@@ -603,10 +691,17 @@ pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: fmi2StatusKin
         match kind {
             FMI2_TERMINATED => {
                 let terminated = inst.state() == State::Terminated
-                    || inst.core.stop_time.is_some_and(|stop| inst.time() >= stop - crate::instance::time_tolerance(stop, 0.0));
+                    || inst
+                        .core
+                        .stop_time
+                        .is_some_and(|stop| inst.time() >= stop - crate::instance::time_tolerance(stop, 0.0));
                 unsafe { *value = terminated as fmi2Boolean }
             }
-            _ => return Err(Failure::discard(format!("status kind {kind} has no boolean answer (fmi2Terminated = 3 has)"))),
+            _ => {
+                return Err(Failure::discard(format!(
+                    "status kind {kind} has no boolean answer (fmi2Terminated = 3 has)"
+                )));
+            }
         }
         Ok(())
     })
@@ -621,7 +716,9 @@ pub fn get_string_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind) -> fm
 // Model Exchange.
 
 pub fn enter_event_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    call_for::<M>(c, "fmi2EnterEventMode", Interface::ModelExchange, state::ENTER_EVENT_MODE, |inst| inst.enter_event_mode())
+    call_for::<M>(c, "fmi2EnterEventMode", Interface::ModelExchange, state::ENTER_EVENT_MODE, |inst| {
+        inst.enter_event_mode()
+    })
 }
 
 /// # Safety
@@ -649,9 +746,13 @@ pub unsafe fn new_discrete_states<M: Model>(c: fmi2Component, info: *mut fmi2Eve
 }
 
 pub fn enter_continuous_time_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    call_for::<M>(c, "fmi2EnterContinuousTimeMode", Interface::ModelExchange, state::ENTER_CONTINUOUS_TIME_MODE, |inst| {
-        inst.enter_continuous_time_mode()
-    })
+    call_for::<M>(
+        c,
+        "fmi2EnterContinuousTimeMode",
+        Interface::ModelExchange,
+        state::ENTER_CONTINUOUS_TIME_MODE,
+        |inst| inst.enter_continuous_time_mode(),
+    )
 }
 
 /// # Safety
@@ -717,7 +818,11 @@ pub unsafe fn get_continuous_states<M: Model>(c: fmi2Component, x: *mut fmi2Real
 
 /// # Safety
 /// `x_nominal` must be NULL or hold `nx` elements.
-pub unsafe fn get_nominals_of_continuous_states<M: Model>(c: fmi2Component, x_nominal: *mut fmi2Real, nx: size_t) -> fmi2Status {
+pub unsafe fn get_nominals_of_continuous_states<M: Model>(
+    c: fmi2Component,
+    x_nominal: *mut fmi2Real,
+    nx: size_t,
+) -> fmi2Status {
     call_for::<M>(c, "fmi2GetNominalsOfContinuousStates", Interface::ModelExchange, state::GET_NOMINALS, |inst| {
         let out = unsafe { slice_mut(x_nominal, nx, "x_nominal")? };
         inst.nominals(out)
@@ -768,7 +873,15 @@ mod tests {
 
     #[test]
     fn what_is_not_a_file_uri_is_refused() {
-        for uri in ["http://example/x", "file:///bad%zz", "file:///bad%4", "/tmp/plain path", "file:///%FF", "file:tmp/relative", "file://host"] {
+        for uri in [
+            "http://example/x",
+            "file:///bad%zz",
+            "file:///bad%4",
+            "/tmp/plain path",
+            "file:///%FF",
+            "file:tmp/relative",
+            "file://host",
+        ] {
             assert!(file_uri_path(uri, false).is_err(), "{uri}");
             assert!(file_uri_path(uri, true).is_err(), "{uri}");
         }

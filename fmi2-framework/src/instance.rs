@@ -82,13 +82,21 @@ impl Core {
         if state == State::Fatal {
             return Err("the state machine state Fatal is not one an FMU state is taken in".into());
         }
-        for (name, t) in [("start time", start_time), ("time", time), ("stop time", stop), ("last successful time", last_successful_time)] {
+        for (name, t) in [
+            ("start time", start_time),
+            ("time", time),
+            ("stop time", stop),
+            ("last successful time", last_successful_time),
+        ] {
             if !t.is_finite() {
                 return Err(format!("{name} {} is not finite", number(t)));
             }
         }
         let tolerance = time_tolerance(time, 0.0);
-        if time < start_time - tolerance || last_successful_time < start_time - tolerance || last_successful_time > time + tolerance {
+        if time < start_time - tolerance
+            || last_successful_time < start_time - tolerance
+            || last_successful_time > time + tolerance
+        {
             return Err(format!(
                 "times out of order: start {}, last successful {}, current {}",
                 number(start_time),
@@ -99,7 +107,12 @@ impl Core {
         // A Model Exchange solver may have evaluated the model past the stop time.
         let past_stop = interface == Interface::CoSimulation && time > stop + time_tolerance(stop, 0.0);
         if stop_defined && (stop < start_time || past_stop) {
-            return Err(format!("stop time {} is before the start {} or the current time {}", number(stop), number(start_time), number(time)));
+            return Err(format!(
+                "stop time {} is before the start {} or the current time {}",
+                number(stop),
+                number(start_time),
+                number(time)
+            ));
         }
         Ok(Core {
             state,
@@ -183,7 +196,11 @@ impl<M: Model> Instance<M> {
         }
         if let Some(stop) = stop {
             if !stop.is_finite() || stop < start {
-                return Err(Failure::error(format!("stop time {} is not a finite time at or after the start time {}", number(stop), number(start))));
+                return Err(Failure::error(format!(
+                    "stop time {} is not a finite time at or after the start time {}",
+                    number(stop),
+                    number(start)
+                )));
             }
         }
         self.core.start_time = start;
@@ -236,7 +253,13 @@ impl<M: Model> Instance<M> {
             State::StepComplete | State::EventMode | State::ContinuousTimeMode => Phase::Simulation,
             _ => return Ok(()),
         };
-        let mut ctx = Context { values: &mut self.values, time: self.core.time, start_time: self.core.start_time, stop_time: self.core.stop_time, logger: &self.logger };
+        let mut ctx = Context {
+            values: &mut self.values,
+            time: self.core.time,
+            start_time: self.core.start_time,
+            stop_time: self.core.stop_time,
+            logger: &self.logger,
+        };
         self.model.calculate(&mut ctx, phase)?;
         self.core.stale = false;
         Ok(())
@@ -263,7 +286,13 @@ impl<M: Model> Instance<M> {
     }
 
     /// Reads values after the model has brought its outputs up to date.
-    pub fn get<T: Copy>(&mut self, base: BaseType, vrs: &[u32], out: &mut [T], pick: impl Fn(&Values, usize) -> T) -> Result<(), Failure> {
+    pub fn get<T: Copy>(
+        &mut self,
+        base: BaseType,
+        vrs: &[u32],
+        out: &mut [T],
+        pick: impl Fn(&Values, usize) -> T,
+    ) -> Result<(), Failure> {
         for &vr in vrs {
             self.variable(vr, base)?;
         }
@@ -424,7 +453,13 @@ impl<M: Model> Instance<M> {
         }
         self.refresh()?;
         let outcome = self.check_interpolated_inputs(step).and_then(|()| {
-            let mut ctx = Context { values: &mut self.values, time: current, start_time: self.core.start_time, stop_time: self.core.stop_time, logger: &self.logger };
+            let mut ctx = Context {
+                values: &mut self.values,
+                time: current,
+                start_time: self.core.start_time,
+                stop_time: self.core.stop_time,
+                logger: &self.logger,
+            };
             self.model.do_step(&mut ctx, step)
         });
         self.core.stale = true;
@@ -474,7 +509,8 @@ impl<M: Model> Instance<M> {
                     number(step)
                 )));
             }
-            Self::check_bounds(v, end).map_err(|f| Failure::discard(format!("at the end of the step {}", f.message)))?;
+            Self::check_bounds(v, end)
+                .map_err(|f| Failure::discard(format!("at the end of the step {}", f.message)))?;
         }
         Ok(())
     }
@@ -531,8 +567,16 @@ impl<M: Model> Instance<M> {
         let mut recomputed = values.clone();
         let mut model = M::new(&recomputed);
         let silent = Logger::new(None, std::ptr::null_mut(), "", false, &[]);
-        let mut ctx = Context { values: &mut recomputed, time: core.time, start_time: core.start_time, stop_time: core.stop_time, logger: &silent };
-        model.calculate(&mut ctx, Phase::Initialization).map_err(|f| format!("its parameters are refused: {}", f.message))?;
+        let mut ctx = Context {
+            values: &mut recomputed,
+            time: core.time,
+            start_time: core.start_time,
+            stop_time: core.stop_time,
+            logger: &silent,
+        };
+        model
+            .calculate(&mut ctx, Phase::Initialization)
+            .map_err(|f| format!("its parameters are refused: {}", f.message))?;
         for (i, v) in M::description().variables.iter().enumerate() {
             if v.causality != Causality::CalculatedParameter {
                 continue;
@@ -555,7 +599,11 @@ impl<M: Model> Instance<M> {
         let mut w = StateWriter::new();
         snapshot.core.write(&mut w);
         snapshot.values.write(description, &mut w);
-        let ctx = StateContext { values: &snapshot.values, start_time: snapshot.core.start_time, stop_time: snapshot.core.stop_time };
+        let ctx = StateContext {
+            values: &snapshot.values,
+            start_time: snapshot.core.start_time,
+            stop_time: snapshot.core.stop_time,
+        };
         snapshot.model.write_state(&ctx, &mut w);
         snapshot::seal(description.info.model_identifier, description.guid(), &w.into_bytes())
     }
@@ -580,7 +628,7 @@ impl<M: Model> Instance<M> {
 
 #[cfg(test)]
 mod tests {
-    use super::{time_tolerance, type_name, Core};
+    use super::{Core, time_tolerance, type_name};
     use crate::snapshot::{StateReader, StateWriter};
     use crate::state::{Interface, State};
     use crate::types::fmi2Status;
@@ -612,16 +660,20 @@ mod tests {
         assert_eq!(tol, 2f64.powi(-46));
         let accepted = [
             (1.0, None, 1.0, 1.0),
-            (1.0, None, 1.0 - tol, 1.0 - tol),         // current time at the start, less the tolerance
-            (1.0, None, 1.5, 1.0 - tol),               // last successful time likewise
+            (1.0, None, 1.0 - tol, 1.0 - tol), // current time at the start, less the tolerance
+            (1.0, None, 1.5, 1.0 - tol),       // last successful time likewise
             (1.0, None, 1.5, 1.5 + time_tolerance(1.5, 0.0)), // last successful after the current time
-            (1.0, Some(1.0), 1.0, 1.0),                // the stop time at the start
-            (1.0, Some(2.0), 2.0, 2.0),                // the current time at the stop time
+            (1.0, Some(1.0), 1.0, 1.0),        // the stop time at the start
+            (1.0, Some(2.0), 2.0, 2.0),        // the current time at the stop time
             (1.0, Some(2.0), 2.0 + time_tolerance(2.0, 0.0), 2.0), // or past it by the tolerance
         ];
         for (start, stop, time, last) in accepted {
-            let core = restored(start, stop, time, last).unwrap_or_else(|e| panic!("{start} {stop:?} {time} {last}: {e}"));
-            assert_eq!((core.start_time, core.stop_time, core.time, core.last_successful_time), (start, stop, time, last));
+            let core =
+                restored(start, stop, time, last).unwrap_or_else(|e| panic!("{start} {stop:?} {time} {last}: {e}"));
+            assert_eq!(
+                (core.start_time, core.stop_time, core.time, core.last_successful_time),
+                (start, stop, time, last)
+            );
         }
         let refused = [
             (1.0, None, 1.0 - 2.0 * tol, 1.0 - 2.0 * tol, "times out of order"),

@@ -36,9 +36,7 @@ impl Values {
                 Some(Start::Real(x)) => values.reals[i] = *x,
                 Some(Start::Integer(k)) => values.integers[i] = *k,
                 Some(Start::Boolean(b)) => values.booleans[i] = *b,
-                Some(Start::String(s)) => {
-                    values.strings[i] = CString::new(*s).expect("start strings hold no NUL")
-                }
+                Some(Start::String(s)) => values.strings[i] = CString::new(*s).expect("start strings hold no NUL"),
                 None => {}
             }
         }
@@ -105,7 +103,9 @@ impl Values {
 }
 
 /// The Real inputs with their index, the variables that can carry an input slope.
-pub(crate) fn real_inputs(description: &ModelDescription) -> impl Iterator<Item = (usize, &model_description::Variable)> {
+pub(crate) fn real_inputs(
+    description: &ModelDescription,
+) -> impl Iterator<Item = (usize, &model_description::Variable)> {
     description
         .variables
         .iter()

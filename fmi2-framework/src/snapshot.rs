@@ -187,10 +187,7 @@ pub fn unseal<'a>(identifier: &str, guid: &str, bytes: &'a [u8]) -> Result<&'a [
         let n = r.u32()? as usize;
         let found = r.take(n)?;
         if found != expected.as_bytes() {
-            return Err(format!(
-                "the state belongs to {what} '{}', not '{expected}'",
-                String::from_utf8_lossy(found)
-            ));
+            return Err(format!("the state belongs to {what} '{}', not '{expected}'", String::from_utf8_lossy(found)));
         }
     }
     let n = r.u64()?;

@@ -78,7 +78,14 @@ use State::*;
 impl States {
     /// Every state but Fatal: the interface's own set is checked after the interface.
     pub const ALL: States = States::of(&[
-        Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, EventMode, ContinuousTimeMode,
+        Instantiated,
+        InitializationMode,
+        StepComplete,
+        StepFailed,
+        Terminated,
+        Error,
+        EventMode,
+        ContinuousTimeMode,
     ]);
 
     pub const fn of(states: &[State]) -> States {
@@ -97,7 +104,14 @@ impl States {
 }
 
 pub const SET_DEBUG_LOGGING: States = States::of(&[
-    Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, EventMode, ContinuousTimeMode,
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    Terminated,
+    Error,
+    EventMode,
+    ContinuousTimeMode,
 ]);
 pub const SETUP_EXPERIMENT: States = States::of(&[Instantiated]);
 pub const ENTER_INITIALIZATION: States = States::of(&[Instantiated]);
@@ -106,7 +120,8 @@ pub const TERMINATE: States = States::of(&[StepComplete, StepFailed, EventMode, 
 pub const RESET: States = SET_DEBUG_LOGGING;
 pub const GET_VALUES: States =
     States::of(&[InitializationMode, StepComplete, StepFailed, Terminated, Error, EventMode, ContinuousTimeMode]);
-pub const SET_VALUES: States = States::of(&[Instantiated, InitializationMode, StepComplete, EventMode, ContinuousTimeMode]);
+pub const SET_VALUES: States =
+    States::of(&[Instantiated, InitializationMode, StepComplete, EventMode, ContinuousTimeMode]);
 pub const FMU_STATE: States = SET_DEBUG_LOGGING;
 pub const DIRECTIONAL_DERIVATIVE: States = GET_VALUES;
 

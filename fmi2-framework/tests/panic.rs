@@ -1,8 +1,10 @@
 //! A model that panics: the framework catches the panic at the C boundary, logs it and returns fmi2Error.
 
 use fmi2_framework::model_description::{DefaultExperiment, ModelDescription, Unit, Variable};
+use fmi2_framework::{
+    Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, ffi, variable_table,
+};
 use fmi2_types::*;
-use fmi2_framework::{Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, ffi, variable_table};
 use std::ffi::CString;
 use std::sync::{Mutex, OnceLock};
 
@@ -49,7 +51,15 @@ fn panic_through_the_ffi() -> Vec<String> {
     let name = CString::new("panicking").unwrap();
     let guid = CString::new(Panicking::description().guid()).unwrap();
     unsafe {
-        let c = ffi::instantiate::<Panicking>(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), &callbacks, 0, 0);
+        let c = ffi::instantiate::<Panicking>(
+            name.as_ptr(),
+            FMI2_CO_SIMULATION,
+            guid.as_ptr(),
+            std::ptr::null(),
+            &callbacks,
+            0,
+            0,
+        );
         assert!(!c.is_null());
         assert_eq!(ffi::setup_experiment::<Panicking>(c, 0, 0.0, 0.0, 0, 0.0), fmi2Status::OK);
         assert_eq!(ffi::enter_initialization_mode::<Panicking>(c), fmi2Status::OK);
@@ -68,7 +78,9 @@ fn a_panic_becomes_fmi2error_and_a_message_with_its_place() {
     let texts = panic_through_the_ffi();
     let expected = format!("(at {}:", file!());
     assert!(
-        texts.iter().any(|t| t.contains("fmi2DoStep: internal error (panic)") && t.contains("index out of bounds") && t.contains(&expected)),
+        texts.iter().any(|t| t.contains("fmi2DoStep: internal error (panic)")
+            && t.contains("index out of bounds")
+            && t.contains(&expected)),
         "{texts:?}"
     );
 }

@@ -7,7 +7,9 @@
 //! partial derivatives, every Real input interpolated).
 
 use fmi2_framework::model_description::{DefaultExperiment, Kind, ModelDescription, Unit, Variable};
-use fmi2_framework::{Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, ffi, variable_table};
+use fmi2_framework::{
+    Context, Failure, Model, Phase, StateContext, StateReader, StateWriter, Values, ffi, variable_table,
+};
 use fmi2_types::*;
 use std::ffi::CString;
 use std::sync::{Mutex, OnceLock};
@@ -121,7 +123,9 @@ fn instantiate_with(
 ) -> fmi2Component {
     let name = CString::new("failing").unwrap();
     let guid = CString::new(Failing::description().guid()).unwrap();
-    let c = unsafe { ffi::instantiate::<Failing>(name.as_ptr(), interface, guid.as_ptr(), std::ptr::null(), callbacks, 0, 0) };
+    let c = unsafe {
+        ffi::instantiate::<Failing>(name.as_ptr(), interface, guid.as_ptr(), std::ptr::null(), callbacks, 0, 0)
+    };
     assert!(!c.is_null());
     let (defined, stop) = (i32::from(stop.is_some()), stop.unwrap_or(0.0));
     assert_eq!(ffi::setup_experiment::<Failing>(c, 0, 0.0, 0.0, defined, stop), fmi2Status::OK);
@@ -167,7 +171,9 @@ fn the_communication_point_may_be_off_by_the_tolerance_and_no_more() {
     let h = 0.1;
     let tolerance = fmi2_framework::time_tolerance(0.0, h);
     assert_eq!(tolerance, 1e-9);
-    for (point, expected) in [(tolerance, fmi2Status::OK), (-tolerance, fmi2Status::OK), (2.0 * tolerance, fmi2Status::Error)] {
+    for (point, expected) in
+        [(tolerance, fmi2Status::OK), (-tolerance, fmi2Status::OK), (2.0 * tolerance, fmi2Status::Error)]
+    {
         let log = Mutex::new(Vec::new());
         let callbacks = logging_to(&log);
         let c = instantiate(FMI2_CO_SIMULATION, &callbacks, None);
@@ -182,7 +188,9 @@ fn a_step_may_end_past_the_stop_time_by_the_tolerance_and_no_more() {
     let stop = 0.1;
     let tolerance = fmi2_framework::time_tolerance(stop, stop);
     assert_eq!(tolerance, 1e-9);
-    for (step, expected) in [(stop, fmi2Status::OK), (stop + tolerance, fmi2Status::OK), (stop + 3.0 * tolerance, fmi2Status::Error)] {
+    for (step, expected) in
+        [(stop, fmi2Status::OK), (stop + tolerance, fmi2Status::OK), (stop + 3.0 * tolerance, fmi2Status::Error)]
+    {
         let log = Mutex::new(Vec::new());
         let callbacks = logging_to(&log);
         let c = instantiate(FMI2_CO_SIMULATION, &callbacks, Some(stop));
@@ -197,7 +205,8 @@ fn a_step_may_end_past_the_stop_time_by_the_tolerance_and_no_more() {
 fn booleans_calculated_parameters_and_the_model_defaults() {
     let log = Mutex::new(Vec::new());
     let callbacks = logging_to(&log);
-    let (outcome, gain, negate, echo) = ([Var::Outcome as u32], [Var::Gain as u32], [Var::Negate as u32], [Var::Echo as u32]);
+    let (outcome, gain, negate, echo) =
+        ([Var::Outcome as u32], [Var::Gain as u32], [Var::Negate as u32], [Var::Echo as u32]);
     let c = instantiate_with(FMI2_CO_SIMULATION, &callbacks, None, |c| unsafe {
         assert_eq!(ffi::set_boolean::<Failing>(c, negate.as_ptr(), 1, [1].as_ptr()), fmi2Status::OK);
         assert_eq!(ffi::set_real::<Failing>(c, gain.as_ptr(), 1, [2.0].as_ptr()), fmi2Status::OK);
@@ -222,11 +231,24 @@ fn booleans_calculated_parameters_and_the_model_defaults() {
         assert_eq!(ffi::free_fmu_state::<Failing>(c, &mut restored), fmi2Status::OK);
         assert_eq!(ffi::free_fmu_state::<Failing>(c, &mut state), fmi2Status::OK);
 
-        assert_eq!(ffi::set_real_input_derivatives::<Failing>(c, outcome.as_ptr(), 1, [1].as_ptr(), [0.5].as_ptr()), fmi2Status::OK);
+        assert_eq!(
+            ffi::set_real_input_derivatives::<Failing>(c, outcome.as_ptr(), 1, [1].as_ptr(), [0.5].as_ptr()),
+            fmi2Status::OK
+        );
         // An error last: it leaves the instance in the Error state.
         let mut dx = 0.0;
-        assert_eq!(ffi::get_directional_derivative::<Failing>(c, echo.as_ptr(), 1, outcome.as_ptr(), 1, [1.0].as_ptr(), &mut dx),
-                   fmi2Status::Error);
+        assert_eq!(
+            ffi::get_directional_derivative::<Failing>(
+                c,
+                echo.as_ptr(),
+                1,
+                outcome.as_ptr(),
+                1,
+                [1.0].as_ptr(),
+                &mut dx
+            ),
+            fmi2Status::Error
+        );
         let last = log.lock().unwrap().last().map(|m| m.text.clone()).unwrap_or_default();
         assert!(last.contains("provides no partial derivatives"), "{last}");
         ffi::free_instance::<Failing>(c);

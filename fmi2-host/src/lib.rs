@@ -9,21 +9,54 @@ use std::sync::{Arc, Mutex};
 
 /// Every function FMI 2.0 requires of a co-simulation binary.
 pub const FUNCTION_NAMES: [&str; 34] = [
-    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2SetDebugLogging", "fmi2Instantiate", "fmi2FreeInstance",
-    "fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2Terminate",
-    "fmi2Reset", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString", "fmi2SetReal",
-    "fmi2SetInteger", "fmi2SetBoolean", "fmi2SetString", "fmi2GetFMUstate", "fmi2SetFMUstate",
-    "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate",
-    "fmi2GetDirectionalDerivative", "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives",
-    "fmi2DoStep", "fmi2CancelStep", "fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus",
-    "fmi2GetBooleanStatus", "fmi2GetStringStatus",
+    "fmi2GetTypesPlatform",
+    "fmi2GetVersion",
+    "fmi2SetDebugLogging",
+    "fmi2Instantiate",
+    "fmi2FreeInstance",
+    "fmi2SetupExperiment",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2Terminate",
+    "fmi2Reset",
+    "fmi2GetReal",
+    "fmi2GetInteger",
+    "fmi2GetBoolean",
+    "fmi2GetString",
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2SetString",
+    "fmi2GetFMUstate",
+    "fmi2SetFMUstate",
+    "fmi2FreeFMUstate",
+    "fmi2SerializedFMUstateSize",
+    "fmi2SerializeFMUstate",
+    "fmi2DeSerializeFMUstate",
+    "fmi2GetDirectionalDerivative",
+    "fmi2SetRealInputDerivatives",
+    "fmi2GetRealOutputDerivatives",
+    "fmi2DoStep",
+    "fmi2CancelStep",
+    "fmi2GetStatus",
+    "fmi2GetRealStatus",
+    "fmi2GetIntegerStatus",
+    "fmi2GetBooleanStatus",
+    "fmi2GetStringStatus",
 ];
 
 /// The functions FMI 2.0 adds for Model Exchange.
 pub const MODEL_EXCHANGE_FUNCTION_NAMES: [&str; 10] = [
-    "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode", "fmi2CompletedIntegratorStep",
-    "fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetDerivatives", "fmi2GetEventIndicators",
-    "fmi2GetContinuousStates", "fmi2GetNominalsOfContinuousStates",
+    "fmi2EnterEventMode",
+    "fmi2NewDiscreteStates",
+    "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep",
+    "fmi2SetTime",
+    "fmi2SetContinuousStates",
+    "fmi2GetDerivatives",
+    "fmi2GetEventIndicators",
+    "fmi2GetContinuousStates",
+    "fmi2GetNominalsOfContinuousStates",
 ];
 
 /// A platform an FMU archive carries a binary for: the folder under `binaries/` (FMI 2.0, section 2.3),
@@ -81,13 +114,21 @@ impl Platform {
 /// The `fmuResourceLocation` URI of a folder: `file:///` and the absolute path, percent-encoded, with
 /// forward slashes (`file:///C:/dir/` on Windows).
 pub fn file_uri(folder: &Path) -> Result<String, String> {
-    const PATH_SET: &percent_encoding::AsciiSet =
-        &percent_encoding::NON_ALPHANUMERIC.remove(b'/').remove(b'-').remove(b'_').remove(b'.').remove(b'~').remove(b':');
+    const PATH_SET: &percent_encoding::AsciiSet = &percent_encoding::NON_ALPHANUMERIC
+        .remove(b'/')
+        .remove(b'-')
+        .remove(b'_')
+        .remove(b'.')
+        .remove(b'~')
+        .remove(b':');
     let absolute = std::path::absolute(folder).map_err(|e| format!("{}: {e}", folder.display()))?;
     let text = absolute.to_str().ok_or_else(|| format!("{} is not UTF-8", absolute.display()))?.replace('\\', "/");
     // A Windows drive path (C:/dir) gets the root slash of a URI path; a UNC path (//server/share) its host.
     let (host, path) = match text.strip_prefix("//") {
-        Some(unc) => unc.split_once('/').map(|(host, path)| (host.to_string(), format!("/{path}"))).unwrap_or((unc.to_string(), "/".into())),
+        Some(unc) => unc
+            .split_once('/')
+            .map(|(host, path)| (host.to_string(), format!("/{path}")))
+            .unwrap_or((unc.to_string(), "/".into())),
         None if text.starts_with('/') => (String::new(), text),
         None => (String::new(), format!("/{text}")),
     };
@@ -174,7 +215,8 @@ pub struct Binary {
 impl Binary {
     pub fn load(path: &Path) -> Result<Arc<Binary>, String> {
         // SAFETY: loading runs the library's initializers; an FMU binary has no others than Rust's.
-        let library = unsafe { libloading::Library::new(path) }.map_err(|e| format!("cannot load {}: {e}", path.display()))?;
+        let library =
+            unsafe { libloading::Library::new(path) }.map_err(|e| format!("cannot load {}: {e}", path.display()))?;
         let functions = unsafe { Functions::resolve(&library)? };
         let model_exchange = unsafe { ModelExchangeFunctions::resolve(&library) }.ok();
         Ok(Arc::new(Binary { functions, model_exchange, path: path.to_path_buf(), _library: library }))
@@ -192,7 +234,14 @@ pub struct LogMessage {
 type Log = Mutex<Vec<LogMessage>>;
 
 unsafe extern "C" {
-    fn fmi2_host_logger(environment: *mut c_void, instance: fmi2String, status: fmi2Status, category: fmi2String, message: fmi2String, ...);
+    fn fmi2_host_logger(
+        environment: *mut c_void,
+        instance: fmi2String,
+        status: fmi2Status,
+        category: fmi2String,
+        message: fmi2String,
+        ...
+    );
 }
 
 fn lossy(p: *const c_char) -> String {
@@ -205,7 +254,13 @@ fn lossy(p: *const c_char) -> String {
 }
 
 #[unsafe(no_mangle)]
-extern "C" fn fmi2_host_record(environment: *mut c_void, instance: *const c_char, status: c_int, category: *const c_char, text: *const c_char) {
+extern "C" fn fmi2_host_record(
+    environment: *mut c_void,
+    instance: *const c_char,
+    status: c_int,
+    category: *const c_char,
+    text: *const c_char,
+) {
     if environment.is_null() {
         return;
     }
@@ -221,7 +276,8 @@ extern "C" fn fmi2_host_record(environment: *mut c_void, instance: *const c_char
 /// The callbacks every instance of this host receives; `environment` is the instance's log.
 pub fn callbacks(log: *const c_void) -> fmi2CallbackFunctions {
     // SAFETY: the variadic C logger has the exact signature of fmi2CallbackLogger.
-    let logger: unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...) = fmi2_host_logger;
+    let logger: unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...) =
+        fmi2_host_logger;
     fmi2CallbackFunctions {
         logger: Some(logger),
         allocateMemory: None,
@@ -244,12 +300,25 @@ pub struct Slave {
 unsafe impl Send for Slave {}
 
 impl Slave {
-    pub fn instantiate(binary: &Arc<Binary>, name: &str, guid: &str, resources: Option<&str>, logging_on: bool) -> Result<Slave, String> {
+    pub fn instantiate(
+        binary: &Arc<Binary>,
+        name: &str,
+        guid: &str,
+        resources: Option<&str>,
+        logging_on: bool,
+    ) -> Result<Slave, String> {
         Self::instantiate_as(binary, FMI2_CO_SIMULATION, name, guid, resources, logging_on)
     }
 
     /// An instance of either interface (`fmi2ModelExchange` or `fmi2CoSimulation`).
-    pub fn instantiate_as(binary: &Arc<Binary>, fmu_type: fmi2Type, name: &str, guid: &str, resources: Option<&str>, logging_on: bool) -> Result<Slave, String> {
+    pub fn instantiate_as(
+        binary: &Arc<Binary>,
+        fmu_type: fmi2Type,
+        name: &str,
+        guid: &str,
+        resources: Option<&str>,
+        logging_on: bool,
+    ) -> Result<Slave, String> {
         let log: Box<Log> = Box::new(Mutex::new(Vec::new()));
         let callbacks = Box::new(callbacks(&*log as *const Log as *const c_void));
         let name_c = CString::new(name).map_err(|e| e.to_string())?;
@@ -283,21 +352,51 @@ impl Slave {
         self.binary.model_exchange.as_ref().expect("the binary exports the Model Exchange functions")
     }
 
-    pub fn directional_derivative(&self, unknowns: &[u32], knowns: &[u32], seeds: &[f64], out: &mut [f64]) -> fmi2Status {
+    pub fn directional_derivative(
+        &self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seeds: &[f64],
+        out: &mut [f64],
+    ) -> fmi2Status {
         assert!(knowns.len() == seeds.len() && unknowns.len() == out.len());
         unsafe {
-            (self.f().get_directional_derivative)(self.component, unknowns.as_ptr(), unknowns.len(), knowns.as_ptr(), knowns.len(), seeds.as_ptr(), out.as_mut_ptr())
+            (self.f().get_directional_derivative)(
+                self.component,
+                unknowns.as_ptr(),
+                unknowns.len(),
+                knowns.as_ptr(),
+                knowns.len(),
+                seeds.as_ptr(),
+                out.as_mut_ptr(),
+            )
         }
     }
 
     pub fn set_input_derivatives(&self, vrs: &[u32], orders: &[i32], values: &[f64]) -> fmi2Status {
         assert!(vrs.len() == orders.len() && vrs.len() == values.len());
-        unsafe { (self.f().set_real_input_derivatives)(self.component, vrs.as_ptr(), vrs.len(), orders.as_ptr(), values.as_ptr()) }
+        unsafe {
+            (self.f().set_real_input_derivatives)(
+                self.component,
+                vrs.as_ptr(),
+                vrs.len(),
+                orders.as_ptr(),
+                values.as_ptr(),
+            )
+        }
     }
 
     pub fn output_derivatives(&self, vrs: &[u32], orders: &[i32], out: &mut [f64]) -> fmi2Status {
         assert!(vrs.len() == orders.len() && vrs.len() == out.len());
-        unsafe { (self.f().get_real_output_derivatives)(self.component, vrs.as_ptr(), vrs.len(), orders.as_ptr(), out.as_mut_ptr()) }
+        unsafe {
+            (self.f().get_real_output_derivatives)(
+                self.component,
+                vrs.as_ptr(),
+                vrs.len(),
+                orders.as_ptr(),
+                out.as_mut_ptr(),
+            )
+        }
     }
 
     pub fn set_time(&self, t: f64) -> fmi2Status {
@@ -349,7 +448,16 @@ impl Slave {
     }
 
     pub fn setup_experiment(&self, start: f64, stop: Option<f64>) -> fmi2Status {
-        unsafe { (self.f().setup_experiment)(self.component, FMI2_FALSE, 0.0, start, stop.is_some() as fmi2Boolean, stop.unwrap_or(0.0)) }
+        unsafe {
+            (self.f().setup_experiment)(
+                self.component,
+                FMI2_FALSE,
+                0.0,
+                start,
+                stop.is_some() as fmi2Boolean,
+                stop.unwrap_or(0.0),
+            )
+        }
     }
 
     pub fn enter_initialization_mode(&self) -> fmi2Status {
@@ -437,7 +545,8 @@ impl Slave {
             return Err(status);
         }
         let mut bytes = vec![0u8; size];
-        let status = unsafe { (self.f().serialize_fmu_state)(self.component, state, bytes.as_mut_ptr() as *mut fmi2Byte, size) };
+        let status =
+            unsafe { (self.f().serialize_fmu_state)(self.component, state, bytes.as_mut_ptr() as *mut fmi2Byte, size) };
         if status != fmi2Status::OK {
             return Err(status);
         }
@@ -445,7 +554,9 @@ impl Slave {
     }
 
     pub fn deserialize(&self, bytes: &[u8], state: &mut fmi2FMUstate) -> fmi2Status {
-        unsafe { (self.f().deserialize_fmu_state)(self.component, bytes.as_ptr() as *const fmi2Byte, bytes.len(), state) }
+        unsafe {
+            (self.f().deserialize_fmu_state)(self.component, bytes.as_ptr() as *const fmi2Byte, bytes.len(), state)
+        }
     }
 }
 

@@ -55,16 +55,8 @@ pub const FMI2_PENDING_STATUS: fmi2StatusKind = 1;
 pub const FMI2_LAST_SUCCESSFUL_TIME: fmi2StatusKind = 2;
 pub const FMI2_TERMINATED: fmi2StatusKind = 3;
 
-pub type fmi2CallbackLogger = Option<
-    unsafe extern "C" fn(
-        fmi2ComponentEnvironment,
-        fmi2String,
-        fmi2Status,
-        fmi2String,
-        fmi2String,
-        ...
-    ),
->;
+pub type fmi2CallbackLogger =
+    Option<unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...)>;
 pub type fmi2CallbackAllocateMemory = Option<unsafe extern "C" fn(size_t, size_t) -> *mut c_void>;
 pub type fmi2CallbackFreeMemory = Option<unsafe extern "C" fn(*mut c_void)>;
 pub type fmi2StepFinished = Option<unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status)>;
@@ -96,11 +88,7 @@ pub struct fmi2CallbackFunctions {
 /// the same f64.
 pub fn number(x: f64) -> String {
     let magnitude = x.abs();
-    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&magnitude) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
+    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&magnitude) { format!("{x}") } else { format!("{x:e}") }
 }
 
 #[cfg(test)]

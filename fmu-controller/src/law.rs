@@ -17,9 +17,9 @@
 //!   linear system that results is solved for u.
 //! - The integrals of sig(e)^(r/m) and sign(e) use the trapezoid rule over the samples.
 
-use fractional::{GlMemory, Memory, MemoryChoice, MemoryFactory};
 use fmi2_framework::types::number;
 use fmi2_framework::{StateReader, StateWriter};
+use fractional::{GlMemory, Memory, MemoryChoice, MemoryFactory};
 use gyroscope_dynamics::{Coefficients, Discretization};
 use nalgebra::{Matrix2, Matrix2x4, Vector2, Vector4};
 
@@ -70,17 +70,40 @@ pub struct Gains {
 
 impl Gains {
     /// Section V of the paper.
-    pub const PAPER: Gains =
-        Gains { alpha: 40.0, beta: 50.0, gamma: 60.0, k_s: 10.0, mu: 2.5, exponent_r: 1.5, exponent_m: 1.25, k_1: 20.0, k_2: 20.0 };
+    pub const PAPER: Gains = Gains {
+        alpha: 40.0,
+        beta: 50.0,
+        gamma: 60.0,
+        k_s: 10.0,
+        mu: 2.5,
+        exponent_r: 1.5,
+        exponent_m: 1.25,
+        k_1: 20.0,
+        k_2: 20.0,
+    };
 
     pub fn check(&self) -> Result<(), String> {
         if !(self.mu > 2.0 && self.mu < 3.0) {
-            return Err(format!("mu = {} must lie in (2, 3): the surface uses D^(mu-1) and D^(mu-2) with 0 < mu - 2 < 1", number(self.mu)));
+            return Err(format!(
+                "mu = {} must lie in (2, 3): the surface uses D^(mu-1) and D^(mu-2) with 0 < mu - 2 < 1",
+                number(self.mu)
+            ));
         }
         if !(self.exponent_r > 0.0 && self.exponent_m > 0.0) {
-            return Err(format!("exponent_r = {} and exponent_m = {} must be positive", number(self.exponent_r), number(self.exponent_m)));
+            return Err(format!(
+                "exponent_r = {} and exponent_m = {} must be positive",
+                number(self.exponent_r),
+                number(self.exponent_m)
+            ));
         }
-        for (name, g) in [("alpha", self.alpha), ("beta", self.beta), ("gamma", self.gamma), ("K_s", self.k_s), ("k_1", self.k_1), ("k_2", self.k_2)] {
+        for (name, g) in [
+            ("alpha", self.alpha),
+            ("beta", self.beta),
+            ("gamma", self.gamma),
+            ("K_s", self.k_s),
+            ("k_1", self.k_1),
+            ("k_2", self.k_2),
+        ] {
             if g < 0.0 {
                 return Err(format!("{name} = {} must not be negative", number(g)));
             }
@@ -152,7 +175,15 @@ fn sig(x: Vector2<f64>, p: f64) -> Vector2<f64> {
 }
 
 fn sign(x: Vector2<f64>) -> Vector2<f64> {
-    x.map(|c| if c > 0.0 { 1.0 } else if c < 0.0 { -1.0 } else { 0.0 })
+    x.map(|c| {
+        if c > 0.0 {
+            1.0
+        } else if c < 0.0 {
+            -1.0
+        } else {
+            0.0
+        }
+    })
 }
 
 #[derive(Clone, Debug)]
@@ -196,10 +227,9 @@ impl Law {
             return Err(format!("sample_period = {} is too short: h^-(mu-2) overflows", number(h)));
         }
         let system = Matrix2::identity() + velocity_map.1 * (settings.gains.alpha * scale / h);
-        let solve = system
-            .try_inverse()
-            .filter(|inverse| inverse.iter().all(|x| x.is_finite()))
-            .ok_or_else(|| "the implicit solve I + alpha h^-q Gamma_v/h is singular or not finite for these gains".to_string())?;
+        let solve = system.try_inverse().filter(|inverse| inverse.iter().all(|x| x.is_finite())).ok_or_else(|| {
+            "the implicit solve I + alpha h^-q Gamma_v/h is singular or not finite for these gains".to_string()
+        })?;
         if factory.order != q || factory.choice != settings.memory {
             return Err("the memory factory was made for other settings".into());
         }
@@ -247,10 +277,9 @@ impl Law {
         let sign_e = sign(e);
         let (integral_sig, integral_sign) = match &self.previous {
             None => (Vector2::zeros(), Vector2::zeros()),
-            Some(p) => (
-                p.integral_sig + (p.sig_e + sig_e) * (h / 2.0),
-                p.integral_sign + (p.sign_e + sign_e) * (h / 2.0),
-            ),
+            Some(p) => {
+                (p.integral_sig + (p.sig_e + sig_e) * (h / 2.0), p.integral_sign + (p.sign_e + sign_e) * (h / 2.0))
+            }
         };
         let s = w + d_mid * g.alpha + d_low * g.beta + integral_sig * g.gamma;
 
@@ -281,7 +310,21 @@ impl Law {
             let d_top = axes(&|i| self.acceleration[i].scaled_sum(latest[i], self.scale));
             rest - d_top * g.alpha
         };
-        Sample { u, s, e, q_d, sig_e, sign_e, t, f, w, observed, prediction: free + gain * u, integral_sig, integral_sign }
+        Sample {
+            u,
+            s,
+            e,
+            q_d,
+            sig_e,
+            sign_e,
+            t,
+            f,
+            w,
+            observed,
+            prediction: free + gain * u,
+            integral_sig,
+            integral_sign,
+        }
     }
 
     /// Makes the sample part of the law's memory: the next evaluation is at t + h.

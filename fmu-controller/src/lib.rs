@@ -4,9 +4,11 @@ pub mod law;
 
 use fmi2_framework::model_description::{DefaultExperiment, EnumItem, EnumType, ModelDescription, Unit, Variable};
 use fmi2_framework::types::number;
-use fmi2_framework::{Context, Failure, LibraryStatic, Model, Phase, StateContext, StateReader, StateWriter, Values, variable_table};
-use gyroscope_dynamics::{Coefficients, PhysicalParameters, paper};
+use fmi2_framework::{
+    Context, Failure, LibraryStatic, Model, Phase, StateContext, StateReader, StateWriter, Values, variable_table,
+};
 use fractional::{MemoryChoice, MemoryFactory};
+use gyroscope_dynamics::{Coefficients, PhysicalParameters, paper};
 use law::{Gains, Law, Measurement, Mode, Reference, Sample, Settings};
 use nalgebra::Vector2;
 use std::sync::Mutex;
@@ -24,9 +26,21 @@ pub static CONTROL_LAW: EnumType = EnumType {
 pub static MEMORY_KIND: EnumType = EnumType {
     name: "FractionalMemory",
     items: &[
-        EnumItem { name: "FullGl", value: 1, description: "Full-memory Grunwald-Letnikov: the definition, O(n) per step" },
-        EnumItem { name: "SoeGl", value: 2, description: "Exact recent lags + sum of exponentials within memory_tolerance: O(1) per step" },
-        EnumItem { name: "ShortMemory", value: 3, description: "Podlubny's window of memory_length samples: a different law" },
+        EnumItem {
+            name: "FullGl",
+            value: 1,
+            description: "Full-memory Grunwald-Letnikov: the definition, O(n) per step",
+        },
+        EnumItem {
+            name: "SoeGl",
+            value: 2,
+            description: "Exact recent lags + sum of exponentials within memory_tolerance: O(1) per step",
+        },
+        EnumItem {
+            name: "ShortMemory",
+            value: 3,
+            description: "Podlubny's window of memory_length samples: a different law",
+        },
     ],
 };
 
@@ -330,7 +344,9 @@ impl FosmcStcController {
                 ctx.log_event(&note);
             }
             let capacity = match (wanted.memory, ctx.stop_time) {
-                (MemoryChoice::Full, Some(stop)) => experiment_samples(wanted.sample_period, ctx.start_time, stop) as usize,
+                (MemoryChoice::Full, Some(stop)) => {
+                    experiment_samples(wanted.sample_period, ctx.start_time, stop) as usize
+                }
                 _ => 0,
             };
             self.law = Some(Law::new(wanted, factory, capacity)?);

@@ -123,7 +123,10 @@ fn explicit_top_order_diverges_as_predicted() {
         assert!(ratio < 0.0, "the growth alternates in sign");
         // Measured 1.2 % above the prediction at h = 1e-3: the lower orders and the lagged sums also
         // feed u back, which the latest term's gain alone leaves out.
-        assert!((ratio.abs() / predicted - 1.0).abs() < 0.03, "h = {h}: growth {ratio} per step, predicted -{predicted}");
+        assert!(
+            (ratio.abs() / predicted - 1.0).abs() < 0.03,
+            "h = {h}: growth {ratio} per step, predicted -{predicted}"
+        );
     }
 }
 
@@ -189,10 +192,17 @@ fn stc_terms_match_hand_computed_values() {
         assert!(e[0] > 0.0 && e[1] < 0.0, "{e:?}");
         let k1_term = Vector2::new(-20.0 * e[0].powf(half_exponent), 20.0 * (-e[1]).powf(half_exponent));
         let k2_term = Vector2::new(-20.0 * n as f64 * h, 20.0 * n as f64 * h);
-        for (got, expected, what) in [(with_k1[n].u - base[n].u, k1_term, "k_1"), (with_k2[n].u - base[n].u, k2_term, "k_2")] {
+        for (got, expected, what) in
+            [(with_k1[n].u - base[n].u, k1_term, "k_1"), (with_k2[n].u - base[n].u, k2_term, "k_2")]
+        {
             for i in 0..2 {
                 let tolerance = 1e-12 * (1.0 + base[n].u[i].abs());
-                assert!((got[i] - expected[i]).abs() <= tolerance, "sample {n}, {what}, axis {i}: {} vs {}", got[i], expected[i]);
+                assert!(
+                    (got[i] - expected[i]).abs() <= tolerance,
+                    "sample {n}, {what}, axis {i}: {} vs {}",
+                    got[i],
+                    expected[i]
+                );
             }
         }
     }
@@ -226,7 +236,10 @@ fn the_integral_of_sign_adds_nothing_for_a_zero_error() {
     for (n, integral) in [(1, sign(1) * (h / 2.0)), (2, (sign(1) * 2.0 + sign(2)) * (h / 2.0))] {
         let got = with_k2[n].u - base[n].u;
         let expected = -20.0 * integral;
-        assert!((got - expected).abs().max() <= 1e-12 * (1.0 + base[n].u.abs().max()), "sample {n}: {got} vs {expected}");
+        assert!(
+            (got - expected).abs().max() <= 1e-12 * (1.0 + base[n].u.abs().max()),
+            "sample {n}: {got} vs {expected}"
+        );
     }
 }
 
@@ -279,7 +292,10 @@ fn the_memory_horizon_covers_the_experiment() {
         match super::memory_choice(&memory_values(2, h), start, Some(stop)).unwrap() {
             fractional::MemoryChoice::SumOfExponentials { horizon, .. } => {
                 let needed = lags as usize + 1;
-                assert!((needed..=needed + 2).contains(&horizon), "start {start}: horizon {horizon} for {needed} samples");
+                assert!(
+                    (needed..=needed + 2).contains(&horizon),
+                    "start {start}: horizon {horizon} for {needed} samples"
+                );
             }
             other => panic!("{other:?}"),
         }

@@ -4,8 +4,8 @@
 mod common;
 use common::subject;
 
-use fmi2_types::fmi2Status::{Error as ERROR, OK};
 use fmi2_conformance::Reached;
+use fmi2_types::fmi2Status::{Error as ERROR, OK};
 use fmu_controller::Var;
 
 fmi2_conformance::conformance_tests!(subject, steps = 300);
@@ -167,7 +167,8 @@ fn the_fmu_follows_the_law_driven_directly() {
 fn coarse_steps_say_so_once() {
     let s = subject().slave();
     s.initialize(0.0, Some(1.0), &[]).unwrap();
-    let notes = |s: &fmi2_host::Slave| s.messages().iter().filter(|m| m.text.contains("steps off the law's grid")).count();
+    let notes =
+        |s: &fmi2_host::Slave| s.messages().iter().filter(|m| m.text.contains("steps off the law's grid")).count();
     assert_eq!(s.do_step(0.0, 1e-4), OK);
     assert_eq!(notes(&s), 0);
     assert_eq!(s.do_step(1e-4, 3e-4), OK);

@@ -47,7 +47,10 @@ fn a_huge_nominal_angular_rate_is_refused_not_hung() {
     assert!(s.last_message().contains("of 'nominal_Omega_z'"), "{}", s.last_message());
     let (outcome, _) = initialize(Some(100.0), vec![(Var::NominalOmegaZ, 1e6), (Var::SamplePeriod, 10.0)], vec![]);
     let message = outcome.unwrap_err();
-    assert!(message.contains("nominal_Omega_z") && message.contains("||A h||_1 = 20000010.12 exceeds 1000000"), "{message}");
+    assert!(
+        message.contains("nominal_Omega_z") && message.contains("||A h||_1 = 20000010.12 exceeds 1000000"),
+        "{message}"
+    );
 }
 
 #[test]
@@ -64,7 +67,8 @@ fn memory_sizes_beyond_the_declared_maxima_are_refused_when_set() {
 
 #[test]
 fn the_longest_short_memory_initializes_and_steps() {
-    let (outcome, s) = initialize(Some(1e-3), vec![], vec![(Var::MemoryMode, 3), (Var::MemoryLength, MAX_SHORT_LENGTH as i32)]);
+    let (outcome, s) =
+        initialize(Some(1e-3), vec![], vec![(Var::MemoryMode, 3), (Var::MemoryLength, MAX_SHORT_LENGTH as i32)]);
     outcome.unwrap();
     assert_eq!(s.do_step(0.0, 1e-4), fmi2Status::OK, "{}", s.last_message());
 }
@@ -98,11 +102,16 @@ fn long_experiments_cap_the_design_horizon_and_say_so() {
 fn without_a_stop_time_the_horizon_is_logged_and_its_crossing_too() {
     let (outcome, s) = initialize(None, vec![], vec![(Var::MemoryHorizon, 40)]);
     outcome.unwrap();
-    assert!(events(&s).iter().any(|e| e.contains("no stop time") && e.contains("memory_horizon = 40")), "{:?}", events(&s));
+    assert!(
+        events(&s).iter().any(|e| e.contains("no stop time") && e.contains("memory_horizon = 40")),
+        "{:?}",
+        events(&s)
+    );
     for k in 0..41 {
         assert_eq!(s.do_step(k as f64 * 1e-4, 1e-4), fmi2Status::OK);
     }
-    let crossed: Vec<String> = events(&s).into_iter().filter(|e| e.contains("past the memory design's horizon")).collect();
+    let crossed: Vec<String> =
+        events(&s).into_iter().filter(|e| e.contains("past the memory design's horizon")).collect();
     assert_eq!(crossed.len(), 1, "logged once: {crossed:?}");
     assert!(crossed[0].starts_with("t = 0.004:"), "the 41st sample, at t = 40 h: {crossed:?}");
 }

@@ -23,7 +23,11 @@ pub static SHAPE: EnumType = EnumType {
         EnumItem { name: "Constant", value: 1, description: "offset" },
         EnumItem { name: "Step", value: 2, description: "offset, plus amplitude from start_time on" },
         EnumItem { name: "Sine", value: 3, description: "offset + amplitude sin(frequency t + phase)" },
-        EnumItem { name: "Noise", value: 4, description: "offset + band-limited noise of RMS amplitude up to frequency, from seed" },
+        EnumItem {
+            name: "Noise",
+            value: 4,
+            description: "offset + band-limited noise of RMS amplitude up to frequency, from seed",
+        },
     ],
 };
 
@@ -48,7 +52,8 @@ fn frequency(name: &'static str, description: &'static str) -> Variable {
 }
 
 fn seed(name: &'static str) -> Variable {
-    Variable::integer_parameter(name, 1).described("Noise: seed of the random frequencies and phases; the same seed gives the same signal")
+    Variable::integer_parameter(name, 1)
+        .described("Noise: seed of the random frequencies and phases; the same seed gives the same signal")
 }
 
 variable_table! {
@@ -85,9 +90,26 @@ variable_table! {
 
 /// Each output with its seven parameters, in the table's order.
 const SIGNALS: [(Var, [Var; 7]); 3] = [
-    (Var::OmegaZ, [Var::OmegaZShape, Var::OmegaZOffset, Var::OmegaZAmplitude, Var::OmegaZFrequency, Var::OmegaZPhase, Var::OmegaZStartTime, Var::OmegaZSeed]),
-    (Var::Ex, [Var::ExShape, Var::ExOffset, Var::ExAmplitude, Var::ExFrequency, Var::ExPhase, Var::ExStartTime, Var::ExSeed]),
-    (Var::Ey, [Var::EyShape, Var::EyOffset, Var::EyAmplitude, Var::EyFrequency, Var::EyPhase, Var::EyStartTime, Var::EySeed]),
+    (
+        Var::OmegaZ,
+        [
+            Var::OmegaZShape,
+            Var::OmegaZOffset,
+            Var::OmegaZAmplitude,
+            Var::OmegaZFrequency,
+            Var::OmegaZPhase,
+            Var::OmegaZStartTime,
+            Var::OmegaZSeed,
+        ],
+    ),
+    (
+        Var::Ex,
+        [Var::ExShape, Var::ExOffset, Var::ExAmplitude, Var::ExFrequency, Var::ExPhase, Var::ExStartTime, Var::ExSeed],
+    ),
+    (
+        Var::Ey,
+        [Var::EyShape, Var::EyOffset, Var::EyAmplitude, Var::EyFrequency, Var::EyPhase, Var::EyStartTime, Var::EySeed],
+    ),
 ];
 
 const EQUATIONS: &str = r#"<p>Three independent signals, Omega_z(t), E_x(t) and E_y(t), each with its own parameters
@@ -141,8 +163,9 @@ impl Signal {
                 let mut rng = rand_pcg::Pcg64::seed_from_u64(v.integer(seed) as u32 as u64);
                 let mut uniform = || (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
                 let n = NOISE_COMPONENTS as f64;
-                let components =
-                    (0..NOISE_COMPONENTS).map(|i| (frequency * (i as f64 + uniform()) / n, std::f64::consts::TAU * uniform())).collect();
+                let components = (0..NOISE_COMPONENTS)
+                    .map(|i| (frequency * (i as f64 + uniform()) / n, std::f64::consts::TAU * uniform()))
+                    .collect();
                 Signal::Noise { offset, scale: amplitude * (2.0 / n).sqrt(), components }
             }
             other => return Err(format!("shape {other} is not 1 (Constant), 2 (Step), 3 (Sine) or 4 (Noise)")),
@@ -153,8 +176,12 @@ impl Signal {
         match self {
             Signal::Constant(c) => *c,
             Signal::Step { offset, height, at } => offset + if t >= *at { *height } else { 0.0 },
-            Signal::Sine { offset, amplitude, frequency, phase } => offset + amplitude * libm::sin(frequency * t + phase),
-            Signal::Noise { offset, scale, components } => offset + scale * components.iter().map(|(w, phi)| libm::cos(w * t + phi)).sum::<f64>(),
+            Signal::Sine { offset, amplitude, frequency, phase } => {
+                offset + amplitude * libm::sin(frequency * t + phase)
+            }
+            Signal::Noise { offset, scale, components } => {
+                offset + scale * components.iter().map(|(w, phi)| libm::cos(w * t + phi)).sum::<f64>()
+            }
         }
     }
 }

@@ -41,7 +41,10 @@ fn the_defaults_are_the_papers_constant_rate_and_no_disturbance() {
 
 #[test]
 fn a_step_switches_at_its_start_time() {
-    let mut e = excitation(&[(Var::ExShape, Shape::Step as i32)], &[(Var::ExOffset, -1.0), (Var::ExAmplitude, 3.0), (Var::ExStartTime, 0.25)]);
+    let mut e = excitation(
+        &[(Var::ExShape, Shape::Step as i32)],
+        &[(Var::ExOffset, -1.0), (Var::ExAmplitude, 3.0), (Var::ExStartTime, 0.25)],
+    );
     let rows = trace(&mut e, &[0.125; 4]);
     let e_x: Vec<f64> = rows.iter().map(|r| r[1]).collect();
     assert_eq!(e_x, [-1.0, -1.0, 2.0, 2.0], "t = 0, 0.125, 0.25, 0.375");
@@ -63,7 +66,10 @@ fn a_sine_is_offset_plus_amplitude_sin_of_frequency_t_plus_phase() {
 #[test]
 fn noise_depends_on_the_seed_only_and_has_its_rms() {
     let noise = |seed: i32, steps: &[f64]| {
-        let mut e = excitation(&[(Var::OmegaZShape, Shape::Noise as i32), (Var::OmegaZSeed, seed)], &[(Var::OmegaZOffset, 0.0), (Var::OmegaZAmplitude, 0.3), (Var::OmegaZFrequency, 50.0)]);
+        let mut e = excitation(
+            &[(Var::OmegaZShape, Shape::Noise as i32), (Var::OmegaZSeed, seed)],
+            &[(Var::OmegaZOffset, 0.0), (Var::OmegaZAmplitude, 0.3), (Var::OmegaZFrequency, 50.0)],
+        );
         trace(&mut e, steps).iter().map(|r| r[0]).collect::<Vec<f64>>()
     };
     // Steps that are binary fractions keep the summed times exact, so both patterns meet at the same t.
@@ -72,7 +78,12 @@ fn noise_depends_on_the_seed_only_and_has_its_rms() {
     assert_ne!(fine, noise(8, &vec![1.0 / 64.0; 20_001]), "another seed, another signal");
     let coarse = noise(7, &vec![0.25; 1251]);
     for (k, x) in coarse.iter().enumerate() {
-        assert_eq!(x.to_bits(), fine[16 * k].to_bits(), "t = {}: the value depends on t only, not on the steps", 0.25 * k as f64);
+        assert_eq!(
+            x.to_bits(),
+            fine[16 * k].to_bits(),
+            "t = {}: the value depends on t only, not on the steps",
+            0.25 * k as f64
+        );
     }
     let rms = (fine.iter().map(|x| x * x).sum::<f64>() / fine.len() as f64).sqrt();
     assert!((rms - 0.3).abs() < 0.03, "RMS over 312 time units {rms} vs the amplitude 0.3");

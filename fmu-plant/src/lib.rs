@@ -67,8 +67,20 @@ variable_table! {
 
 /// What the initial accelerations follow from: the parameters of K_b and D, the initial state, the
 /// force along the axis and Omega_z.
-const ACCELERATION_PARAMETERS: [Var; 12] =
-    [Var::Mass, Var::Kxx, Var::Kyy, Var::Kxy, Var::Dxx, Var::Dyy, Var::Dxy, Var::Omega0, Var::X0, Var::Y0, Var::Vx0, Var::Vy0];
+const ACCELERATION_PARAMETERS: [Var; 12] = [
+    Var::Mass,
+    Var::Kxx,
+    Var::Kyy,
+    Var::Kxy,
+    Var::Dxx,
+    Var::Dyy,
+    Var::Dxy,
+    Var::Omega0,
+    Var::X0,
+    Var::Y0,
+    Var::Vx0,
+    Var::Vy0,
+];
 const ACCELERATION_KNOWNS_X: [u32; 15] = knowns(ACCELERATION_PARAMETERS, [Var::Ux, Var::DisturbanceX, Var::OmegaZ]);
 const ACCELERATION_KNOWNS_Y: [u32; 15] = knowns(ACCELERATION_PARAMETERS, [Var::Uy, Var::DisturbanceY, Var::OmegaZ]);
 
@@ -186,7 +198,12 @@ fn force_and_slope(v: &Values) -> (Vector2<f64>, Vector2<f64>) {
 /// leaves the finite numbers: a state that large is one the model cannot continue from.
 fn acceleration_at(v: &Values, z: &Vector4<f64>, force: &Vector2<f64>) -> Result<Vector2<f64>, Failure> {
     let omega_z = v.real(Var::OmegaZ);
-    let acceleration = coefficients(v).acceleration(omega_z, z.fixed_rows::<2>(0).into_owned(), z.fixed_rows::<2>(2).into_owned(), *force);
+    let acceleration = coefficients(v).acceleration(
+        omega_z,
+        z.fixed_rows::<2>(0).into_owned(),
+        z.fixed_rows::<2>(2).into_owned(),
+        *force,
+    );
     if !acceleration.iter().all(|a| a.is_finite()) {
         return Err(Failure::discard(format!(
             "the acceleration is not finite at x = {}, y = {}, v_x = {}, v_y = {} (Omega_z = {})",
@@ -235,7 +252,10 @@ impl Model for GyroscopePlant {
         c.check_finite()?;
         let force_scale = physical.force_scale();
         if !force_scale.is_finite() {
-            return Err(Failure::error(format!("force_scale = m omega_0^2 q_0 = {} is not finite", fmi2_framework::types::number(force_scale))));
+            return Err(Failure::error(format!(
+                "force_scale = m omega_0^2 q_0 = {} is not finite",
+                fmi2_framework::types::number(force_scale)
+            )));
         }
         for (var, x) in [
             (Var::OmegaX2, c.omega_x2),
@@ -283,7 +303,10 @@ impl Model for GyroscopePlant {
             z += ramp.gain * slope;
         }
         if !z.iter().all(|x| x.is_finite()) {
-            return Err(Failure::discard(format!("the state left the finite numbers at t = {}", fmi2_framework::types::number(ctx.time + step))));
+            return Err(Failure::discard(format!(
+                "the state left the finite numbers at t = {}",
+                fmi2_framework::types::number(ctx.time + step)
+            )));
         }
         // The state derivatives at the end of the step must exist too, with the inputs where they end.
         acceleration_at(v, &z, &(force + slope * step))?;
@@ -302,7 +325,9 @@ impl Model for GyroscopePlant {
         if let Some(row) = STATES.iter().position(|&s| s == unknown_var) {
             return Ok(if known_var == STATES[row] { 1.0 } else { 0.0 });
         }
-        let row = DERIVATIVES.iter().position(|&d| d == unknown_var).ok_or_else(|| Failure::error(format!("'{}' is no unknown of the plant", description().variables[unknown as usize].name)))?;
+        let row = DERIVATIVES.iter().position(|&d| d == unknown_var).ok_or_else(|| {
+            Failure::error(format!("'{}' is no unknown of the plant", description().variables[unknown as usize].name))
+        })?;
         if let Some(column) = STATES.iter().position(|&s| s == known_var) {
             return Ok(coefficients(values).state_matrix(values.real(Var::OmegaZ))[(row, column)]);
         }
@@ -316,7 +341,12 @@ impl Model for GyroscopePlant {
                     _ => 0.0,
                 });
             }
-            _ => return Err(Failure::error(format!("'{}' is no known of the plant", description().variables[known as usize].name))),
+            _ => {
+                return Err(Failure::error(format!(
+                    "'{}' is no known of the plant",
+                    description().variables[known as usize].name
+                )));
+            }
         };
         Ok(if row == force_row { 1.0 } else { 0.0 })
     }

@@ -45,13 +45,7 @@ fn nondimensional_coefficients_are_the_papers() {
 /// Undamped, uncoupled axes without rotation: x = x0 cos(omega_x t) + v0/omega_x sin(omega_x t).
 #[test]
 fn uncoupled_undamped_axes_match_the_harmonic_oscillator() {
-    let mut p = initialized(&[
-        (Var::Kxy, 0.0),
-        (Var::Dxx, 0.0),
-        (Var::Dyy, 0.0),
-        (Var::Dxy, 0.0),
-        (Var::Vy0, 0.3),
-    ]);
+    let mut p = initialized(&[(Var::Kxy, 0.0), (Var::Dxx, 0.0), (Var::Dyy, 0.0), (Var::Dxy, 0.0), (Var::Vy0, 0.3)]);
     set(&mut p, &[(Var::OmegaZ, 0.0)]);
     let c = PhysicalParameters::PAPER.nondimensional();
     let (wx, wy) = (c.omega_x2.sqrt(), c.omega_y2.sqrt());
@@ -189,7 +183,16 @@ fn inputs_changed_mid_run_reach_the_dynamics() {
     let h = 1e-3;
     let mut t = 0.0;
     for (omega_z, u, e) in segments {
-        set(&mut p, &[(Var::OmegaZ, omega_z), (Var::Ux, u[0]), (Var::Uy, u[1]), (Var::DisturbanceX, e[0]), (Var::DisturbanceY, e[1])]);
+        set(
+            &mut p,
+            &[
+                (Var::OmegaZ, omega_z),
+                (Var::Ux, u[0]),
+                (Var::Uy, u[1]),
+                (Var::DisturbanceX, e[0]),
+                (Var::DisturbanceY, e[1]),
+            ],
+        );
         for _ in 0..300 {
             p.do_step(t, h).unwrap();
             t += h;
@@ -207,12 +210,16 @@ fn inputs_changed_mid_run_reach_the_dynamics() {
 #[test]
 fn initial_dependencies_of_the_accelerations() {
     let names = |var: Var| -> Vec<&str> {
-        let mut names: Vec<&str> =
-            description().variables[var as usize].initial_dependencies.iter().map(|&vr| description().variables[vr as usize].name).collect();
+        let mut names: Vec<&str> = description().variables[var as usize]
+            .initial_dependencies
+            .iter()
+            .map(|&vr| description().variables[vr as usize].name)
+            .collect();
         names.sort_unstable();
         names
     };
-    let mut common = vec!["m", "k_xx", "k_yy", "k_xy", "d_xx", "d_yy", "d_xy", "omega_0", "x0", "y0", "v_x0", "v_y0", "Omega_z"];
+    let mut common =
+        vec!["m", "k_xx", "k_yy", "k_xy", "d_xx", "d_yy", "d_xy", "omega_0", "x0", "y0", "v_x0", "v_y0", "Omega_z"];
     let mut x = common.clone();
     x.extend(["u_x", "E_x"]);
     x.sort_unstable();

@@ -38,7 +38,10 @@ fn overflow_fails_the_step_without_crashing() {
         assert_eq!((s.f().get_status)(s.component, fmi2_types::FMI2_DO_STEP_STATUS, &mut step_status), fmi2Status::OK);
         assert_eq!(step_status, fmi2Status::Discard);
         let mut last = 0.0;
-        assert_eq!((s.f().get_real_status)(s.component, fmi2_types::FMI2_LAST_SUCCESSFUL_TIME, &mut last), fmi2Status::OK);
+        assert_eq!(
+            (s.f().get_real_status)(s.component, fmi2_types::FMI2_LAST_SUCCESSFUL_TIME, &mut last),
+            fmi2Status::OK
+        );
         assert_eq!(last, t - 1.0, "the last successful step ended where the failed one began");
     }
     assert_eq!(s.get_real(&[Var::X.into()], &mut [0.0]), fmi2Status::OK);
@@ -59,7 +62,10 @@ fn outputs_follow_the_discretized_model() {
         z = d.advance(&z, &nalgebra::Vector2::zeros());
     }
     let mut out = [0.0; 4];
-    assert_eq!(s.get_real(&[Var::X.into(), Var::Y.into(), Var::Vx.into(), Var::Vy.into()], &mut out), fmi2_types::fmi2Status::OK);
+    assert_eq!(
+        s.get_real(&[Var::X.into(), Var::Y.into(), Var::Vx.into(), Var::Vy.into()], &mut out),
+        fmi2_types::fmi2Status::OK
+    );
     for (got, expected) in out.iter().zip(z.iter()) {
         assert!((got - expected).abs() <= 1e-12 * expected.abs().max(1.0), "{got} vs {expected}");
     }
@@ -68,5 +74,11 @@ fn outputs_follow_the_discretized_model() {
 fmi2_conformance::model_exchange_tests!(
     subject,
     states = [0.3, -0.2, 1.5, -2.5],
-    inputs = [(Var::Ux.into(), 4.0), (Var::Uy.into(), -1.0), (Var::DisturbanceX.into(), 0.5), (Var::DisturbanceY.into(), 0.25), (Var::OmegaZ.into(), 0.7)]
+    inputs = [
+        (Var::Ux.into(), 4.0),
+        (Var::Uy.into(), -1.0),
+        (Var::DisturbanceX.into(), 0.5),
+        (Var::DisturbanceY.into(), 0.25),
+        (Var::OmegaZ.into(), 0.7)
+    ]
 );

@@ -44,7 +44,14 @@ fn jacobian(c: &Coefficients, omega_z: f64, z: [f64; 4]) -> [[f64; 7]; 4] {
 }
 
 /// Classic Runge-Kutta over [0, t_end] with the force a function of time.
-fn rk4(c: &Coefficients, omega_z: f64, mut z: [f64; 4], force: impl Fn(f64) -> [f64; 2], t_end: f64, h: f64) -> [f64; 4] {
+fn rk4(
+    c: &Coefficients,
+    omega_z: f64,
+    mut z: [f64; 4],
+    force: impl Fn(f64) -> [f64; 2],
+    t_end: f64,
+    h: f64,
+) -> [f64; 4] {
     let n = (t_end / h).round() as usize;
     let add = |z: [f64; 4], k: [f64; 4], s: f64| [z[0] + s * k[0], z[1] + s * k[1], z[2] + s * k[2], z[3] + s * k[3]];
     for i in 0..n {
@@ -73,7 +80,8 @@ fn the_jacobian_is_a_and_b() {
     let subject = subject();
     let z = [0.3, -0.2, 1.5, -2.5];
     let omega_z = 0.7;
-    let inputs = [(Var::Ux, 4.0), (Var::Uy, -1.0), (Var::DisturbanceX, 0.5), (Var::DisturbanceY, 0.25), (Var::OmegaZ, omega_z)];
+    let inputs =
+        [(Var::Ux, 4.0), (Var::Uy, -1.0), (Var::DisturbanceX, 0.5), (Var::DisturbanceY, 0.25), (Var::OmegaZ, omega_z)];
     let me = subject.me_slave_in(fmi2_conformance::model_exchange::MeReached::ContinuousTimeMode);
     assert_eq!(me.set_continuous_states(&z), OK);
     for (var, value) in inputs {
@@ -81,10 +89,25 @@ fn the_jacobian_is_a_and_b() {
     }
     let expected = jacobian(&paper(), omega_z, z);
     // Knowns in the columns' order; u and E drive the same column of B.
-    let knowns = [(Var::X, 0), (Var::Y, 1), (Var::Vx, 2), (Var::Vy, 3), (Var::Ux, 4), (Var::DisturbanceX, 4), (Var::Uy, 5), (Var::DisturbanceY, 5), (Var::OmegaZ, 6)];
+    let knowns = [
+        (Var::X, 0),
+        (Var::Y, 1),
+        (Var::Vx, 2),
+        (Var::Vy, 3),
+        (Var::Ux, 4),
+        (Var::DisturbanceX, 4),
+        (Var::Uy, 5),
+        (Var::DisturbanceY, 5),
+        (Var::OmegaZ, 6),
+    ];
     for (known, column) in knowns {
         let mut out = [0.0; 4];
-        assert_eq!(me.directional_derivative(&vrs(&DERIVATIVES), &[known.into()], &[1.0], &mut out), OK, "{}", me.last_message());
+        assert_eq!(
+            me.directional_derivative(&vrs(&DERIVATIVES), &[known.into()], &[1.0], &mut out),
+            OK,
+            "{}",
+            me.last_message()
+        );
         let reference: Vec<f64> = expected.iter().map(|row| row[column]).collect();
         assert_close(&out, &reference, 1e-14, &format!("d der / d {known:?}"));
         let mut outputs = [0.0; 4];
@@ -95,13 +118,19 @@ fn the_jacobian_is_a_and_b() {
 
     // The co-simulation instance at a communication point answers the same.
     let cs = subject.slave();
-    let start: Vec<(u32, f64)> = [(Var::X0, z[0]), (Var::Y0, z[1]), (Var::Vx0, z[2]), (Var::Vy0, z[3])].iter().map(|&(v, x)| (v.into(), x)).collect();
+    let start: Vec<(u32, f64)> = [(Var::X0, z[0]), (Var::Y0, z[1]), (Var::Vx0, z[2]), (Var::Vy0, z[3])]
+        .iter()
+        .map(|&(v, x)| (v.into(), x))
+        .collect();
     cs.initialize(0.0, None, &start).unwrap();
     for (var, value) in inputs {
         assert_eq!(cs.set_real(&[var.into()], &[value]), OK);
     }
     let mut out = [0.0; 4];
-    assert_eq!(cs.directional_derivative(&vrs(&DERIVATIVES), &[Var::OmegaZ.into(), Var::Vy.into()], &[1.0, 2.0], &mut out), OK);
+    assert_eq!(
+        cs.directional_derivative(&vrs(&DERIVATIVES), &[Var::OmegaZ.into(), Var::Vy.into()], &[1.0, 2.0], &mut out),
+        OK
+    );
     let reference: Vec<f64> = expected.iter().map(|row| row[6] + 2.0 * row[3]).collect();
     assert_close(&out, &reference, 1e-14, "co-simulation J [Omega_z + 2 v_y]");
 }
@@ -115,7 +144,8 @@ fn model_exchange_integrates_to_the_exact_steps() {
     let subject = subject();
     let force = [0.8, -0.3];
     let start = [0.5, 0.5, 0.0, 0.0];
-    let me = fmi2_host::Slave::instantiate_as(&subject.binary, FMI2_MODEL_EXCHANGE, "me", &subject.guid, None, false).unwrap();
+    let me = fmi2_host::Slave::instantiate_as(&subject.binary, FMI2_MODEL_EXCHANGE, "me", &subject.guid, None, false)
+        .unwrap();
     assert_eq!(me.setup_experiment(0.0, Some(2.0)), OK);
     assert_eq!(me.enter_initialization_mode(), OK);
     assert_eq!(me.set_real(&vrs(&[Var::Ux, Var::Uy]), &force), OK);
@@ -180,7 +210,11 @@ fn ramp_inputs_are_integrated_exactly() {
             let (u, e) = (ramp(t), disturbance(t));
             assert_eq!(s.set_real(&vrs(&[Var::Ux, Var::Uy, Var::DisturbanceY]), &[u[0], u[1], e[1]]), OK);
             if interpolate {
-                let status = s.set_input_derivatives(&vrs(&[Var::Ux, Var::Uy, Var::DisturbanceY]), &[1, 1, 1], &[3.0, -1.5, 0.5]);
+                let status = s.set_input_derivatives(
+                    &vrs(&[Var::Ux, Var::Uy, Var::DisturbanceY]),
+                    &[1, 1, 1],
+                    &[3.0, -1.5, 0.5],
+                );
                 assert_eq!(status, OK, "{}", s.last_message());
             }
             assert_eq!(s.do_step(t, h), OK);
@@ -232,7 +266,9 @@ fn a_derivative_applies_to_the_next_step() {
 
     // Omega_z enters A itself: a non-zero derivative on it is refused, as are orders other than 1 and
     // non-inputs.
-    for (vr, order, reason) in [(Var::OmegaZ.into(), 1, "held constant"), (ux, 2, "order 2"), (Var::X.into(), 1, "no input")] {
+    for (vr, order, reason) in
+        [(Var::OmegaZ.into(), 1, "held constant"), (ux, 2, "order 2"), (Var::X.into(), 1, "no input")]
+    {
         assert_eq!(s.set_input_derivatives(&[vr], &[order], &[1.0]), fmi2Status::Error, "{reason}");
         assert!(s.last_message().contains(reason), "'{}'", s.last_message());
         assert_eq!(s.reset(), OK);
@@ -241,7 +277,11 @@ fn a_derivative_applies_to_the_next_step() {
     assert_eq!(s.set_input_derivatives(&[ux], &[1], &[f64::NAN]), fmi2Status::Error);
     assert_eq!(s.reset(), OK);
     s.initialize(0.0, None, &[]).unwrap();
-    assert_eq!(s.set_input_derivatives(&[Var::OmegaZ.into()], &[1], &[0.0]), OK, "a zero derivative agrees with the hold");
+    assert_eq!(
+        s.set_input_derivatives(&[Var::OmegaZ.into()], &[1], &[0.0]),
+        OK,
+        "a zero derivative agrees with the hold"
+    );
 }
 
 /// fmi2GetRealOutputDerivatives: order 1 of x, y, v_x, v_y is v_x, v_y and eq. (10) at the communication
@@ -263,11 +303,19 @@ fn output_derivatives_are_the_state_derivatives() {
     let mut locals = [0.0; 4];
     assert_eq!(s.get_real(&vrs(&DERIVATIVES), &mut locals), OK);
     assert_eq!(locals, derivatives, "the same as the der() variables");
-    assert_eq!(s.output_derivatives(&vrs(&[Var::X]), &[2], &mut [0.0]), fmi2Status::Error, "maxOutputDerivativeOrder is 1");
+    assert_eq!(
+        s.output_derivatives(&vrs(&[Var::X]), &[2], &mut [0.0]),
+        fmi2Status::Error,
+        "maxOutputDerivativeOrder is 1"
+    );
     assert!(s.last_message().contains("maxOutputDerivativeOrder"), "'{}'", s.last_message());
     let s = subject.slave();
     s.initialize(0.0, None, &[]).unwrap();
-    assert_eq!(s.output_derivatives(&vrs(&[Var::Ux]), &[1], &mut [0.0]), fmi2Status::Error, "an input has no output derivative");
+    assert_eq!(
+        s.output_derivatives(&vrs(&[Var::Ux]), &[1], &mut [0.0]),
+        fmi2Status::Error,
+        "an input has no output derivative"
+    );
 }
 
 /// States so large that eq. (10) overflows get fmi2Discard with the reason, not an infinite derivative
@@ -289,7 +337,9 @@ fn derivatives_that_overflow_are_discarded() {
     assert!(me.serialize(state).is_ok());
     assert_eq!(me.free_fmu_state(&mut state), OK);
 
-    let timed = fmi2_host::Slave::instantiate_as(&subject.binary, FMI2_MODEL_EXCHANGE, "me", &subject.guid, None, false).unwrap();
+    let timed =
+        fmi2_host::Slave::instantiate_as(&subject.binary, FMI2_MODEL_EXCHANGE, "me", &subject.guid, None, false)
+            .unwrap();
     assert_eq!(timed.setup_experiment(0.0, Some(1.0)), OK);
     assert_eq!(timed.enter_initialization_mode(), OK);
     assert_eq!(timed.exit_initialization_mode(), OK);

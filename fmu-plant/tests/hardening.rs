@@ -31,7 +31,12 @@ fn huge_angular_rates_are_discarded_not_hung() {
         let omega_z = 10f64.powi(exponent);
         let (status, message) = step_with(vec![], omega_z, 1e-4);
         assert_eq!(status, fmi2Status::Discard, "Omega_z = {omega_z:e}: {message}");
-        assert!(message.contains("||A h||_1") && message.contains("exceeds 1000000") && message.contains(&format!("Omega_z = {omega_z:e}")), "{message}");
+        assert!(
+            message.contains("||A h||_1")
+                && message.contains("exceeds 1000000")
+                && message.contains(&format!("Omega_z = {omega_z:e}")),
+            "{message}"
+        );
         assert!(message.len() < 400, "numbers print short: {message}");
     }
     let (status, message) = step_with(vec![], 5e62, 1e-4);
@@ -55,7 +60,11 @@ fn huge_damping_is_discarded_not_hung() {
 fn a_parameter_that_overflows_the_scales_is_refused() {
     let s = slave();
     assert_eq!(s.set_real(&[Var::Kxx.into()], &[1.7e308]), fmi2Status::Error);
-    assert!(s.last_message().contains("1.7e308 is outside the range [-100000000, 100000000] of 'k_xx'"), "{}", s.last_message());
+    assert!(
+        s.last_message().contains("1.7e308 is outside the range [-100000000, 100000000] of 'k_xx'"),
+        "{}",
+        s.last_message()
+    );
     let s = slave();
     s.initialize(0.0, None, &[]).unwrap();
     let mut state = std::ptr::null_mut();
@@ -79,7 +88,10 @@ fn long_steps_below_the_limit_are_exact() {
             assert_eq!(s.do_step(k as f64 * h, h), fmi2Status::OK, "{}", s.last_message());
         }
         let mut z = [0.0; 4];
-        assert_eq!(s.get_real(&[Var::X.into(), Var::Y.into(), Var::Vx.into(), Var::Vy.into()], &mut z), fmi2_types::fmi2Status::OK);
+        assert_eq!(
+            s.get_real(&[Var::X.into(), Var::Y.into(), Var::Vx.into(), Var::Vy.into()], &mut z),
+            fmi2_types::fmi2Status::OK
+        );
         z
     };
     let one = run(1, 100.0);

@@ -31,7 +31,9 @@ pub struct MemoryFactory {
 impl MemoryFactory {
     pub fn new(order: f64, choice: MemoryChoice) -> Result<Self, String> {
         let design = match &choice {
-            MemoryChoice::SumOfExponentials { tolerance, horizon } => Some(Arc::new(SoeDesign::new(order, *tolerance, *horizon)?)),
+            MemoryChoice::SumOfExponentials { tolerance, horizon } => {
+                Some(Arc::new(SoeDesign::new(order, *tolerance, *horizon)?))
+            }
             _ => None,
         };
         Ok(MemoryFactory { order, choice, design })
@@ -50,8 +52,12 @@ impl MemoryFactory {
             return Err("a memory holds a non-finite number".into());
         }
         match (&self.choice, &self.design) {
-            (MemoryChoice::SumOfExponentials { .. }, Some(design)) => Ok(GlMemory::Soe(SoeGl::from_numbers(design.clone(), numbers)?)),
-            (MemoryChoice::Short { length }, _) => Ok(GlMemory::Short(ShortMemory::from_numbers(self.order, *length, numbers)?)),
+            (MemoryChoice::SumOfExponentials { .. }, Some(design)) => {
+                Ok(GlMemory::Soe(SoeGl::from_numbers(design.clone(), numbers)?))
+            }
+            (MemoryChoice::Short { length }, _) => {
+                Ok(GlMemory::Short(ShortMemory::from_numbers(self.order, *length, numbers)?))
+            }
             _ => Ok(GlMemory::Full(FullGl::from_history(self.order, numbers.to_vec()))),
         }
     }

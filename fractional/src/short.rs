@@ -15,7 +15,13 @@ pub struct ShortMemory {
 impl ShortMemory {
     pub fn new(order: f64, length: usize) -> Self {
         let length = length.max(1);
-        ShortMemory { order, weights: gl_weights(order, length + 2), recent: Vec::with_capacity(length), start: 0, count: 0 }
+        ShortMemory {
+            order,
+            weights: gl_weights(order, length + 2),
+            recent: Vec::with_capacity(length),
+            start: 0,
+            count: 0,
+        }
     }
 
     pub fn length(&self) -> usize {
@@ -46,7 +52,11 @@ impl ShortMemory {
         let mut memory = ShortMemory::new(order, length);
         let (&count, samples) = numbers.split_first().ok_or("no sample count")?;
         if !(count >= 0.0 && count.fract() == 0.0) || samples.len() != (count as usize).min(memory.length()) {
-            return Err(format!("{} samples for a count of {count:e} and a window of {}", samples.len(), memory.length()));
+            return Err(format!(
+                "{} samples for a count of {count:e} and a window of {}",
+                samples.len(),
+                memory.length()
+            ));
         }
         for &x in samples {
             memory.push(x);

@@ -326,14 +326,19 @@ mod tests {
     #[test]
     fn the_nodes_are_the_fewest_that_cover_the_range() {
         let tol = 1e-4;
-        for (du, u_min, u_max) in [(1.0, -20.0, 1.5), (0.5, -20.0, 1.5), (0.37, -23.1, 2.4), (0.25, -10.0, 0.0), (0.1, -3.05, 1.0)] {
+        for (du, u_min, u_max) in
+            [(1.0, -20.0, 1.5), (0.5, -20.0, 1.5), (0.37, -23.1, 2.4), (0.25, -10.0, 0.0), (0.1, -3.05, 1.0)]
+        {
             let u: Vec<f64> = nodes(0.5, du, u_min, u_max).iter().map(|&(lambda, _, _)| (-lambda.ln()).ln()).collect();
             assert!((u[0] - u_min).abs() < tol, "first node {} for u_min {u_min}", u[0]);
             for pair in u.windows(2) {
                 assert!((pair[1] - pair[0] - du).abs() < tol, "spacing {} for {du}", pair[1] - pair[0]);
             }
             let (last, before) = (u[u.len() - 1], u[u.len() - 2]);
-            assert!(last >= u_max - tol && before < u_max - tol, "du {du}: last nodes {before}, {last} for u_max {u_max}");
+            assert!(
+                last >= u_max - tol && before < u_max - tol,
+                "du {du}: last nodes {before}, {last} for u_max {u_max}"
+            );
         }
     }
 }

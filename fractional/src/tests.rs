@@ -1,7 +1,5 @@
 use super::*;
 
-
-
 /// The closed form D^q t^p = Gamma(p + 1) / Gamma(p + 1 - q) t^(p - q).
 fn power_derivative(p: f64, q: f64, t: f64) -> f64 {
     gamma(p + 1.0) / gamma(p + 1.0 - q) * t.powf(p - q)

@@ -51,7 +51,12 @@ fn a_memory_made_for_n_samples_does_not_allocate_for_them() {
         for held in [0usize, 3] {
             let mut rebuilt = FullGl::from_history(0.5, vec![0.5; held]);
             rebuilt.reserve(held + n);
-            assert_eq!(allocations_of(|| step_through(&mut rebuilt, n)), 0, "reserve({}) after {held} samples", held + n);
+            assert_eq!(
+                allocations_of(|| step_through(&mut rebuilt, n)),
+                0,
+                "reserve({}) after {held} samples",
+                held + n
+            );
         }
     }
 }

@@ -29,13 +29,15 @@ fn differences_start_after_m_samples() {
         let factory = MemoryFactory::new(0.5, MemoryChoice::Full).unwrap();
         let mut op = Operator::new(alpha, &factory, 8).unwrap();
         let binomial = [[1.0, 0.0, 0.0, 0.0], [1.0, -1.0, 0.0, 0.0], [1.0, -2.0, 1.0, 0.0], [1.0, -3.0, 3.0, -1.0]][m];
-        let difference =
-            |k: usize| if k < m { 0.0 } else { (0..=m).map(|i| binomial[i] * x[k - i]).sum::<f64>() };
+        let difference = |k: usize| if k < m { 0.0 } else { (0..=m).map(|i| binomial[i] * x[k - i]).sum::<f64>() };
         let w = weights(0.5, x.len());
         for k in 0..x.len() {
             let expected: f64 = (0..=k).map(|j| w[j] * difference(k - j)).sum();
             let got = op.step(x[k], 1.0);
-            assert!((got - expected).abs() <= 1e-12 * (1.0 + expected.abs()), "m = {m}, sample {k}: {got} vs {expected}");
+            assert!(
+                (got - expected).abs() <= 1e-12 * (1.0 + expected.abs()),
+                "m = {m}, sample {k}: {got} vs {expected}"
+            );
         }
     }
 }
@@ -98,7 +100,10 @@ fn a_restored_window_must_fit_its_count() {
     assert!(ShortMemory::from_numbers(0.5, 4, &numbers(3.0, 3)).is_ok());
     assert_eq!(ShortMemory::from_numbers(0.5, 4, &numbers(9.0, 4)).unwrap().len(), 9, "a window past its length");
     for (count, samples) in [(3.0, 2), (2.5, 2), (-1.0, 0), (f64::NAN, 0), (3.0, 4)] {
-        assert!(ShortMemory::from_numbers(0.5, 4, &numbers(count, samples)).is_err(), "count {count}, {samples} samples");
+        assert!(
+            ShortMemory::from_numbers(0.5, 4, &numbers(count, samples)).is_err(),
+            "count {count}, {samples} samples"
+        );
     }
 }
 

@@ -2,7 +2,6 @@
 
 use fractional::{MemoryChoice, MemoryFactory, Operator, gamma};
 
-
 fn at_one(alpha: f64, p: f64, h: f64, choice: MemoryChoice) -> f64 {
     let n = (1.0 / h).round() as usize;
     let factory = MemoryFactory::new(alpha - alpha.floor(), choice).unwrap();
@@ -20,7 +19,8 @@ fn powers_converge_at_first_order_for_every_memory() {
     for choice in [MemoryChoice::Full, soe] {
         for (alpha, p) in [(0.5, 2.0), (1.5, 3.0), (2.5, 3.0), (2.5, 4.0)] {
             let exact = gamma(p + 1.0) / gamma(p + 1.0 - alpha);
-            let errors: Vec<f64> = [4e-3, 2e-3, 1e-3].iter().map(|&h| (at_one(alpha, p, h, choice) - exact).abs()).collect();
+            let errors: Vec<f64> =
+                [4e-3, 2e-3, 1e-3].iter().map(|&h| (at_one(alpha, p, h, choice) - exact).abs()).collect();
             for pair in errors.windows(2) {
                 let ratio = pair[0] / pair[1];
                 assert!((1.8..2.3).contains(&ratio), "{choice:?} alpha {alpha} t^{p}: errors {errors:?}");
@@ -35,7 +35,8 @@ fn powers_converge_at_first_order_for_every_memory() {
 #[test]
 fn sine_of_order_one_and_a_half() {
     let t: f64 = 1.0;
-    let exact: f64 = (0..25).map(|k| (-1f64).powi(k) * t.powf(2.0 * k as f64 - 0.5) / gamma(2.0 * k as f64 + 0.5)).sum();
+    let exact: f64 =
+        (0..25).map(|k| (-1f64).powi(k) * t.powf(2.0 * k as f64 - 0.5) / gamma(2.0 * k as f64 + 0.5)).sum();
     let run = |h: f64| {
         let n = (t / h).round() as usize;
         let factory = MemoryFactory::new(0.5, MemoryChoice::Full).unwrap();

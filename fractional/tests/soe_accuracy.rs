@@ -64,7 +64,11 @@ fn compare(alpha: f64, h: f64, n: usize, tolerance: f64, signal: impl Fn(f64) ->
         let rounding = 1e-12 * (reference[k].abs() + scale * input_scale);
         if error > design.bound(h, alpha, max_input) + rounding {
             if bound_held {
-                eprintln!("bound fails first at step {k}: error {error:e}, bound {:e}, d {d:e}, reference {:e}", design.bound(h, alpha, max_input), reference[k]);
+                eprintln!(
+                    "bound fails first at step {k}: error {error:e}, bound {:e}, d {d:e}, reference {:e}",
+                    design.bound(h, alpha, max_input),
+                    reference[k]
+                );
             }
             bound_held = false;
         }

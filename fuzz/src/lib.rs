@@ -70,8 +70,14 @@ pub fn fuzz_state<M: Model>(data: &[u8], step: f64) {
         panic!("an accepted state restores into neither interface");
     };
     let mut reals = vec![0.0; d.variables.len()];
-    let vrs: Vec<u32> = d.variables.iter().filter(|v| v.kind.base_type() == fmi2_framework::model_description::BaseType::Real).map(|v| v.value_reference).collect();
-    let _ = inst.get(fmi2_framework::model_description::BaseType::Real, &vrs, &mut reals[..vrs.len()], |v, i| v.reals[i]);
+    let vrs: Vec<u32> = d
+        .variables
+        .iter()
+        .filter(|v| v.kind.base_type() == fmi2_framework::model_description::BaseType::Real)
+        .map(|v| v.value_reference)
+        .collect();
+    let _ =
+        inst.get(fmi2_framework::model_description::BaseType::Real, &vrs, &mut reals[..vrs.len()], |v, i| v.reals[i]);
     if matches!(inst.state(), State::EventMode | State::ContinuousTimeMode) {
         let n = d.continuous_states().len();
         let mut x = vec![0.0; n];

@@ -96,7 +96,9 @@ impl Coefficients {
 
     /// The largest magnitude among the coefficients, for messages.
     pub fn largest(&self) -> f64 {
-        [self.omega_x2, self.omega_y2, self.omega_xy, self.d_xx, self.d_yy, self.d_xy].iter().fold(0.0, |m, x| m.max(x.abs()))
+        [self.omega_x2, self.omega_y2, self.omega_xy, self.d_xx, self.d_yy, self.d_xy]
+            .iter()
+            .fold(0.0, |m, x| m.max(x.abs()))
     }
 
     /// Every coefficient finite, or the name of the first that is not.
@@ -110,7 +112,9 @@ impl Coefficients {
             ("dn_xy", self.d_xy),
         ] {
             if !x.is_finite() {
-                return Err(format!("{name} = {x} is not finite: a parameter is too large for the scales m omega_0^2 and m omega_0"));
+                return Err(format!(
+                    "{name} = {x} is not finite: a parameter is too large for the scales m omega_0^2 and m omega_0"
+                ));
             }
         }
         Ok(())
@@ -159,7 +163,11 @@ pub struct Discretization {
 }
 
 /// A and A h, refused when A h is not finite or its 1-norm exceeds [`MAX_STEP_NORM`].
-fn scaled_state_matrix(coefficients: &Coefficients, omega_z: f64, step: f64) -> Result<(Matrix4<f64>, Matrix4<f64>), String> {
+fn scaled_state_matrix(
+    coefficients: &Coefficients,
+    omega_z: f64,
+    step: f64,
+) -> Result<(Matrix4<f64>, Matrix4<f64>), String> {
     let a = coefficients.state_matrix(omega_z);
     let scaled = a * step;
     let norm = (0..4).map(|j| scaled.column(j).iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max);
@@ -293,7 +301,12 @@ mod tests {
                 assert_eq!([dz[0], dz[1]], [z[2], z[3]], "positions integrate the velocities");
                 for i in 0..2 {
                     let tolerance = 1e-12 * (1.0 + reference[i].abs());
-                    assert!((dz[2 + i] - reference[i]).abs() <= tolerance, "Omega_z {omega_z}, axis {i}: {} vs {}", dz[2 + i], reference[i]);
+                    assert!(
+                        (dz[2 + i] - reference[i]).abs() <= tolerance,
+                        "Omega_z {omega_z}, axis {i}: {} vs {}",
+                        dz[2 + i],
+                        reference[i]
+                    );
                 }
             }
         }
@@ -321,7 +334,14 @@ mod tests {
         let names = ["omega_x2", "omega_y2", "omega_xy", "dn_xx", "dn_yy", "dn_xy"];
         for (i, name) in names.iter().enumerate() {
             let mut broken = c;
-            let field = [&mut broken.omega_x2, &mut broken.omega_y2, &mut broken.omega_xy, &mut broken.d_xx, &mut broken.d_yy, &mut broken.d_xy];
+            let field = [
+                &mut broken.omega_x2,
+                &mut broken.omega_y2,
+                &mut broken.omega_xy,
+                &mut broken.d_xx,
+                &mut broken.d_yy,
+                &mut broken.d_xy,
+            ];
             *field.into_iter().nth(i).unwrap() = if i % 2 == 0 { f64::INFINITY } else { f64::NAN };
             let why = broken.check_finite().unwrap_err();
             assert!(why.starts_with(&format!("{name} = ")), "{why}");
@@ -354,7 +374,8 @@ mod tests {
         assert_eq!(phi, Matrix2x4::new(0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0));
         assert!((gamma - Matrix2::identity() * h).abs().max() < 1e-15, "{gamma}");
         // z(h) for x = 1, v = 2, force 0.5 + 4 s along x: x(h) = 1 + 2 h + 0.5 h^2 / 2 + 4 h^3 / 6.
-        let z = d.advance(&Vector4::new(1.0, 0.0, 2.0, 0.0), &Vector2::new(0.5, 0.0)) + ramp.gain * Vector2::new(4.0, 0.0);
+        let z =
+            d.advance(&Vector4::new(1.0, 0.0, 2.0, 0.0), &Vector2::new(0.5, 0.0)) + ramp.gain * Vector2::new(4.0, 0.0);
         assert!((z[0] - (1.0 + 2.0 * h + 0.25 * h * h + 4.0 * h * h * h / 6.0)).abs() < 1e-15);
         assert!((z[2] - (2.0 + 0.5 * h + 2.0 * h * h)).abs() < 1e-15);
     }

@@ -203,12 +203,7 @@ impl Variable {
 
     /// A parameter the model computes from other parameters.
     pub fn calculated(name: &'static str, unit: &'static str) -> Self {
-        let mut v = Variable::new(
-            name,
-            Kind::Real { unit },
-            Causality::CalculatedParameter,
-            Variability::Fixed,
-        );
+        let mut v = Variable::new(name, Kind::Real { unit }, Causality::CalculatedParameter, Variability::Fixed);
         v.initial = Some(Initial::Calculated);
         v
     }
@@ -281,8 +276,7 @@ impl Variable {
     pub fn is_initial_unknown(&self) -> bool {
         matches!(
             (self.causality, self.initial),
-            (Causality::Output, Some(Initial::Approx | Initial::Calculated))
-                | (Causality::CalculatedParameter, _)
+            (Causality::Output, Some(Initial::Approx | Initial::Calculated)) | (Causality::CalculatedParameter, _)
         ) || self.derivative_of.is_some()
     }
 }
@@ -409,8 +403,8 @@ impl ModelDescription {
             if v.causality == Causality::Input && v.initial.is_some() {
                 return err("an input carries no initial attribute");
             }
-            let needs_start = v.causality == Causality::Input
-                || matches!(v.initial, Some(Initial::Exact | Initial::Approx));
+            let needs_start =
+                v.causality == Causality::Input || matches!(v.initial, Some(Initial::Exact | Initial::Approx));
             if needs_start != v.start.is_some() {
                 return err("start value present exactly when initial is exact/approx or the variable is an input");
             }
@@ -514,11 +508,7 @@ fn guid_of(content: &str) -> String {
 /// A float as the shortest text that reads back to the same bits.
 pub fn format_real(x: f64) -> String {
     let magnitude = x.abs();
-    if magnitude == 0.0 || (1e-4..1e15).contains(&magnitude) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
+    if magnitude == 0.0 || (1e-4..1e15).contains(&magnitude) { format!("{x}") } else { format!("{x:e}") }
 }
 
 #[cfg(test)]

@@ -18,8 +18,7 @@ fn open(w: &mut XmlWriter, element: BytesStart) {
 }
 
 fn close(w: &mut XmlWriter, name: &str) {
-    w.write_event(Event::End(quick_xml::events::BytesEnd::new(name)))
-        .expect("writing to memory");
+    w.write_event(Event::End(quick_xml::events::BytesEnd::new(name))).expect("writing to memory");
 }
 
 fn element<'a>(name: &'a str, attributes: &[(&str, &str)]) -> BytesStart<'a> {
@@ -32,8 +31,7 @@ fn element<'a>(name: &'a str, attributes: &[(&str, &str)]) -> BytesStart<'a> {
 
 pub(crate) fn write(d: &ModelDescription, guid: &str) -> String {
     let mut w = Writer::new_with_indent(Cursor::new(Vec::new()), b' ', 2);
-    w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))
-        .expect("writing to memory");
+    w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None))).expect("writing to memory");
     let info = &d.info;
     open(
         &mut w,
@@ -127,12 +125,8 @@ pub(crate) fn write(d: &ModelDescription, guid: &str) -> String {
     close(&mut w, "LogCategories");
 
     let ex = &info.default_experiment;
-    let (start, stop, step, tol) = (
-        format_real(ex.start_time),
-        format_real(ex.stop_time),
-        format_real(ex.step_size),
-        format_real(ex.tolerance),
-    );
+    let (start, stop, step, tol) =
+        (format_real(ex.start_time), format_real(ex.stop_time), format_real(ex.step_size), format_real(ex.tolerance));
     empty(
         &mut w,
         element(
@@ -148,11 +142,7 @@ pub(crate) fn write(d: &ModelDescription, guid: &str) -> String {
     close(&mut w, "ModelVariables");
 
     open(&mut w, element("ModelStructure", &[]));
-    let outputs: Vec<&Variable> = d
-        .variables
-        .iter()
-        .filter(|v| v.causality == crate::Causality::Output)
-        .collect();
+    let outputs: Vec<&Variable> = d.variables.iter().filter(|v| v.causality == crate::Causality::Output).collect();
     if !outputs.is_empty() {
         open(&mut w, element("Outputs", &[]));
         for v in outputs {
@@ -174,7 +164,8 @@ pub(crate) fn write(d: &ModelDescription, guid: &str) -> String {
         .iter()
         .filter(|v| {
             v.is_initial_unknown()
-                || (states.contains(&v.value_reference) && matches!(v.initial, Some(crate::Initial::Approx | crate::Initial::Calculated)))
+                || (states.contains(&v.value_reference)
+                    && matches!(v.initial, Some(crate::Initial::Approx | crate::Initial::Calculated)))
         })
         .collect();
     if !initial_unknowns.is_empty() {
@@ -343,9 +334,15 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
                     "ModelExchange" => model_exchange_identifier = attr(&e, "modelIdentifier")?,
                     "Outputs" => in_outputs = true,
                     "Unknown" if in_outputs => {
-                        let index: usize = attr(&e, "index")?.ok_or("Unknown without index")?.parse().map_err(|_| "bad Unknown index")?;
+                        let index: usize = attr(&e, "index")?
+                            .ok_or("Unknown without index")?
+                            .parse()
+                            .map_err(|_| "bad Unknown index")?;
                         let dependencies: Vec<usize> = match attr(&e, "dependencies")? {
-                            Some(list) => list.split_whitespace().map(|d| d.parse().map_err(|_| "bad dependency index")).collect::<Result<_, _>>()?,
+                            Some(list) => list
+                                .split_whitespace()
+                                .map(|d| d.parse().map_err(|_| "bad dependency index"))
+                                .collect::<Result<_, _>>()?,
                             None => Vec::new(),
                         };
                         outputs.push((index, dependencies));
@@ -370,9 +367,13 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
                         if let Some(v) = current.as_mut() {
                             v.type_name = name;
                             v.start = attr(&e, "start")?;
-                            let derivative: Option<u32> = attr(&e, "derivative")?.map(|i| i.parse().map_err(|_| "bad derivative index")).transpose()?;
+                            let derivative: Option<u32> = attr(&e, "derivative")?
+                                .map(|i| i.parse().map_err(|_| "bad derivative index"))
+                                .transpose()?;
                             v.derivative_of = match derivative {
-                                Some(index) => Some(index.checked_sub(1).ok_or("derivative index 0 names no variable")?),
+                                Some(index) => {
+                                    Some(index.checked_sub(1).ok_or("derivative index 0 names no variable")?)
+                                }
                                 None => None,
                             };
                         }
@@ -389,7 +390,10 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
         }
     }
     let name_of = |index: usize| -> Result<String, String> {
-        variables.get(index.wrapping_sub(1)).map(|v: &ParsedVariable| v.name.clone()).ok_or_else(|| format!("ModelStructure index {index} names no variable"))
+        variables
+            .get(index.wrapping_sub(1))
+            .map(|v: &ParsedVariable| v.name.clone())
+            .ok_or_else(|| format!("ModelStructure index {index} names no variable"))
     };
     let mut resolved = Vec::new();
     for (index, dependencies) in &outputs {

@@ -121,17 +121,22 @@ pub fn cases(ssp: &Path) -> Result<Vec<Case>, String> {
         inputs: plant_inputs.clone(),
         input_rows: plant_rows.clone(),
         outputs: vec!["x", "y", "v_x", "v_y"],
-        about: "The plant (eqs. 1-10) from x = y = 0.5 at rest, under u = [0.5 sin 2t, 0.3 cos 3t], E = [0.1 sin t, 0] \
+        about:
+            "The plant (eqs. 1-10) from x = y = 0.5 at rest, under u = [0.5 sin 2t, 0.3 cos 3t], E = [0.1 sin t, 0] \
                 and Omega_z = 0.1, nondimensional time."
-            .into(),
+                .into(),
     };
     let (controller_stop, controller_step) = (0.1, 1e-4);
-    let options = Options { stop: Some(controller_stop), step: Some(controller_step), ..Options::new(Backend::Fmi) }.with_sets(&["fosmc_stc"]);
+    let options = Options { stop: Some(controller_stop), step: Some(controller_step), ..Options::new(Backend::Fmi) }
+        .with_sets(&["fosmc_stc"]);
     let trace = Simulation::new(&mut Ssp::open(ssp)?, &options)?.run()?;
     let measured = ["x", "y", "v_x", "v_y"];
-    let columns: Vec<Vec<f64>> =
-        measured.iter().map(|c| trace.column(c).ok_or_else(|| format!("the loop's trace has no {c}"))).collect::<Result<_, _>>()?;
-    let controller_rows: Vec<Vec<f64>> = (0..columns[0].len()).map(|k| columns.iter().map(|c| c[k]).collect()).collect();
+    let columns: Vec<Vec<f64>> = measured
+        .iter()
+        .map(|c| trace.column(c).ok_or_else(|| format!("the loop's trace has no {c}")))
+        .collect::<Result<_, _>>()?;
+    let controller_rows: Vec<Vec<f64>> =
+        (0..columns[0].len()).map(|k| columns.iter().map(|c| c[k]).collect()).collect();
     let controller = Case {
         model: "FosmcStcController",
         interface: Interface::CoSimulation,
@@ -160,7 +165,8 @@ pub fn cases(ssp: &Path) -> Result<Vec<Case>, String> {
 }
 
 fn readme(case: &Case, tool: &str, version: &str) -> String {
-    let mut text = format!("# {} ({}, exported by {tool} {version})\n\n{}\n\n", case.model, case.interface.folder(), case.about);
+    let mut text =
+        format!("# {} ({}, exported by {tool} {version})\n\n{}\n\n", case.model, case.interface.folder(), case.about);
     let _ = writeln!(
         text,
         "StartTime 0, StopTime {}, StepSize {} (the communication step{}). The reference `{}_ref.csv` was simulated by the \
@@ -169,7 +175,11 @@ fn readme(case: &Case, tool: &str, version: &str) -> String {
          and the outputs at t_(k+1) are recorded before the inputs of t_(k+1) are set, as fmpy does.{}",
         case.stop,
         case.step,
-        if case.interface == Interface::ModelExchange { "; the output interval for a Model Exchange importer" } else { "" },
+        if case.interface == Interface::ModelExchange {
+            "; the output interval for a Model Exchange importer"
+        } else {
+            ""
+        },
         case.model,
         case.model,
         if case.interface == Interface::ModelExchange {
@@ -205,11 +215,16 @@ pub fn write(dist: &Path, out: &Path, tool: &str, version: &str) -> Result<Vec<P
         let inputs_csv = (!case.inputs.is_empty()).then(|| {
             let mut names = vec!["time"];
             names.extend(&case.inputs);
-            let rows: Vec<Vec<f64>> =
-                case.input_rows.iter().enumerate().map(|(k, row)| std::iter::once(case.time(k)).chain(row.iter().copied()).collect()).collect();
+            let rows: Vec<Vec<f64>> = case
+                .input_rows
+                .iter()
+                .enumerate()
+                .map(|(k, row)| std::iter::once(case.time(k)).chain(row.iter().copied()).collect())
+                .collect();
             csv(&names, rows)
         });
-        let options = format!("StartTime, 0\nStopTime, {}\nStepSize, {}\nRelTol, {}\n", case.stop, case.step, case.tolerance);
+        let options =
+            format!("StartTime, 0\nStopTime, {}\nStepSize, {}\nRelTol, {}\n", case.stop, case.step, case.tolerance);
         for platform in Platform::ALL {
             let folder = out
                 .join("fmus/2.0")
@@ -227,7 +242,11 @@ pub fn write(dist: &Path, out: &Path, tool: &str, version: &str) -> Result<Vec<P
             files.push((folder.join("ReadMe.md"), readme(&case, tool, version)));
             for (path, text) in files {
                 if path.extension().is_some_and(|e| e == "csv") && text.len() > MAX_CSV_BYTES {
-                    return Err(format!("{} would be {} bytes, more than the rules' {MAX_CSV_BYTES}", path.display(), text.len()));
+                    return Err(format!(
+                        "{} would be {} bytes, more than the rules' {MAX_CSV_BYTES}",
+                        path.display(),
+                        text.len()
+                    ));
                 }
                 std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
             }

@@ -16,17 +16,25 @@ fn set(name: &str, description: &str, values: Vec<(String, Value)>) -> Parameter
 /// The plant's stiffness and damping scaled by a factor, the controller keeping its nominal model.
 fn mismatch(name: &str, factor: f64) -> ParameterSet {
     let p = gyroscope_dynamics::PhysicalParameters::PAPER;
-    let scaled = [("k_xx", p.k_xx), ("k_yy", p.k_yy), ("k_xy", p.k_xy), ("d_xx", p.d_xx), ("d_yy", p.d_yy), ("d_xy", p.d_xy)]
-        .map(|(n, x)| (n, x * factor));
+    let scaled =
+        [("k_xx", p.k_xx), ("k_yy", p.k_yy), ("k_xy", p.k_xy), ("d_xx", p.d_xx), ("d_yy", p.d_yy), ("d_xy", p.d_xy)]
+            .map(|(n, x)| (n, x * factor));
     let percent = (factor - 1.0) * 100.0;
-    set(name, &format!("Plant stiffness and damping {percent:+.0} % off the controller's nominal model"), reals("plant", &scaled))
+    set(
+        name,
+        &format!("Plant stiffness and damping {percent:+.0} % off the controller's nominal model"),
+        reals("plant", &scaled),
+    )
 }
 
 /// The closed loop with the paper's parameters bound, and every scenario of the report.
 pub fn gyroscope_loop() -> LoopDescription {
     use fmu_controller::law::Gains;
     let g = Gains::PAPER;
-    let component = |name: &str, model: &ModelDescription| Component { name: name.into(), model_identifier: model.info.model_identifier.into() };
+    let component = |name: &str, model: &ModelDescription| Component {
+        name: name.into(),
+        model_identifier: model.info.model_identifier.into(),
+    };
     let mut connections = Vec::new();
     for q in ["x", "y", "v_x", "v_y"] {
         connections.push(connection("plant", q, "controller", q));
@@ -56,17 +64,30 @@ pub fn gyroscope_loop() -> LoopDescription {
     };
     let parameter_sets = vec![
         set("paper", "The parameters of section V of the paper: the controller gains and the angular rate", {
-            let mut v = reals("controller", &[
-                ("alpha", g.alpha), ("beta", g.beta), ("gamma", g.gamma), ("K_s", g.k_s), ("mu", g.mu),
-                ("exponent_r", g.exponent_r), ("exponent_m", g.exponent_m), ("k_1", g.k_1), ("k_2", g.k_2),
-            ]);
+            let mut v = reals(
+                "controller",
+                &[
+                    ("alpha", g.alpha),
+                    ("beta", g.beta),
+                    ("gamma", g.gamma),
+                    ("K_s", g.k_s),
+                    ("mu", g.mu),
+                    ("exponent_r", g.exponent_r),
+                    ("exponent_m", g.exponent_m),
+                    ("k_1", g.k_1),
+                    ("k_2", g.k_2),
+                ],
+            );
             v.extend(reals("excitation", &[("Omega_z_offset", gyroscope_dynamics::paper::OMEGA_Z)]));
             v
         }),
         set("fosmc", "Control law FOSMC, eq. (15)", vec![("controller.mode".into(), Value::Integer(1))]),
         set("fosmc_stc", "Control law FOSMC+STC, eq. (22)", vec![("controller.mode".into(), Value::Integer(2))]),
-        set("alternative_gains", "Surface gains chosen with the gain analysis for a faster slow mode (docs/REPRODUCTION.md)",
-            reals("controller", &[("alpha", 0.05), ("beta", 10.0), ("gamma", 2000.0)])),
+        set(
+            "alternative_gains",
+            "Surface gains chosen with the gain analysis for a faster slow mode (docs/REPRODUCTION.md)",
+            reals("controller", &[("alpha", 0.05), ("beta", 10.0), ("gamma", 2000.0)]),
+        ),
         mismatch("plant_plus10", 1.1),
         mismatch("plant_minus10", 0.9),
         set("disturbance", "E = 0.5 [sin t, cos t], unknown to the controller", {
@@ -74,13 +95,19 @@ pub fn gyroscope_loop() -> LoopDescription {
                 ("excitation.E_x_shape".to_string(), Value::Integer(fmu_excitation::Shape::Sine as i32)),
                 ("excitation.E_y_shape".to_string(), Value::Integer(fmu_excitation::Shape::Sine as i32)),
             ];
-            v.extend(reals("excitation", &[
-                ("E_x_amplitude", 0.5), ("E_x_frequency", 1.0), ("E_x_phase", 0.0),
-                ("E_y_amplitude", 0.5), ("E_y_frequency", 1.0), ("E_y_phase", std::f64::consts::FRAC_PI_2),
-            ]));
+            v.extend(reals(
+                "excitation",
+                &[
+                    ("E_x_amplitude", 0.5),
+                    ("E_x_frequency", 1.0),
+                    ("E_x_phase", 0.0),
+                    ("E_y_amplitude", 0.5),
+                    ("E_y_frequency", 1.0),
+                    ("E_y_phase", std::f64::consts::FRAC_PI_2),
+                ],
+            ));
             v
         }),
     ];
     LoopDescription { system, parameter_sets }
 }
-

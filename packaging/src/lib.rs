@@ -58,7 +58,11 @@ pub fn target_dir(root: &Path) -> PathBuf {
 /// `target/<triple>/release` for a cross-build.
 pub fn release_dir(root: &Path, platform: Platform) -> PathBuf {
     let target = target_dir(root);
-    if platform == Platform::native() { target.join("release") } else { target.join(platform.rust_target()).join("release") }
+    if platform == Platform::native() {
+        target.join("release")
+    } else {
+        target.join(platform.rust_target()).join("release")
+    }
 }
 
 /// `cargo build --release --lib` of the given FMUs for a platform, in the workspace at `root`.
@@ -113,7 +117,8 @@ pub fn pe_tables(bytes: &[u8]) -> Result<(Vec<String>, Vec<String>), String> {
     if let Some(table) = pe.import_table().map_err(|e| format!("bad import table: {e}"))? {
         let mut descriptors = table.descriptors().map_err(|e| format!("bad import table: {e}"))?;
         while let Some(descriptor) = descriptors.next().map_err(|e| format!("bad import table: {e}"))? {
-            let name = table.name(descriptor.name.get(object::LittleEndian)).map_err(|e| format!("bad import name: {e}"))?;
+            let name =
+                table.name(descriptor.name.get(object::LittleEndian)).map_err(|e| format!("bad import name: {e}"))?;
             imports.push(String::from_utf8_lossy(name).into_owned());
         }
     }
@@ -122,8 +127,16 @@ pub fn pe_tables(bytes: &[u8]) -> Result<(Vec<String>, Vec<String>), String> {
 
 /// The DLLs of Windows itself that an FMU may import: anything else (libgcc, libwinpthread, a C++
 /// runtime) would have to ship beside it.
-const WINDOWS_SYSTEM_DLLS: [&str; 8] =
-    ["kernel32.dll", "ntdll.dll", "msvcrt.dll", "userenv.dll", "ws2_32.dll", "bcryptprimitives.dll", "advapi32.dll", "bcrypt.dll"];
+const WINDOWS_SYSTEM_DLLS: [&str; 8] = [
+    "kernel32.dll",
+    "ntdll.dll",
+    "msvcrt.dll",
+    "userenv.dll",
+    "ws2_32.dll",
+    "bcryptprimitives.dll",
+    "advapi32.dll",
+    "bcrypt.dll",
+];
 
 /// Checks a Windows binary's tables: it exports exactly the FMI functions, undecorated, and imports
 /// only DLLs of Windows itself.
@@ -160,7 +173,8 @@ pub fn check_binary(platform: Platform, binary: &Path, description: &ModelDescri
         Platform::Win64 => {
             let bytes = std::fs::read(binary).map_err(|e| format!("cannot read {}: {e}", binary.display()))?;
             let (exports, imports) = pe_tables(&bytes).map_err(|e| format!("{}: {e}", binary.display()))?;
-            check_pe_tables(&exports, &imports, &fmi2_functions(description)).map_err(|e| format!("{}: {e}", binary.display()))
+            check_pe_tables(&exports, &imports, &fmi2_functions(description))
+                .map_err(|e| format!("{}: {e}", binary.display()))
         }
         Platform::Linux64 => Err(format!("{}: a linux64 binary is only checked on Linux", binary.display())),
     }

@@ -137,4 +137,3 @@ fn random_steps_between_a_third_and_three_periods_complete() {
     // 4 above it, while a law that lost its grid moves e by order 1.
     assert!(difference < 1e-2, "{difference:e}");
 }
-

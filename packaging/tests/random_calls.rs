@@ -10,12 +10,20 @@ use model_description::{BaseType, Causality, ModelDescription, Start, Variabilit
 /// What the random calls need of an FMU, read off its description.
 fn subject(package: &str, description: &'static ModelDescription, step: f64) -> Subject {
     let find = |causality: Causality| {
-        description.variables.iter().find(|v| v.causality == causality && v.kind.base_type() == BaseType::Real).map(|v| v.value_reference)
+        description
+            .variables
+            .iter()
+            .find(|v| v.causality == causality && v.kind.base_type() == BaseType::Real)
+            .map(|v| v.value_reference)
     };
     let tunable = description
         .variables
         .iter()
-        .find(|v| v.causality == Causality::Parameter && v.variability == Variability::Tunable && v.kind.base_type() == BaseType::Real)
+        .find(|v| {
+            v.causality == Causality::Parameter
+                && v.variability == Variability::Tunable
+                && v.kind.base_type() == BaseType::Real
+        })
         .map(|v| v.value_reference);
     let input = find(Causality::Input).or(tunable).expect("an input or a tunable parameter");
     let start = match description.variables[input as usize].start {
@@ -25,10 +33,15 @@ fn subject(package: &str, description: &'static ModelDescription, step: f64) -> 
     let fixed = description
         .variables
         .iter()
-        .find(|v| v.causality == Causality::Parameter && v.variability == Variability::Fixed && v.kind.base_type() == BaseType::Real)
+        .find(|v| {
+            v.causality == Causality::Parameter
+                && v.variability == Variability::Fixed
+                && v.kind.base_type() == BaseType::Real
+        })
         .map(|v| (v.value_reference, 1.0))
         .unwrap_or((input, start));
-    let of_type = |base: BaseType| description.variables.iter().find(|v| v.kind.base_type() == base).map(|v| v.value_reference);
+    let of_type =
+        |base: BaseType| description.variables.iter().find(|v| v.kind.base_type() == base).map(|v| v.value_reference);
     Subject {
         binary: Binary::load(&built_library(package)).unwrap(),
         guid: description.guid().to_string(),

@@ -20,7 +20,9 @@ fn the_archive_reads_back_to_the_description() {
         for ((name, kind, text), (expected_name, value)) in read.iter().zip(&set.values) {
             assert_eq!(name, expected_name);
             match value {
-                Value::Real(x) => assert_eq!((kind.as_str(), text.parse::<f64>().unwrap().to_bits()), ("Real", x.to_bits())),
+                Value::Real(x) => {
+                    assert_eq!((kind.as_str(), text.parse::<f64>().unwrap().to_bits()), ("Real", x.to_bits()))
+                }
                 Value::Integer(k) => assert_eq!((kind.as_str(), text.parse::<i32>().unwrap()), ("Integer", *k)),
                 Value::Boolean(b) => assert_eq!((kind.as_str(), text.parse::<bool>().unwrap()), ("Boolean", *b)),
             }
@@ -38,7 +40,8 @@ fn columns_come_from_the_fmus_outputs_in_the_ssp_order() {
     let mut expected = vec!["time".to_string()];
     for entry in ["GyroscopePlant", "FosmcStcController", "GyroscopeExcitation"] {
         let table = (packaging::CATALOG.by_identifier(entry).unwrap().description)();
-        expected.extend(table.variables.iter().filter(|v| v.causality.as_str() == "output").map(|v| v.name.to_string()));
+        expected
+            .extend(table.variables.iter().filter(|v| v.causality.as_str() == "output").map(|v| v.name.to_string()));
     }
     assert_eq!(simulation.columns(), expected.as_slice());
 }
@@ -49,13 +52,22 @@ fn a_feedthrough_loop_is_refused() {
     // other through u -> x would be an algebraic loop.
     let mut system = packaging::gyroscope_loop().system;
     system.components.push(ssp::Component { name: "second".into(), model_identifier: "FosmcStcController".into() });
-    system.connections.push(ssp::Connection { from: ("controller".into(), "u_x".into()), to: ("second".into(), "x".into()) });
-    system.connections.push(ssp::Connection { from: ("second".into(), "u_x".into()), to: ("controller".into(), "v_x".into()) });
-    let tables: Vec<_> = system.components.iter().map(|c| (packaging::CATALOG.by_identifier(&c.model_identifier).unwrap().description)()).collect();
+    system
+        .connections
+        .push(ssp::Connection { from: ("controller".into(), "u_x".into()), to: ("second".into(), "x".into()) });
+    system
+        .connections
+        .push(ssp::Connection { from: ("second".into(), "u_x".into()), to: ("controller".into(), "v_x".into()) });
+    let tables: Vec<_> = system
+        .components
+        .iter()
+        .map(|c| (packaging::CATALOG.by_identifier(&c.model_identifier).unwrap().description)())
+        .collect();
     let xml = ssp::ssd(&system, &tables).unwrap();
     let read = ssp::parse_ssd(&xml).unwrap();
     assert_eq!(read, system);
-    let descriptions: Vec<_> = tables.iter().map(|t| fmi2_framework::model_description::parse_description(&t.xml()).unwrap()).collect();
+    let descriptions: Vec<_> =
+        tables.iter().map(|t| fmi2_framework::model_description::parse_description(&t.xml()).unwrap()).collect();
     let refs: Vec<_> = descriptions.iter().collect();
     let err = cosim_master::system::exchange_order(&read, &refs).unwrap_err();
     assert!(err.contains("algebraic loop"), "{err}");

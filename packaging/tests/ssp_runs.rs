@@ -35,7 +35,14 @@ const BEFORE: [(&str, &[&str], Option<f64>, Option<f64>, bool, &str); 8] = [
     ("stc, disturbance", &["fosmc_stc", "disturbance"], None, Some(1.0), false, "3e848e20ec83fd56018a0de6ea3d764f"),
     ("fosmc, k and d +10 %", &["fosmc", "plant_plus10"], None, Some(1.0), false, "96bd988529f21ce481fe71b3599f250c"),
     ("stc, k and d -10 %", &["fosmc_stc", "plant_minus10"], None, Some(1.0), false, "ef2a660fb1acd02b613c604b308fd250"),
-    ("stc, alternative gains", &["fosmc_stc", "alternative_gains"], None, Some(1.0), false, "52775f1327c723261ffdbdc57f884279"),
+    (
+        "stc, alternative gains",
+        &["fosmc_stc", "alternative_gains"],
+        None,
+        Some(1.0),
+        false,
+        "52775f1327c723261ffdbdc57f884279",
+    ),
     ("stc, Jacobi", &["fosmc_stc"], None, Some(1.0), true, "992a9bb22c77a8154d01807b50f2b27e"),
     ("fosmc, h = 1e-3, T = 10", &["fosmc"], Some(1e-3), Some(10.0), false, "8fac30c08ff893e6439719a62307a481"),
 ];
@@ -62,7 +69,11 @@ fn the_disturbance_reaches_the_plant_from_the_excitation_fmu() {
     let trace = run(Backend::Fmi, &["fosmc_stc", "disturbance"], |o| o.stop = Some(0.5));
     let (t, e_x, e_y) = (column(&trace, "time"), column(&trace, "E_x"), column(&trace, "E_y"));
     for k in 0..t.len() {
-        assert!((e_x[k] - 0.5 * t[k].sin()).abs() <= 1e-15 && (e_y[k] - 0.5 * t[k].cos()).abs() <= 1e-15, "t = {}", t[k]);
+        assert!(
+            (e_x[k] - 0.5 * t[k].sin()).abs() <= 1e-15 && (e_y[k] - 0.5 * t[k].cos()).abs() <= 1e-15,
+            "t = {}",
+            t[k]
+        );
     }
     let undisturbed = run(Backend::Fmi, &["fosmc_stc"], |o| o.stop = Some(0.5));
     assert!(column(&undisturbed, "E_x").iter().all(|&e| e == 0.0));
@@ -83,7 +94,9 @@ fn the_step_parameter_follows_the_step() {
 #[test]
 fn an_unknown_parameter_set_or_variable_is_a_clear_error() {
     use cosim_master::{Options, Simulation};
-    let err = Simulation::new(&mut common::open(), &Options::new(packaging::DIRECT).with_sets(&["nonexistent"])).err().unwrap();
+    let err = Simulation::new(&mut common::open(), &Options::new(packaging::DIRECT).with_sets(&["nonexistent"]))
+        .err()
+        .unwrap();
     assert!(err.contains("nonexistent") && err.contains("alternative_gains"), "{err}");
     let mut options = Options::new(packaging::DIRECT);
     options.overrides.push(("controller.no_such".into(), "1".into()));

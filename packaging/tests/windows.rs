@@ -6,7 +6,8 @@ use std::io::Read;
 
 fn win64_binary(identifier: &str) -> Vec<u8> {
     let path = packaging::workspace_root().unwrap().join("dist").join(format!("{identifier}.fmu"));
-    let mut zip = zip::ZipArchive::new(std::fs::File::open(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap();
+    let mut zip =
+        zip::ZipArchive::new(std::fs::File::open(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap();
     let mut bytes = Vec::new();
     zip.by_name(&Platform::Win64.binary_in_archive(identifier)).unwrap().read_to_end(&mut bytes).unwrap();
     bytes
@@ -24,7 +25,11 @@ fn every_archive_carries_a_dll_with_exactly_the_fmi_functions() {
         check_pe_tables(&exports, &imports, &expected).unwrap_or_else(|e| panic!("{}: {e}", entry.identifier()));
         for dll in &imports {
             let dll = dll.to_ascii_lowercase();
-            assert!(!dll.contains("gcc") && !dll.contains("pthread") && !dll.contains("stdc++"), "{}: {dll}", entry.identifier());
+            assert!(
+                !dll.contains("gcc") && !dll.contains("pthread") && !dll.contains("stdc++"),
+                "{}: {dll}",
+                entry.identifier()
+            );
         }
     }
 }
@@ -37,7 +42,8 @@ fn the_check_refuses_other_tables() {
     assert!(check_pe_tables(&owned(&expected), &system, &expected).is_ok());
     let decorated = check_pe_tables(&owned(&["_fmi2DoStep@32", "fmi2GetReal"]), &system, &expected).unwrap_err();
     assert!(decorated.contains("_fmi2DoStep@32") && decorated.contains("\"fmi2DoStep\""), "{decorated}");
-    let extra = check_pe_tables(&owned(&["fmi2DoStep", "fmi2GetReal", "rust_eh_personality"]), &system, &expected).unwrap_err();
+    let extra =
+        check_pe_tables(&owned(&["fmi2DoStep", "fmi2GetReal", "rust_eh_personality"]), &system, &expected).unwrap_err();
     assert!(extra.contains("rust_eh_personality"), "{extra}");
     for runtime in ["libgcc_s_seh-1.dll", "libwinpthread-1.dll", "libstdc++-6.dll"] {
         let mut imports = system.clone();

@@ -10,7 +10,13 @@ use model_description::{BaseType, Causality};
 impl<M: Model> Instance<M> {
     /// dv_unknown = J dv_known, J the model's exact partial derivatives of the unknowns (outputs and
     /// state derivatives) with respect to the knowns (inputs and continuous states).
-    pub fn directional_derivative(&mut self, unknowns: &[u32], knowns: &[u32], dv_known: &[f64], dv_unknown: &mut [f64]) -> Result<(), Failure> {
+    pub fn directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> Result<(), Failure> {
         let description = M::description();
         if !description.info.capabilities.provides_directional_derivative {
             return Err(Failure::error("not provided (providesDirectionalDerivative=\"false\")"));
@@ -19,13 +25,19 @@ impl<M: Model> Instance<M> {
         for &vr in unknowns {
             let v = self.variable(vr, BaseType::Real)?;
             if v.causality != Causality::Output && v.derivative_of.is_none() {
-                return Err(Failure::error(format!("'{}' is neither an output nor a state derivative: it is no unknown of the Jacobian", v.name)));
+                return Err(Failure::error(format!(
+                    "'{}' is neither an output nor a state derivative: it is no unknown of the Jacobian",
+                    v.name
+                )));
             }
         }
         for (&vr, &dv) in knowns.iter().zip(dv_known) {
             let v = self.variable(vr, BaseType::Real)?;
             if v.causality != Causality::Input && !states.contains(&vr) {
-                return Err(Failure::error(format!("'{}' is neither an input nor a continuous state: it is no known of the Jacobian", v.name)));
+                return Err(Failure::error(format!(
+                    "'{}' is neither an input nor a continuous state: it is no known of the Jacobian",
+                    v.name
+                )));
             }
             if !dv.is_finite() {
                 return Err(Failure::error(format!("the seed of '{}' is {}, not finite", v.name, number(dv))));
@@ -53,7 +65,10 @@ impl<M: Model> Instance<M> {
                 return Err(Failure::error(format!("'{}' is no input", v.name)));
             }
             if order != 1 {
-                return Err(Failure::error(format!("order {order} for '{}': inputs are interpolated linearly, so only order 1 is taken", v.name)));
+                return Err(Failure::error(format!(
+                    "order {order} for '{}': inputs are interpolated linearly, so only order 1 is taken",
+                    v.name
+                )));
             }
             // A master extrapolating every input sends zero for a constant one: that agrees with the hold.
             if !Self::may_follow(vr, slope) {
@@ -89,11 +104,14 @@ impl<M: Model> Instance<M> {
             }
             // The framework answers order 1, from the state derivatives (max is at least 1 here).
             if order != 1 {
-                return Err(Failure::error(format!("order {order} for '{}': this FMU gives orders 1 to {max} (maxOutputDerivativeOrder)", v.name)));
+                return Err(Failure::error(format!(
+                    "order {order} for '{}': this FMU gives orders 1 to {max} (maxOutputDerivativeOrder)",
+                    v.name
+                )));
             }
-            let derivative = description
-                .derivative_of_state(vr)
-                .ok_or_else(|| Failure::error(format!("'{}' is no continuous state: it has no derivative to give", v.name)))?;
+            let derivative = description.derivative_of_state(vr).ok_or_else(|| {
+                Failure::error(format!("'{}' is no continuous state: it has no derivative to give", v.name))
+            })?;
             sources.push(derivative.value_reference);
         }
         self.refresh()?;

@@ -22,7 +22,10 @@ impl<M: Model> Instance<M> {
     fn check_state_count(what: &str, n: usize) -> Result<&'static [u32], Failure> {
         let states = M::description().continuous_states();
         if n != states.len() {
-            return Err(Failure::error(format!("{what}: {n} values announced, the model has {} continuous states", states.len())));
+            return Err(Failure::error(format!(
+                "{what}: {n} values announced, the model has {} continuous states",
+                states.len()
+            )));
         }
         Ok(states)
     }
@@ -47,7 +50,11 @@ impl<M: Model> Instance<M> {
             return Err(Failure::error(format!("time {} is not finite", number(time))));
         }
         if time < self.core.start_time {
-            return Err(Failure::error(format!("time {} is before the start time {}", number(time), number(self.core.start_time))));
+            return Err(Failure::error(format!(
+                "time {} is before the start time {}",
+                number(time),
+                number(self.core.start_time)
+            )));
         }
         // No bound at the stop time: a variable-step solver evaluates the derivatives past its output
         // time and interpolates back (CVode does at the end of a run).
@@ -100,7 +107,9 @@ impl<M: Model> Instance<M> {
 
     pub fn event_indicators(&self, n: usize) -> Result<(), Failure> {
         if n != 0 {
-            return Err(Failure::error(format!("{n} event indicators asked for; the model has none (numberOfEventIndicators=\"0\")")));
+            return Err(Failure::error(format!(
+                "{n} event indicators asked for; the model has none (numberOfEventIndicators=\"0\")"
+            )));
         }
         Ok(())
     }

@@ -72,7 +72,14 @@ fn time_operator(method: &'static str, choice: MemoryChoice, alpha: f64, n: usiz
         best = best.min(started.elapsed().as_secs_f64());
     }
     std::hint::black_box(sink);
-    OperatorRow { method, alpha, n, ns_per_step: best * 1e9 / window as f64, steps_timed: window, state_bytes: state_bytes(&op) }
+    OperatorRow {
+        method,
+        alpha,
+        n,
+        ns_per_step: best * 1e9 / window as f64,
+        steps_timed: window,
+        state_bytes: state_bytes(&op),
+    }
 }
 
 /// A full-memory operator holding n samples, made without evaluating the O(n) sums on the way.
@@ -160,7 +167,11 @@ fn main() {
     let a = Arguments::parse();
     let machine = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|c| c.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|c| {
+            c.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_else(|| "unknown CPU".into());
 
     let mut operators = Vec::new();
@@ -168,7 +179,13 @@ fn main() {
         for n in [1_000usize, 10_000, 100_000, 1_000_000] {
             let soe = MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: n + 600_000 };
             operators.push(time_operator("SoeGl (eps 1e-9)", soe, alpha, n, 200_000));
-            operators.push(time_operator("ShortMemory (L = 10^4)", MemoryChoice::Short { length: 10_000 }, alpha, n, 20_000));
+            operators.push(time_operator(
+                "ShortMemory (L = 10^4)",
+                MemoryChoice::Short { length: 10_000 },
+                alpha,
+                n,
+                20_000,
+            ));
             let window = if n >= 100_000 { 200 } else { 2_000 };
             operators.push(time_operator("FullGl", MemoryChoice::Full, alpha, n, window));
         }
@@ -201,15 +218,23 @@ fn main() {
             });
         }
     }
-    let plant_step = (0..3).map(|_| time_plant_step(&plant, 1e-4, 1_000_000).expect("plant steps")).fold(f64::MAX, f64::min);
-    let fmpy: Vec<(usize, Result<f64, String>)> = [10_000usize, 100_000].into_iter().map(|n| (n, fmpy_timing(&a.python, n))).collect();
+    let plant_step =
+        (0..3).map(|_| time_plant_step(&plant, 1e-4, 1_000_000).expect("plant steps")).fold(f64::MAX, f64::min);
+    let fmpy: Vec<(usize, Result<f64, String>)> =
+        [10_000usize, 100_000].into_iter().map(|n| (n, fmpy_timing(&a.python, n))).collect();
 
     let mut md = String::new();
     let _ = writeln!(md, "# Benchmarks\n");
     let _ = writeln!(md, "Written by `cargo run --release -p packaging --bin bench` (one run, {machine}).");
-    let _ = writeln!(md, "Wall-clock figures of one run on a shared 2-core machine: compare within the table, not across machines.\n");
+    let _ = writeln!(
+        md,
+        "Wall-clock figures of one run on a shared 2-core machine: compare within the table, not across machines.\n"
+    );
     let _ = writeln!(md, "## Fractional operators (split form, order-0.5 kernel), ns per step at n past samples\n");
-    let _ = writeln!(md, "| method | alpha | n = 1e3 | n = 1e4 | n = 1e5 | n = 1e6 | state bytes at 1e6 | steps timed at 1e6 |");
+    let _ = writeln!(
+        md,
+        "| method | alpha | n = 1e3 | n = 1e4 | n = 1e5 | n = 1e6 | state bytes at 1e6 | steps timed at 1e6 |"
+    );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for method in ["SoeGl (eps 1e-9)", "ShortMemory (L = 10^4)", "FullGl"] {
         for alpha in [0.5, 1.5, 2.5] {
@@ -228,21 +253,43 @@ fn main() {
     let flatness = soe_rows
         .chunks(4)
         .map(|c| {
-            let (lo, hi) = c.iter().fold((f64::MAX, 0.0f64), |(lo, hi), r| (lo.min(r.ns_per_step), hi.max(r.ns_per_step)));
+            let (lo, hi) =
+                c.iter().fold((f64::MAX, 0.0f64), |(lo, hi), r| (lo.min(r.ns_per_step), hi.max(r.ns_per_step)));
             hi / lo - 1.0
         })
         .fold(0.0f64, f64::max);
     let slowest_soe = soe_rows.iter().map(|r| r.ns_per_step).fold(0.0f64, f64::max);
-    let _ = writeln!(md, "\nSoeGl from n = 1e3 to 1e6: cost per step varies by at most {:.0} % (target: flat within 20 %); slowest {slowest_soe:.1} ns, i.e. {:.2e} operator steps per second (target: at least 1e7).", 100.0 * flatness, 1e9 / slowest_soe);
-    let _ = writeln!(md, "Each figure is the best of three windows of steps in a row. FullGl at n >= 1e5 is timed at checkpoints: the history is filled without evaluating, then windows of 200 steps are timed.\n");
+    let _ = writeln!(
+        md,
+        "\nSoeGl from n = 1e3 to 1e6: cost per step varies by at most {:.0} % (target: flat within 20 %); slowest {slowest_soe:.1} ns, i.e. {:.2e} operator steps per second (target: at least 1e7).",
+        100.0 * flatness,
+        1e9 / slowest_soe
+    );
+    let _ = writeln!(
+        md,
+        "Each figure is the best of three windows of steps in a row. FullGl at n >= 1e5 is timed at checkpoints: the history is filled without evaluating, then windows of 200 steps are timed.\n"
+    );
     let _ = writeln!(md, "## The plant alone\n");
-    let _ = writeln!(md, "GyroscopePlant through its C ABI, fmi2SetReal of u then fmi2DoStep, h = 1e-4, 1e6 steps, best of three: {plant_step:.0} ns per step.\n");
-    let _ = writeln!(md, "## Closed loop through the native master (dist/GyroscopeLoop.ssp: its three FMUs through the C ABI), FOSMC+STC, T = 10\n");
+    let _ = writeln!(
+        md,
+        "GyroscopePlant through its C ABI, fmi2SetReal of u then fmi2DoStep, h = 1e-4, 1e6 steps, best of three: {plant_step:.0} ns per step.\n"
+    );
+    let _ = writeln!(
+        md,
+        "## Closed loop through the native master (dist/GyroscopeLoop.ssp: its three FMUs through the C ABI), FOSMC+STC, T = 10\n"
+    );
     let _ = writeln!(md, "SoeGl rows: best of three runs; FullGl at N = 1e5: one run.\n");
     let _ = writeln!(md, "| memory | N steps (h = 10/N) | ns per co-simulation step | |");
     let _ = writeln!(md, "|---|---|---|---|");
     for r in &loops {
-        let _ = writeln!(md, "| {} | {} | {} | {} |", r.memory, r.n, r.ns_per_step.map_or("-".into(), |x| format!("{x:.0}")), r.note);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} |",
+            r.memory,
+            r.n,
+            r.ns_per_step.map_or("-".into(), |x| format!("{x:.0}")),
+            r.note
+        );
     }
     let _ = writeln!(md, "\n## The same loop through fmpy (`cosim/closed_loop.py`, SoeGl)\n");
     let _ = writeln!(md, "| N steps | ns per co-simulation step |");
@@ -254,19 +301,40 @@ fn main() {
         };
         let _ = writeln!(md, "| {n} | {cell} |");
     }
-    if let (Some(native), Some((_, Ok(py)))) = (loops.iter().find(|r| r.memory == "SoeGl" && r.n == 100_000).and_then(|r| r.ns_per_step), fmpy.iter().find(|(n, _)| *n == 100_000)) {
-        let _ = writeln!(md, "\nAt N = 1e5 the fmpy loop takes {:.1} times as long as the native one: the FMUs' own work is {native:.0} ns per step, the rest is Python and ctypes.", py / native);
+    if let (Some(native), Some((_, Ok(py)))) = (
+        loops.iter().find(|r| r.memory == "SoeGl" && r.n == 100_000).and_then(|r| r.ns_per_step),
+        fmpy.iter().find(|(n, _)| *n == 100_000),
+    ) {
+        let _ = writeln!(
+            md,
+            "\nAt N = 1e5 the fmpy loop takes {:.1} times as long as the native one: the FMUs' own work is {native:.0} ns per step, the rest is Python and ctypes.",
+            py / native
+        );
     }
 
     let mut json = String::from("{\n  \"operators\": [\n");
     for (i, r) in operators.iter().enumerate() {
-        let _ = write!(json, "    {{\"method\": \"{}\", \"alpha\": {}, \"n\": {}, \"ns_per_step\": {:.3}, \"state_bytes\": {}}}{}\n",
-            r.method, r.alpha, r.n, r.ns_per_step, r.state_bytes, if i + 1 < operators.len() { "," } else { "" });
+        let _ = write!(
+            json,
+            "    {{\"method\": \"{}\", \"alpha\": {}, \"n\": {}, \"ns_per_step\": {:.3}, \"state_bytes\": {}}}{}\n",
+            r.method,
+            r.alpha,
+            r.n,
+            r.ns_per_step,
+            r.state_bytes,
+            if i + 1 < operators.len() { "," } else { "" }
+        );
     }
     let _ = write!(json, "  ],\n  \"plant_step_ns\": {plant_step:.1},\n  \"closed_loop\": [\n");
     for (i, r) in loops.iter().enumerate() {
-        let _ = write!(json, "    {{\"memory\": \"{}\", \"n\": {}, \"ns_per_step\": {}}}{}\n",
-            r.memory, r.n, r.ns_per_step.map_or("null".into(), |x| format!("{x:.1}")), if i + 1 < loops.len() { "," } else { "" });
+        let _ = write!(
+            json,
+            "    {{\"memory\": \"{}\", \"n\": {}, \"ns_per_step\": {}}}{}\n",
+            r.memory,
+            r.n,
+            r.ns_per_step.map_or("null".into(), |x| format!("{x:.1}")),
+            if i + 1 < loops.len() { "," } else { "" }
+        );
     }
     json.push_str("  ]\n}\n");
     std::fs::create_dir_all(&a.out).expect("benchmarks folder");

@@ -18,7 +18,12 @@ fn main() {
     let run = || -> Result<(), String> {
         let root = packaging::workspace_root()?;
         let absolute = |p: &PathBuf| if p.is_absolute() { p.clone() } else { root.join(p) };
-        let folders = packaging::cross_check::write(&absolute(&arguments.dist), &absolute(&arguments.out), packaging::TOOL, env!("CARGO_PKG_VERSION"))?;
+        let folders = packaging::cross_check::write(
+            &absolute(&arguments.dist),
+            &absolute(&arguments.out),
+            packaging::TOOL,
+            env!("CARGO_PKG_VERSION"),
+        )?;
         for folder in folders {
             println!("wrote {}", folder.display());
         }

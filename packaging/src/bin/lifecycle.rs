@@ -66,7 +66,12 @@ fn life(binary: &std::sync::Arc<Binary>, guid: &str, reals: &[u32]) -> Result<()
     Ok(())
 }
 
-fn model_exchange_life(binary: &std::sync::Arc<Binary>, guid: &str, states: &[u32], derivatives: &[u32]) -> Result<(), String> {
+fn model_exchange_life(
+    binary: &std::sync::Arc<Binary>,
+    guid: &str,
+    states: &[u32],
+    derivatives: &[u32],
+) -> Result<(), String> {
     let s = Slave::instantiate_as(binary, FMI2_MODEL_EXCHANGE, "lifecycle-me", guid, None, true)?;
     ok(&s, "fmi2SetupExperiment", s.setup_experiment(0.0, Some(1.0)))?;
     ok(&s, "fmi2EnterInitializationMode", s.enter_initialization_mode())?;
@@ -109,7 +114,8 @@ fn main() -> Result<(), String> {
     };
     for archive in &archives {
         let Fmu { folder, description, binary } = Fmu::open(archive)?;
-        let reals: Vec<u32> = description.variables.iter().filter(|v| v.type_name == "Real").map(|v| v.value_reference).collect();
+        let reals: Vec<u32> =
+            description.variables.iter().filter(|v| v.type_name == "Real").map(|v| v.value_reference).collect();
         let (states, derivatives): (Vec<u32>, Vec<u32>) = description.states_and_derivatives().into_iter().unzip();
         for _ in 0..arguments.cycles {
             life(&binary, &description.guid, &reals)?;

@@ -82,15 +82,24 @@ fn main() {
             let (design, time) = seconds(|| fractional::SoeDesign::new(q, tolerance, MAX_DESIGN_HORIZON));
             worst = worst.max(time);
             match design {
-                Ok(d) => writeln!(md, "| {q} | {tolerance:e} | {time:.3} | {} | {:.2e} |", d.modes.len(), d.weight_error),
-                Err(_) => writeln!(md, "| {q} | {tolerance:e} | {time:.3} | refused (no design of at most 256 modes) | |"),
+                Ok(d) => {
+                    writeln!(md, "| {q} | {tolerance:e} | {time:.3} | {} | {:.2e} |", d.modes.len(), d.weight_error)
+                }
+                Err(_) => {
+                    writeln!(md, "| {q} | {tolerance:e} | {time:.3} | refused (no design of at most 256 modes) | |")
+                }
             }
             .unwrap();
         }
     }
-    writeln!(md, "\nLongest: {worst:.2} s. Each distinct setting is designed once per loaded library and then reused.\n").unwrap();
+    writeln!(
+        md,
+        "\nLongest: {worst:.2} s. Each distinct setting is designed once per loaded library and then reused.\n"
+    )
+    .unwrap();
 
-    let controller = Fmu::open(std::path::Path::new("dist/FosmcStcController.fmu")).expect("dist/FosmcStcController.fmu");
+    let controller =
+        Fmu::open(std::path::Path::new("dist/FosmcStcController.fmu")).expect("dist/FosmcStcController.fmu");
     let plant = Fmu::open(std::path::Path::new("dist/GyroscopePlant.fmu")).expect("dist/GyroscopePlant.fmu");
     writeln!(md, "## Controller initialization at the limits (through the C ABI)\n").unwrap();
     writeln!(md, "| case | fmi2ExitInitializationMode [s] | heap held by the instance [MB] |\n|---|---|---|").unwrap();
@@ -100,7 +109,11 @@ fn main() {
         ("SoeGl, stop 1e6, same settings again (design reused)", 1e6, vec![]),
         ("SoeGl, paper's T = 10", 10.0, vec![]),
         ("FullGl at its limit of 1e6 samples", longest_full, vec![("memory", 1)]),
-        ("ShortMemory at its limit of 1e6 samples", 10.0, vec![("memory", 3), ("memory_length", MAX_SHORT_LENGTH as i32)]),
+        (
+            "ShortMemory at its limit of 1e6 samples",
+            10.0,
+            vec![("memory", 3), ("memory_length", MAX_SHORT_LENGTH as i32)],
+        ),
     ];
     for (name, stop, integers) in &cases {
         let (time, heap) = initialization(&controller, *stop, integers);

@@ -8,8 +8,16 @@ use std::path::PathBuf;
 
 pub fn ssp_path() -> PathBuf {
     let manifest = std::env::var("CARGO_MANIFEST_DIR").expect("cargo test sets CARGO_MANIFEST_DIR");
-    let path = PathBuf::from(manifest).parent().expect("the crate sits in the workspace").join("dist").join("GyroscopeLoop.ssp");
-    assert!(path.is_file(), "{} is missing: run `cargo run --release -p packaging` first (tests/run_all.sh does)", path.display());
+    let path = PathBuf::from(manifest)
+        .parent()
+        .expect("the crate sits in the workspace")
+        .join("dist")
+        .join("GyroscopeLoop.ssp");
+    assert!(
+        path.is_file(),
+        "{} is missing: run `cargo run --release -p packaging` first (tests/run_all.sh does)",
+        path.display()
+    );
     path
 }
 
@@ -24,7 +32,8 @@ pub fn run(backend: Backend, sets: &[&str], configure: impl FnOnce(&mut Options)
 }
 
 /// The columns of the closed loop before the excitation FMU existed.
-pub const LOOP_COLUMNS: [&str; 13] = ["time", "x", "y", "v_x", "v_y", "u_x", "u_y", "x_d", "y_d", "e_x", "e_y", "s_x", "s_y"];
+pub const LOOP_COLUMNS: [&str; 13] =
+    ["time", "x", "y", "v_x", "v_y", "u_x", "u_y", "x_d", "y_d", "e_x", "e_y", "s_x", "s_y"];
 
 pub fn column(trace: &Trace, name: &str) -> Vec<f64> {
     trace.column(name).unwrap_or_else(|| panic!("no column {name} in {:?}", trace.columns))
