@@ -267,10 +267,10 @@ impl Run<'_> {
                 let vrs = self.variables_of(BaseType::Real);
                 let mut out = vec![0.0; vrs.len()];
                 let status = s.get_real(&vrs, &mut out);
-                if status == fmi2Status::OK {
-                    if let Some((vr, x)) = vrs.iter().zip(&out).find(|(_, x)| !x.is_finite()) {
-                        return Err(fail(format!("value reference {vr} reads {x} with status OK")));
-                    }
+                if status == fmi2Status::OK
+                    && let Some((vr, x)) = vrs.iter().zip(&out).find(|(_, x)| !x.is_finite())
+                {
+                    return Err(fail(format!("value reference {vr} reads {x} with status OK")));
                 }
                 status
             }

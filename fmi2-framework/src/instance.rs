@@ -189,19 +189,19 @@ impl<M: Model> Instance<M> {
         if !start.is_finite() {
             return Err(Failure::error(format!("start time {} is not finite", number(start))));
         }
-        if let Some(tol) = tolerance {
-            if !(tol.is_finite() && tol > 0.0) {
-                return Err(Failure::error(format!("tolerance {} is not a positive finite number", number(tol))));
-            }
+        if let Some(tol) = tolerance
+            && !(tol.is_finite() && tol > 0.0)
+        {
+            return Err(Failure::error(format!("tolerance {} is not a positive finite number", number(tol))));
         }
-        if let Some(stop) = stop {
-            if !stop.is_finite() || stop < start {
-                return Err(Failure::error(format!(
-                    "stop time {} is not a finite time at or after the start time {}",
-                    number(stop),
-                    number(start)
-                )));
-            }
+        if let Some(stop) = stop
+            && (!stop.is_finite() || stop < start)
+        {
+            return Err(Failure::error(format!(
+                "stop time {} is not a finite time at or after the start time {}",
+                number(stop),
+                number(start)
+            )));
         }
         self.core.start_time = start;
         self.core.stop_time = stop;
@@ -357,11 +357,11 @@ impl<M: Model> Instance<M> {
     /// set and a restored state may hold.
     fn check_integer(v: &Variable, k: i32) -> Result<(), Failure> {
         Self::check_bounds(v, k as f64)?;
-        if let Kind::Enumeration(t) = v.kind {
-            if !t.items.iter().any(|item| item.value == k) {
-                let items: Vec<String> = t.items.iter().map(|i| format!("{} = {}", i.value, i.name)).collect();
-                return Err(Failure::error(format!("{k} is no item of '{}' ({})", v.name, items.join(", "))));
-            }
+        if let Kind::Enumeration(t) = v.kind
+            && !t.items.iter().any(|item| item.value == k)
+        {
+            let items: Vec<String> = t.items.iter().map(|i| format!("{} = {}", i.value, i.name)).collect();
+            return Err(Failure::error(format!("{k} is no item of '{}' ({})", v.name, items.join(", "))));
         }
         Ok(())
     }
@@ -440,16 +440,16 @@ impl<M: Model> Instance<M> {
                 number(time)
             )));
         }
-        if let Some(stop) = self.core.stop_time {
-            if current + step > stop + time_tolerance(stop, step) {
-                return Err(Failure::error(format!(
-                    "the step from {} by {} ends at {} past the stop time {}",
-                    number(current),
-                    number(step),
-                    number(current + step),
-                    number(stop)
-                )));
-            }
+        if let Some(stop) = self.core.stop_time
+            && current + step > stop + time_tolerance(stop, step)
+        {
+            return Err(Failure::error(format!(
+                "the step from {} by {} ends at {} past the stop time {}",
+                number(current),
+                number(step),
+                number(current + step),
+                number(stop)
+            )));
         }
         self.refresh()?;
         let outcome = self.check_interpolated_inputs(step).and_then(|()| {

@@ -69,8 +69,8 @@ fn panic_through_the_ffi() -> Vec<String> {
         assert_eq!(ffi::reset::<Panicking>(c), fmi2Status::OK);
         ffi::free_instance::<Panicking>(c);
     }
-    let texts = log.lock().unwrap().iter().map(|m| m.text.clone()).collect();
-    texts
+
+    log.lock().unwrap().iter().map(|m| m.text.clone()).collect()
 }
 
 #[test]

@@ -530,6 +530,9 @@ impl Slave {
         unsafe { (self.f().get_fmu_state)(self.component, state) }
     }
 
+    // The state is handed to the FMU, not dereferenced here: checking it is the FMU's job, and the
+    // conformance tests pass foreign and freed states on purpose.
+    #[allow(clippy::not_unsafe_ptr_arg_deref)]
     pub fn set_fmu_state(&self, state: fmi2FMUstate) -> fmi2Status {
         unsafe { (self.f().set_fmu_state)(self.component, state) }
     }
@@ -538,6 +541,9 @@ impl Slave {
         unsafe { (self.f().free_fmu_state)(self.component, state) }
     }
 
+    // The state is handed to the FMU, not dereferenced here: checking it is the FMU's job, and the
+    // conformance tests pass foreign and freed states on purpose.
+    #[allow(clippy::not_unsafe_ptr_arg_deref)]
     pub fn serialize(&self, state: fmi2FMUstate) -> Result<Vec<u8>, fmi2Status> {
         let mut size: size_t = 0;
         let status = unsafe { (self.f().serialized_fmu_state_size)(self.component, state, &mut size) };

@@ -459,13 +459,13 @@ impl Model for FosmcStcController {
             law.commit(&sample);
             Self::write_outputs(ctx.values, &sample);
             taken += 1;
-            if let MemoryChoice::SumOfExponentials { horizon, .. } = law.settings.memory {
-                if law.samples() == horizon as u64 + 1 {
-                    ctx.log_event(&format!(
+            if let MemoryChoice::SumOfExponentials { horizon, .. } = law.settings.memory
+                && law.samples() == horizon as u64 + 1
+            {
+                ctx.log_event(&format!(
                         "t = {}: past the memory design's horizon of {horizon} samples; its error bound is no longer guaranteed",
                         number(instant)
                     ));
-                }
             }
         }
         if off_grid && !self.coarse_logged {

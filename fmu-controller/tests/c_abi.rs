@@ -119,7 +119,7 @@ fn the_fmu_follows_the_law_driven_directly() {
         let mut values = fmi2_framework::Values::from_start(fmu_controller::description());
         values.set_integer(Var::MemoryMode, memory);
         let settings = fmu_controller::settings(&values, 0.0, Some(1.0)).unwrap();
-        let mut law = Law::new(settings.clone(), Law::factory(&settings).unwrap(), 100).unwrap();
+        let mut law = Law::new(settings, Law::factory(&settings).unwrap(), 100).unwrap();
         let mut direct = Vec::new();
         for k in 0..60 {
             let sample = law.evaluate(k as f64 * h, &measurement(k));

@@ -13,6 +13,8 @@ pub enum MemoryChoice {
 }
 
 /// One GL memory of any kind, cloneable and restorable from plain numbers.
+// Kept inline: an operator holds one memory for its life, and a Box would add an indirection to every step.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum GlMemory {
     Full(FullGl),

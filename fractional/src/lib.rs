@@ -75,6 +75,10 @@ pub trait Memory {
 
     fn len(&self) -> usize;
 
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
     /// The GL approximation of D^q at the next sample, `current` being the value there.
     fn derivative(&self, current: f64, step: f64, order: f64) -> f64 {
         self.scaled_sum(current, libm::pow(step, -order))

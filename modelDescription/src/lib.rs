@@ -420,10 +420,10 @@ impl ModelDescription {
                     return err("start value of the wrong type");
                 }
             }
-            if let Some(unit) = v.unit() {
-                if !info.units.iter().any(|u| u.name == unit) {
-                    return err("unit not declared in UnitDefinitions");
-                }
+            if let Some(unit) = v.unit()
+                && !info.units.iter().any(|u| u.name == unit)
+            {
+                return err("unit not declared in UnitDefinitions");
             }
             for &dep in v.dependencies.iter().chain(&v.initial_dependencies).chain(&v.derivative_of) {
                 if dep as usize >= variables.len() {
@@ -486,10 +486,10 @@ impl ModelDescription {
     pub fn enum_types(&self) -> Vec<&'static EnumType> {
         let mut types: Vec<&'static EnumType> = Vec::new();
         for v in &self.variables {
-            if let Kind::Enumeration(t) = v.kind {
-                if !types.iter().any(|known| known.name == t.name) {
-                    types.push(t);
-                }
+            if let Kind::Enumeration(t) = v.kind
+                && !types.iter().any(|known| known.name == t.name)
+            {
+                types.push(t);
             }
         }
         types

@@ -29,7 +29,9 @@ fn digest(trace: &cosim_master::Trace) -> String {
 /// from the `libm` crate instead of the C library, so that linux64 and win64 give the same bits (issue 9):
 /// against glibc that moved e by at most 6.4e-14 and u by 6.0e-11 over T = 10 (FOSMC; FOSMC+STC with the
 /// disturbance: 4.1e-14 and 3.6e-11; with the alternative gains 3.8e-15 and 4.1e-11).
-const BEFORE: [(&str, &[&str], Option<f64>, Option<f64>, bool, &str); 8] = [
+/// (name, parameter sets, step, stop, Jacobi, digest)
+type Pinned = (&'static str, &'static [&'static str], Option<f64>, Option<f64>, bool, &'static str);
+const BEFORE: [Pinned; 8] = [
     ("fosmc", &["fosmc"], None, Some(1.0), false, "19386ccf5a226ba608f94d9acbc4690c"),
     ("stc", &["fosmc_stc"], None, Some(1.0), false, "ad539a7d00fbb13ed310e0176489cba1"),
     ("stc, disturbance", &["fosmc_stc", "disturbance"], None, Some(1.0), false, "3e848e20ec83fd56018a0de6ea3d764f"),

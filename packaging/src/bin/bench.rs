@@ -314,9 +314,9 @@ fn main() {
 
     let mut json = String::from("{\n  \"operators\": [\n");
     for (i, r) in operators.iter().enumerate() {
-        let _ = write!(
+        let _ = writeln!(
             json,
-            "    {{\"method\": \"{}\", \"alpha\": {}, \"n\": {}, \"ns_per_step\": {:.3}, \"state_bytes\": {}}}{}\n",
+            "    {{\"method\": \"{}\", \"alpha\": {}, \"n\": {}, \"ns_per_step\": {:.3}, \"state_bytes\": {}}}{}",
             r.method,
             r.alpha,
             r.n,
@@ -327,9 +327,9 @@ fn main() {
     }
     let _ = write!(json, "  ],\n  \"plant_step_ns\": {plant_step:.1},\n  \"closed_loop\": [\n");
     for (i, r) in loops.iter().enumerate() {
-        let _ = write!(
+        let _ = writeln!(
             json,
-            "    {{\"memory\": \"{}\", \"n\": {}, \"ns_per_step\": {}}}{}\n",
+            "    {{\"memory\": \"{}\", \"n\": {}, \"ns_per_step\": {}}}{}",
             r.memory,
             r.n,
             r.ns_per_step.map_or("null".into(), |x| format!("{x:.1}")),

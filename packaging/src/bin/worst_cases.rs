@@ -104,7 +104,9 @@ fn main() {
     writeln!(md, "## Controller initialization at the limits (through the C ABI)\n").unwrap();
     writeln!(md, "| case | fmi2ExitInitializationMode [s] | heap held by the instance [MB] |\n|---|---|---|").unwrap();
     let longest_full = (MAX_FULL_SAMPLES - 2) as f64 * 1e-4;
-    let cases: [(&str, f64, Vec<(&str, i32)>); 5] = [
+    // (what, stop time, the controller's Integer parameters)
+    type Case = (&'static str, f64, Vec<(&'static str, i32)>);
+    let cases: [Case; 5] = [
         ("SoeGl, stop 1e6 (capped horizon), first in the process", 1e6, vec![]),
         ("SoeGl, stop 1e6, same settings again (design reused)", 1e6, vec![]),
         ("SoeGl, paper's T = 10", 10.0, vec![]),
