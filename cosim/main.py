@@ -89,6 +89,44 @@ def fmpy_simulate_ssp(ssp_path, stop, step, seidel):
     return out
 
 
+# The sweeps' sizes: quick by default, so that the main job ends in about two minutes on 2 cores after the
+# build; --full runs the sizes the findings were first reported at.
+QUICK_SIZES = {"sweep_parts": 50, "sweep_gains": 60}
+FULL_SIZES = {"sweep_parts": 200, "sweep_gains": 200}
+
+
+def sweep_runs(parts, gains):
+    """How many closed loops the three sweeps run: both modes per part, plus refinement and the two named
+    gain sets of the gain study."""
+    return 2 * parts + 2 * parts + gains + gains // 4 + 2
+
+
+def _cost(run, short, long):
+    """(seconds per run, seconds per unit of simulated time) of a master, from two runs of it timed here."""
+    seconds = []
+    for length in (short, long):
+        started = time.perf_counter()
+        run(length)
+        seconds.append(time.perf_counter() - started)
+    per_time = max((seconds[1] - seconds[0]) / (long - short), 0.0)
+    return max(seconds[0] - per_time * short, 0.0), per_time
+
+
+def estimate(args, scenarios_count, stop, step):
+    """Seconds the main job will take on this machine, from short runs of each master timed here."""
+    if not sweep.NATIVE_MASTER.exists():
+        raise FileNotFoundError(f"{sweep.NATIVE_MASTER} is missing: cargo build --release -p packaging")
+    fmpy_fixed, fmpy_per_time = _cost(
+        lambda t: closed_loop.run(Scenario("calibration", ["fosmc_stc"], step, t)), 0.02, 0.1)
+    case = sweep.Case(0, "fosmc_stc", "calibration", {}, {})
+    native_fixed, native_per_time = _cost(lambda t: sweep.run_native(sweep.NATIVE_MASTER, SSP, case, t), 0.1, 1.0)
+    loops = scenarios_count * (fmpy_fixed + fmpy_per_time * stop) / args.jobs
+    sweeps = sweep_runs(args.sweep_parts, args.sweep_gains) * (native_fixed + native_per_time * stop) / args.jobs
+    # The checks (the surface reference, fmpy's simulate_ssp over 1 s), figures and three cluster starts.
+    fixed = 20.0 + fmpy_per_time
+    return loops + sweeps + fixed
+
+
 def run_sweeps(args, results, stop):
     """The sweeps the report cites, each by the command an engineer would type (native backend, a
     LocalCluster of --jobs workers), and their findings."""
@@ -128,11 +166,19 @@ def main(argv=None):
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "results")
     parser.add_argument("--docs", type=pathlib.Path, default=ROOT / "docs")
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--sweep-parts", type=int, default=200,
-                        help="fabricated parts per robustness sweep")
-    parser.add_argument("--sweep-gains", type=int, default=200,
-                        help="gain sets drawn by the gain sweep")
+    parser.add_argument("--full", action="store_true",
+                        help=f"full-size sweeps ({FULL_SIZES['sweep_parts']} parts, {FULL_SIZES['sweep_gains']} gain "
+                             f"draws) instead of the quick ones ({QUICK_SIZES['sweep_parts']}, "
+                             f"{QUICK_SIZES['sweep_gains']})")
+    parser.add_argument("--sweep-parts", type=int,
+                        help="fabricated parts per robustness sweep (overrides --full)")
+    parser.add_argument("--sweep-gains", type=int,
+                        help="gain sets drawn by the gain sweep (overrides --full)")
     args = parser.parse_args(argv)
+    for name, size in (FULL_SIZES if args.full else QUICK_SIZES).items():
+        if getattr(args, name) is None:
+            setattr(args, name, size)
+    job_started = time.perf_counter()
     experiment = closed_loop.read_experiment(SSP)
     step = args.step or experiment.step
     stop = args.stop or experiment.stop
@@ -141,7 +187,12 @@ def main(argv=None):
     omega = metrics.plant_mode_frequency()
 
     runs = scenarios(step, stop)
-    print(f"{len(runs)} closed-loop runs of {SSP.name}, T = {stop}, h = {step}, {args.jobs} at a time", flush=True)
+    size = "full-size" if args.full else "quick (--full for the full-size ones)"
+    print(f"plan: {len(runs)} closed-loop runs of {SSP.name} through fmpy (T = {stop}, h = {step}, {args.jobs} at a "
+          f"time), the surface check, fmpy's simulate_ssp, then three {size} sweeps of "
+          f"{sweep_runs(args.sweep_parts, args.sweep_gains)} runs on the native master", flush=True)
+    print(f"estimate: about {estimate(args, len(runs), stop, step) / 60:.1f} min on this machine "
+          f"(from a short run of each master just timed)", flush=True)
     results = {}
     started = time.perf_counter()
     with concurrent.futures.ProcessPoolExecutor(max_workers=args.jobs) as pool:
@@ -181,7 +232,8 @@ def main(argv=None):
     text = report.reproduction(results, table, analyses, texts, paper, alternative, step, stop, measured)
     (args.docs / "REPRODUCTION.md").write_text(text)
     print(table)
-    print(f"wrote {args.out}/*.csv, {args.out}/metrics.md, {args.docs}/figures/*.png, {args.docs}/REPRODUCTION.md")
+    print(f"wrote {args.out}/*.csv, {args.out}/metrics.md, {args.docs}/figures/*.png, {args.docs}/REPRODUCTION.md "
+          f"in {time.perf_counter() - job_started:.0f} s")
     return 0
 
 

@@ -20,7 +20,7 @@ if [ "${1:-}" = "--rerun" ]; then
 else
     rm -f "$out"/python.rerun*
 fi
-.venv/bin/pip install -q -r tests/mutation/requirements.txt
+# mutmut comes with the project's venv (requirements.lock, installed by packaging/bootstrap.sh).
 patterns=("$@")
 if [ ${#patterns[@]} -eq 0 ]; then
     patterns=("cosim.*")
