@@ -1,6 +1,5 @@
 """GyroscopePlant.fmu through fmpy: validation, accuracy against scipy, step-size independence, FMU state."""
 
-import pathlib
 
 import numpy as np
 import pytest
@@ -199,12 +198,3 @@ def test_variable_communication_steps(plant_fmu):
     assert np.max(np.abs(got - sol.y[:, -1])) < SCIPY_TOLERANCE
     slave.terminate()
     slave.freeInstance()
-
-
-def test_readme_interface_table_is_the_model_description(plant_fmu):
-    readme = (pathlib.Path(__file__).resolve().parent.parent / "README.md").read_text()
-    md = read_model_description(plant_fmu)
-    for v in md.modelVariables:
-        start = v.start if v.start is not None else ""
-        row = f"| `{v.name}` | {v.causality} | {v.variability} | {v.unit or ''} | {start} | {v.description} |"
-        assert row in readme, f"README row out of date: {row}"

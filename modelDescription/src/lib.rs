@@ -7,7 +7,7 @@
 mod html;
 mod xml;
 
-pub use html::documentation_html;
+pub use html::{documentation_html, variables_markdown};
 pub use xml::{ParsedDescription, ParsedVariable, parse_description, parse_scalar_variables};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

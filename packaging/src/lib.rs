@@ -9,6 +9,7 @@
 use cosim_master::catalog::{Catalog, Entry};
 use fmi2_framework::model_description::{ModelDescription, documentation_html};
 pub mod cross_check;
+pub mod docs;
 pub mod gyroscope_loop;
 
 pub use gyroscope_loop::gyroscope_loop;

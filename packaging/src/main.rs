@@ -22,6 +22,9 @@ struct Arguments {
     /// that scripts and tests ask for.
     #[arg(long)]
     list: bool,
+    /// Rewrite the variable tables of docs/FMUS.md from the models and stop.
+    #[arg(long)]
+    docs: bool,
 }
 
 fn main() {
@@ -31,6 +34,14 @@ fn main() {
             for entry in CATALOG.entries() {
                 println!("{} {} {}.fmu", entry.identifier(), entry.package, entry.identifier());
             }
+            return Ok(());
+        }
+        if arguments.docs {
+            let path = packaging::workspace_root()?.join(packaging::docs::PAGE);
+            let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            let fresh = packaging::docs::refresh(&text, CATALOG)?;
+            std::fs::write(&path, fresh).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            println!("wrote the variable tables of {}", path.display());
             return Ok(());
         }
         let entries: Vec<&Entry> = if arguments.models.is_empty() {
