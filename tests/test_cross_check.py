@@ -19,6 +19,7 @@ MODEL_DIRS = sorted(p.parent for p in LAYOUT.glob("*/*/*/*/*/*_ref.csv"))
 
 
 def test_the_layout_has_every_model_interface_and_platform():
+    assert MODEL_DIRS, f"{LAYOUT} is empty: cargo run --release -p packaging --bin cross-check (tests/run_all.sh does)"
     found = {(p.parts[-5], p.parts[-4], p.name) for p in MODEL_DIRS}
     interfaces = []
     for model in catalog():
@@ -28,7 +29,7 @@ def test_the_layout_has_every_model_interface_and_platform():
     assert found == expected, sorted(found ^ expected)
 
 
-@pytest.mark.parametrize("model_dir", MODEL_DIRS, ids=lambda p: "/".join(p.parts[-5:]))
+@pytest.mark.parametrize("model_dir", MODEL_DIRS, ids=lambda p: "/".join(p.parts[-5:]) if isinstance(p, pathlib.Path) else str(p))
 def test_fmpy_finds_no_problem(model_dir):
     assert validate_test_fmu(str(model_dir)) == []
     names = {p.name for p in model_dir.iterdir()}
@@ -51,7 +52,7 @@ def resimulate(model_dir):
     return options, reference, result
 
 
-@pytest.mark.parametrize("model_dir", [p for p in MODEL_DIRS if p.parts[-4] == "linux64"], ids=lambda p: "/".join(p.parts[-5:]))
+@pytest.mark.parametrize("model_dir", [p for p in MODEL_DIRS if p.parts[-4] == "linux64"], ids=lambda p: "/".join(p.parts[-5:]) if isinstance(p, pathlib.Path) else str(p))
 def test_fmpy_reproduces_the_reference(model_dir):
     options, reference, result = resimulate(model_dir)
     np.testing.assert_allclose(result["time"], reference["time"], rtol=0, atol=1e-12)
