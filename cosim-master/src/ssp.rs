@@ -18,6 +18,12 @@ pub const SSD_NAMESPACE: &str = "http://ssp-standard.org/SSP1/SystemStructureDes
 pub const SSC_NAMESPACE: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
 pub const SSV_NAMESPACE: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
 pub const MASTER_ANNOTATION: &str = "org.gyroscope-fmus.master";
+/// OMSimulator reads its master's settings only from its own annotation of the system; without it its
+/// command line cannot import the archive, and its SSP API steps at its default of 1e-3.
+pub const OMSIMULATOR_ANNOTATION: &str = "org.openmodelica";
+/// OMSimulator's importer looks the elements up by the literal prefix `oms`, so the prefix is this one.
+pub const OMSIMULATOR_NAMESPACE: &str =
+    "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd";
 const MASTER_NAMESPACE: &str = "urn:gyroscope-fmus:master";
 
 #[derive(Clone, Debug, PartialEq)]
@@ -159,6 +165,7 @@ pub fn ssd(system: &System, descriptions: &[&ModelDescription]) -> Result<String
             ("xmlns:ssc", SSC_NAMESPACE),
             ("xmlns:ssd", SSD_NAMESPACE),
             ("xmlns:ssv", SSV_NAMESPACE),
+            ("xmlns:oms", OMSIMULATOR_NAMESPACE),
             ("version", "1.0"),
             ("name", &system.name),
             ("generationTool", &tool),
@@ -207,8 +214,18 @@ pub fn ssd(system: &System, descriptions: &[&ModelDescription]) -> Result<String
         )?;
     }
     x.close("ssd:Connections")?;
-    x.close("ssd:System")?;
     let e = &system.experiment;
+    // The same step for OMSimulator's fixed-step master, which reads no other tool's annotation.
+    x.open("ssd:Annotations", &[])?;
+    x.open("ssc:Annotation", &[("type", OMSIMULATOR_ANNOTATION)])?;
+    x.open("oms:Annotations", &[])?;
+    x.open("oms:SimulationInformation", &[])?;
+    x.empty("oms:FixedStepMaster", &[("description", "oms-ma"), ("stepSize", &format_real(e.step))])?;
+    x.close("oms:SimulationInformation")?;
+    x.close("oms:Annotations")?;
+    x.close("ssc:Annotation")?;
+    x.close("ssd:Annotations")?;
+    x.close("ssd:System")?;
     x.open(
         "ssd:DefaultExperiment",
         &[("startTime", &format_real(e.start_time)), ("stopTime", &format_real(e.stop_time))],

@@ -10,6 +10,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The FMI calls a master makes, with failures as messages that name the unit and the call.
+/// fmi2Warning: the call did its work; the master goes on and tells its user, on standard error.
+fn warn(element: &str, call: &str, message: &str) {
+    eprintln!("warning: {element}: {call}: {message}");
+}
+
 pub trait Unit {
     /// The unit's model description, as a master reads it from `modelDescription.xml`.
     fn description(&self) -> &ParsedDescription;
@@ -44,7 +49,13 @@ impl<M: Model> Direct<M> {
     }
 
     fn check(&self, call: &str, outcome: Result<(), Failure>) -> Result<(), String> {
-        outcome.map_err(|f| format!("{}: {call} returned {}: {}", self.name, f.status.name(), f.message))
+        match outcome {
+            Err(f) if f.status == fmi2_framework::types::fmi2Status::Warning => {
+                warn(&self.name, call, &f.message);
+                Ok(())
+            }
+            other => other.map_err(|f| format!("{}: {call} returned {}: {}", self.name, f.status.name(), f.message)),
+        }
     }
 }
 
@@ -183,10 +194,13 @@ impl Loaded {
     }
 
     fn check(&self, call: &str, status: fmi2Status) -> Result<(), String> {
-        if status == fmi2Status::OK {
-            Ok(())
-        } else {
-            Err(format!("{}: {call} returned {}: {}", self.name, status.name(), self.slave.last_message()))
+        match status {
+            fmi2Status::OK => Ok(()),
+            fmi2Status::Warning => {
+                warn(&self.name, call, &self.slave.last_message());
+                Ok(())
+            }
+            _ => Err(format!("{}: {call} returned {}: {}", self.name, status.name(), self.slave.last_message())),
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Property-based tests: random sequences of FMI calls with random arguments, through the C ABI, checked
 //! against the standard's state machine written out here (not the framework's table).
 //!
-//! Invariants: every call returns (a watchdog fails a hang); the status is OK, Discard or Error, and
+//! Invariants: every call returns (a watchdog fails a hang); the status is OK, Discard or Error (or Warning, with a message, from a step that was done), and
 //! Error exactly where the state machine refuses the call or the FMU names a reason; after Error only
 //! the calls allowed in Error succeed; no Real read with OK is NaN or infinite.
 
@@ -255,7 +255,8 @@ impl Run<'_> {
                     Point::Ahead => self.time + 1.0,
                 };
                 let status = s.do_step(point, *step);
-                if status == fmi2Status::OK {
+                // Warning: the step was done, with something for the master to know.
+                if matches!(status, fmi2Status::OK | fmi2Status::Warning) {
                     self.time = point + step;
                 }
                 status
@@ -399,14 +400,17 @@ impl Run<'_> {
         let message = self.slave.last_message();
         let counted = &mut self.coverage;
         match (c, status) {
-            (Call::DoStep { .. }, fmi2Status::OK) => counted.steps += 1,
+            (Call::DoStep { .. }, fmi2Status::OK | fmi2Status::Warning) => counted.steps += 1,
             (Call::DoStep { .. }, fmi2Status::Discard) => counted.discarded_steps += 1,
             (Call::RoundTrip { .. } | Call::SetState { .. }, fmi2Status::OK) => counted.restores += 1,
             (_, fmi2Status::Error) => counted.errors += 1,
             _ => {}
         }
         if !matches!(status, fmi2Status::OK | fmi2Status::Discard | fmi2Status::Error) {
-            return Err(fail(format!("{c:?} in {before:?} returned {status:?}")));
+            // A step may be done with a warning (the controller's first coarse step), and says why.
+            if !(status == fmi2Status::Warning && matches!(c, Call::DoStep { .. }) && !message.is_empty()) {
+                return Err(fail(format!("{c:?} in {before:?} returned {status:?}")));
+            }
         }
         if status == fmi2Status::Error && message.is_empty() {
             return Err(fail(format!("{c:?} in {before:?} returned Error without a message")));

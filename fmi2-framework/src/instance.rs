@@ -464,7 +464,15 @@ impl<M: Model> Instance<M> {
         });
         self.core.stale = true;
         match outcome {
-            Ok(()) => {
+            Err(failure) if failure.status != fmi2Status::Warning => {
+                if failure.status == fmi2Status::Discard {
+                    self.core.state = State::StepFailed;
+                    self.core.last_step_status = fmi2Status::Discard;
+                }
+                Err(failure)
+            }
+            // Done, or done with a warning for the master: committed alike, the warning then returned.
+            done => {
                 // An input followed its slope over the step; it holds the value reached until set again.
                 for (i, _) in crate::model::real_inputs(M::description()) {
                     let slope = std::mem::take(&mut self.values.input_slopes[i]);
@@ -473,14 +481,7 @@ impl<M: Model> Instance<M> {
                 self.core.time = current + step;
                 self.core.last_successful_time = self.core.time;
                 self.core.last_step_status = fmi2Status::OK;
-                Ok(())
-            }
-            Err(failure) => {
-                if failure.status == fmi2Status::Discard {
-                    self.core.state = State::StepFailed;
-                    self.core.last_step_status = fmi2Status::Discard;
-                }
-                Err(failure)
+                done
             }
         }
     }

@@ -129,6 +129,12 @@ impl Failure {
     pub fn discard(message: impl Into<String>) -> Self {
         Failure { status: fmi2Status::Discard, message: message.into() }
     }
+
+    /// The call did its work, and the master should know something about it: from `do_step`, the step is
+    /// done (the time advances) and fmi2Warning returns with the message under `logStatusWarning`.
+    pub fn warning(message: impl Into<String>) -> Self {
+        Failure { status: fmi2Status::Warning, message: message.into() }
+    }
 }
 
 impl From<String> for Failure {

@@ -105,6 +105,34 @@ fn each_failure_status_is_returned_logged_and_followed() {
     }
 }
 
+/// fmi2Warning from a step means the step was done: the time advances, and the next step starts there;
+/// a Discard leaves the time where it was.
+#[test]
+fn a_warned_step_is_done_and_a_discarded_one_is_not() {
+    for (outcome, expected, time_after) in [(1.0, fmi2Status::Warning, 0.1), (2.0, fmi2Status::Discard, 0.0)] {
+        let log: Mutex<Vec<fmi2_host::LogMessage>> = Mutex::new(Vec::new());
+        let callbacks = logging_to(&log);
+        let vr = [Var::Outcome as u32];
+        let c = instantiate(FMI2_CO_SIMULATION, &callbacks, None);
+        unsafe {
+            assert_eq!(ffi::set_real::<Failing>(c, vr.as_ptr(), 1, [outcome].as_ptr()), fmi2Status::OK);
+            assert_eq!(ffi::do_step::<Failing>(c, 0.0, 0.1, 1), expected);
+            let mut last = f64::NAN;
+            assert_eq!(ffi::get_real_status::<Failing>(c, FMI2_LAST_SUCCESSFUL_TIME, &mut last), fmi2Status::OK);
+            assert_eq!(last, time_after, "after {}", expected.name());
+            if expected == fmi2Status::Warning {
+                assert_eq!(ffi::set_real::<Failing>(c, vr.as_ptr(), 1, [0.0].as_ptr()), fmi2Status::OK);
+                assert_eq!(
+                    ffi::do_step::<Failing>(c, 0.1, 0.1, 1),
+                    fmi2Status::OK,
+                    "the next step starts where it ended"
+                );
+            }
+            ffi::free_instance::<Failing>(c);
+        }
+    }
+}
+
 fn logging_to(log: &Mutex<Vec<fmi2_host::LogMessage>>) -> fmi2CallbackFunctions {
     fmi2_host::callbacks(log as *const _ as *const std::ffi::c_void)
 }

@@ -128,7 +128,7 @@ solved for u. u therefore depends directly on the inputs at t_k (direct feedthro
 sample. Integrals use the trapezoid rule. sig(e)^p = sign(e)|e|^p.</p>
 <p>The grid t_k belongs to the controller, whatever steps the master takes: a communication point within 1 %
 of a period of t_k is that sample; between grid instants the outputs hold; a step that passes grid instants
-takes their samples with the inputs held since the step began (logged once under logEvents); a step shorter
+takes their samples with the inputs held since the step began (the first such step returns fmi2Warning, once); a step shorter
 than the tolerance changes nothing.</p>
 <h2>In other tools</h2>
 <p>Connect it Gauss-Seidel in the order ModelStructure declares: u_x, u_y depend directly on x, y, v_x, v_y
@@ -437,7 +437,7 @@ impl Model for FosmcStcController {
             )));
         }
         let mut taken = 0u64;
-        let mut off_grid = false;
+        let mut held_samples = 0u64;
         loop {
             let k = law.samples();
             let instant = grid_instant(start, k, h);
@@ -447,7 +447,7 @@ impl Model for FosmcStcController {
             let sample = match pending {
                 Some((j, sample)) if j == k && on_grid(time, instant, h) => sample,
                 _ => {
-                    off_grid = true;
+                    held_samples += 1;
                     Self::checked(law.evaluate(instant, &held), instant)?
                 }
             };
@@ -468,15 +468,18 @@ impl Model for FosmcStcController {
                     ));
             }
         }
-        if off_grid && !self.coarse_logged {
+        if held_samples > 0 && !self.coarse_logged {
+            // A master that exchanges data less often than the law samples opens the loop for the samples
+            // in between: the first such step says so, once, as a warning every tool shows.
             self.coarse_logged = true;
-            ctx.log_event(&format!(
-                "the master steps off the law's grid of sample_period = {}: the step from {} by {} takes {taken} samples, \
-                 those after its start with the inputs held since the step began (logged once)",
-                number(h),
+            return Err(Failure::warning(format!(
+                "the step from {} by {} takes {taken} samples of sample_period = {}, {held_samples} of them with the \
+                 measurement held since the step began: the loop is open between communication points. Step at \
+                 sample_period, or set sample_period to the communication step (warned once)",
                 number(time),
-                number(step)
-            ));
+                number(step),
+                number(h)
+            )));
         }
         Ok(())
     }

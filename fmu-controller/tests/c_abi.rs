@@ -8,6 +8,8 @@ use fmi2_conformance::Reached;
 use fmi2_types::fmi2Status::{Error as ERROR, OK};
 use fmu_controller::Var;
 
+use fmi2_types::fmi2Status::Warning;
+
 fmi2_conformance::conformance_tests!(subject, steps = 300);
 
 /// The controller owns its grid: off-grid points hold u, a coarse step takes every sample it passes, a
@@ -32,7 +34,7 @@ fn steps_of_any_size_follow_the_law_grid() {
     let mut still = [0.0; 2];
     assert_eq!(s.get_real(&u, &mut still), OK);
     assert_eq!(held.map(f64::to_bits), still.map(f64::to_bits), "between grid instants u holds");
-    assert_eq!(s.do_step(1.4e-4 + 9.4e-14, 2e-3), OK, "a coarse step of 20 periods");
+    assert_eq!(s.do_step(1.4e-4 + 9.4e-14, 2e-3), Warning, "a coarse step of 20 periods, the first: said so");
     let endless = subject().slave();
     endless.initialize(0.0, None, &[]).unwrap();
     assert_eq!(endless.do_step(0.0, 1e3), fmi2_types::fmi2Status::Discard, "more than 1e6 samples in one call");
@@ -52,7 +54,7 @@ fn a_step_takes_at_most_its_sample_limit() {
     assert_eq!(s.set_real(&[Var::SamplePeriod.into()], &[1.0]), OK);
     assert_eq!(s.set_boolean(&[Var::Implicit.into()], &[0]), OK);
     assert_eq!(s.exit_initialization_mode(), OK, "{}", s.last_message());
-    assert_eq!(s.do_step(0.0, limit), OK, "{}", s.last_message());
+    assert_eq!(s.do_step(0.0, limit), Warning, "{}", s.last_message());
     assert_eq!(s.do_step(limit, limit + 1.0), fmi2_types::fmi2Status::Discard);
     assert!(s.last_message().contains("passes 1000001 sample instants"), "{}", s.last_message());
 }
@@ -157,26 +159,38 @@ fn the_fmu_follows_the_law_driven_directly() {
         }
         let messages: Vec<String> = s.messages().into_iter().map(|m| m.text).collect();
         assert!(!messages.iter().any(|m| m.contains("error bound holds")), "no horizon note for a fitting experiment");
-        // Half steps stop on every instant: no sample is taken off the grid, so no note.
-        assert!(!messages.iter().any(|m| m.contains("steps off the law's grid")), "no off-grid note");
+        // Half steps stop on every instant: no sample is taken off the grid, so no warning.
+        assert!(!messages.iter().any(|m| m.contains("measurement held")), "no coarse-step warning");
     }
 }
 
-/// A step that passes grid instants takes them with the inputs held, and says so once.
+/// A step that passes grid instants takes them with the inputs held: the first such step is done and
+/// returns fmi2Warning with the reason under logStatusWarning, once per instance; the steps go on.
 #[test]
-fn coarse_steps_say_so_once() {
+fn the_first_coarse_step_warns_once() {
     let s = subject().slave();
     s.initialize(0.0, Some(1.0), &[]).unwrap();
-    let notes =
-        |s: &fmi2_host::Slave| s.messages().iter().filter(|m| m.text.contains("steps off the law's grid")).count();
+    let warnings = |s: &fmi2_host::Slave| {
+        s.messages().into_iter().filter(|m| m.category == "logStatusWarning").map(|m| m.text).collect::<Vec<_>>()
+    };
     assert_eq!(s.do_step(0.0, 1e-4), OK);
-    assert_eq!(notes(&s), 0);
-    assert_eq!(s.do_step(1e-4, 3e-4), OK);
-    assert_eq!(notes(&s), 1, "a step of three periods");
-    let note = s.messages().into_iter().find(|m| m.text.contains("steps off the law's grid")).unwrap().text;
-    assert!(note.contains("takes 3 samples"), "{note}");
-    assert_eq!(s.do_step(4e-4, 3e-4), OK);
-    assert_eq!(notes(&s), 1, "said once");
+    assert_eq!(s.do_step(1e-4, 3e-4), Warning, "a step of three periods");
+    let said = warnings(&s);
+    assert_eq!(said.len(), 1, "{said:?}");
+    for part in [
+        "fmi2DoStep: the step from 0.0001 by 0.0003",
+        "takes 3 samples of sample_period = 0.0001",
+        "2 of them with the measurement held",
+        "set sample_period to the communication step",
+    ] {
+        assert!(said[0].contains(part), "'{part}' in {}", said[0]);
+    }
+    assert_eq!(s.do_step(4e-4, 3e-4), OK, "the warned step was done, and it is said once");
+    assert_eq!(warnings(&s).len(), 1);
+    // Once per instance: a fresh one warns again.
+    let other = subject().slave();
+    other.initialize(0.0, Some(1.0), &[]).unwrap();
+    assert_eq!(other.do_step(0.0, 2e-4), Warning);
 }
 
 /// SoeGl has no sample limit: a run past FullGl's 1e6 samples steps on (two coarse steps of 5.05e5
@@ -185,6 +199,6 @@ fn coarse_steps_say_so_once() {
 fn soe_memory_runs_past_the_full_memory_limit() {
     let s = subject().slave();
     s.initialize(0.0, Some(101.0), &[]).unwrap(); // memory = 2 (SoeGl) is the default
-    assert_eq!(s.do_step(0.0, 50.5), OK, "{}", s.last_message());
+    assert_eq!(s.do_step(0.0, 50.5), Warning, "{}", s.last_message());
     assert_eq!(s.do_step(50.5, 50.5), OK, "{}", s.last_message());
 }
