@@ -144,7 +144,8 @@ class Element:
                                modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
         self.slave.instantiate()
         self.variables = {v.name: v for v in self.md.modelVariables}
-        self.output_names = [u.variable.name for u in self.md.outputs]
+        # The trace and the exchange are of Real signals: an FMU's other outputs are not read.
+        self.output_names = [u.variable.name for u in self.md.outputs if u.variable.type == "Real"]
         self.output_refs = refs([self.variables[n].valueReference for n in self.output_names])
         self.outputs = (ctypes.c_double * len(self.output_names))()
         self.initialized = False

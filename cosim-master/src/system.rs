@@ -237,7 +237,7 @@ impl Simulation {
         let mut columns = vec!["time".to_string()];
         let mut all_outputs: Vec<(usize, String)> = Vec::new();
         for (i, d) in descriptions.iter().enumerate() {
-            all_outputs.extend(d.outputs().map(|v| (i, v.name.clone())));
+            all_outputs.extend(d.real_outputs().map(|v| (i, v.name.clone())));
         }
         for (i, name) in &all_outputs {
             let shared = all_outputs.iter().filter(|(_, n)| n == name).count() > 1;
@@ -247,7 +247,8 @@ impl Simulation {
         let mut elements = Vec::new();
         for (i, unit) in units.into_iter().enumerate() {
             let d = unit.description();
-            let output_vrs: Vec<u32> = d.outputs().map(|v| v.value_reference).collect();
+            // The trace and the exchange are of Real signals; an FMU's other outputs are not read.
+            let output_vrs: Vec<u32> = d.real_outputs().map(|v| v.value_reference).collect();
             let mut inputs = Vec::new();
             for c in system.connections.iter().filter(|c| c.to.0 == system.components[i].name) {
                 let from = system
@@ -255,13 +256,15 @@ impl Simulation {
                     .iter()
                     .position(|e| e.name == c.from.0)
                     .ok_or(format!("no element '{}'", c.from.0))?;
-                let slot = descriptions[from]
-                    .outputs()
-                    .position(|v| v.name == c.from.1)
-                    .ok_or_else(|| format!("connection from {}.{}: no such output", c.from.0, c.from.1))?;
+                let slot = descriptions[from].real_outputs().position(|v| v.name == c.from.1).ok_or_else(|| {
+                    format!(
+                        "connection from {}.{}: no such Real output (this master passes Real signals)",
+                        c.from.0, c.from.1
+                    )
+                })?;
                 let input = d.variable(&c.to.1).map_err(|e| format!("{}: {e}", c.to.0))?;
-                if input.causality != "input" {
-                    return Err(format!("connection to {}.{}: not an input", c.to.0, c.to.1));
+                if input.causality != "input" || input.type_name != "Real" {
+                    return Err(format!("connection to {}.{}: not a Real input", c.to.0, c.to.1));
                 }
                 inputs.push((input.value_reference, from, slot));
             }

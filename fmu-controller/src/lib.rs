@@ -468,9 +468,10 @@ impl Model for FosmcStcController {
                     ));
             }
         }
-        if held_samples > 0 && !self.coarse_logged {
+        if taken > 1 && !self.coarse_logged {
             // A master that exchanges data less often than the law samples opens the loop for the samples
-            // in between: the first such step says so, once, as a warning every tool shows.
+            // in between: the first such step says so, once, as a warning every tool shows. (A step from
+            // off the grid that passes one instant holds the measurement for less than a period: no warning.)
             self.coarse_logged = true;
             return Err(Failure::warning(format!(
                 "the step from {} by {} takes {taken} samples of sample_period = {}, {held_samples} of them with the \

@@ -295,6 +295,11 @@ impl ParsedDescription {
         self.variables.iter().filter(|v| v.causality == "output")
     }
 
+    /// The Real outputs: what a master of Real signals records and passes on.
+    pub fn real_outputs(&self) -> impl Iterator<Item = &ParsedVariable> {
+        self.outputs().filter(|v| v.type_name == "Real")
+    }
+
     /// The state derivatives in the order of the continuous-state vector, as (state, derivative).
     pub fn states_and_derivatives(&self) -> Vec<(u32, u32)> {
         self.variables.iter().filter_map(|v| v.derivative_of.map(|state| (state, v.value_reference))).collect()
