@@ -3,6 +3,7 @@ checked against an independent computation: the plant's exact solution, or the n
 
 import csv
 import io
+import os
 import re
 import subprocess
 import sys
@@ -17,9 +18,12 @@ EXAMPLES = ROOT / "examples"
 MASTER = ROOT / "target" / "release" / "cosim-master"
 
 
-def run_example(name, tmp_path):
+OMSIMULATOR = ROOT.parent / "shared" / "tools" / "omsimulator"
+
+
+def run_example(name, tmp_path, env=None):
     done = subprocess.run([sys.executable, str(EXAMPLES / name)], cwd=tmp_path, capture_output=True, text=True,
-                          timeout=300)
+                          timeout=300, env=env)
     assert done.returncode == 0, done.stderr
     assert list(tmp_path.iterdir()) == [], "an example leaves nothing in the folder it runs from"
     return done.stdout
@@ -94,3 +98,13 @@ def test_parameter_study_against_the_native_master(tmp_path):
         assert float(rms) == pytest.approx(late_rms(trace), rel=1e-3)
         assert float(u) == pytest.approx(max(np.max(np.abs(trace["u_x"])), np.max(np.abs(trace["u_y"]))), rel=1e-3)
     assert len({rms for _, rms, _ in rows}) == 4, "K_s reaches the law"
+
+
+def test_omsimulator_ssp_against_the_native_master(tmp_path):
+    if not (OMSIMULATOR / "OMSimulator").exists():
+        pytest.fail(f"OMSimulator is not at {OMSIMULATOR}: the example needs ../shared/tools/omsimulator (linux64)")
+    out = run_example("omsimulator_ssp.py", tmp_path, env=dict(os.environ, PYTHONPATH=str(OMSIMULATOR)))
+    x, y = (float(v) for v in re.search(r"OMSimulator, t = 1: x = (\S+), y = (\S+)$", out, re.M).groups())
+    trace = native("--ssp", str(ROOT / "dist" / "GyroscopeLoop.ssp"), "--stop", "1")
+    # Printed to 9 decimals; OMSimulator's stepping and memory design differ by 6.6e-10 (test_omsimulator.py).
+    assert abs(x - trace["x"][-1]) < 2e-9 and abs(y - trace["y"][-1]) < 2e-9

@@ -137,7 +137,8 @@ the plant, then step both. A Jacobi master works with a one-sample delay in the 
 that sums t += h and clamps its last step to the stop time gives the exact-grid results (e within 1.5e-11
 over T = 10 at h = 1e-4); steps of half a period move e by 1.4e-8 over T = 1; random steps of 0.3 to 3
 periods by 2.5e-3; steps of 10 periods are a different law, and with the paper's gains the loop diverges at
-t = 0.019. Measured by packaging/tests/any_master.rs. Without a stop time the memory is designed for
+t = 0.019; the first step that takes more than one sample returns fmi2Warning with the reason, once per
+instance. Measured by packaging/tests/any_master.rs. Without a stop time the memory is designed for
 memory_horizon samples. Co-simulation only: there is no Model Exchange interface for a sampled law.</p>"#;
 
 pub fn description() -> &'static ModelDescription {

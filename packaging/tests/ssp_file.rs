@@ -74,3 +74,26 @@ fn a_feedthrough_loop_is_refused() {
     let plain = packaging::gyroscope_loop().system;
     assert_eq!(cosim_master::system::exchange_order(&plain, &refs[..3]).unwrap(), [0, 1, 2], "plant before controller");
 }
+
+/// OMSimulator's fixed-step master reads only its own annotation of the system: the SSD carries it with
+/// the loop's step, written from the same value as the project's master annotation.
+#[test]
+fn the_ssd_carries_omsimulators_annotation_with_the_loops_step() {
+    let mut system = packaging::gyroscope_loop().system;
+    let descriptions =
+        packaging::CATALOG.descriptions(system.components.iter().map(|c| c.model_identifier.as_str())).unwrap();
+    for step in [1e-4, 2.5e-4] {
+        system.experiment.step = step;
+        let text = ssp::ssd(&system, &descriptions).unwrap();
+        let step_text = fmi2_framework::model_description::format_real(step);
+        let oms = format!(r#"<oms:FixedStepMaster description="oms-ma" stepSize="{step_text}"/>"#);
+        assert!(text.contains(&oms), "{text}");
+        assert!(text.contains(&format!(r#"stepSize="{step_text}" stepParameter="controller.sample_period""#)));
+        assert!(text.contains(&format!(r#"xmlns:oms="{}""#, ssp::OMSIMULATOR_NAMESPACE)));
+        // Inside the system, under OMSimulator's annotation type, as its importer looks for it.
+        let system_part = &text[text.find("<ssd:System ").unwrap()..text.find("</ssd:System>").unwrap()];
+        let annotation = system_part.find(r#"<ssc:Annotation type="org.openmodelica">"#).unwrap();
+        assert!(system_part[annotation..].contains("<oms:Annotations>\n"), "{system_part}");
+        assert_eq!(ssp::parse_ssd(&text).unwrap().experiment.step, step, "the project's masters read their own");
+    }
+}
