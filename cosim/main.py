@@ -122,9 +122,9 @@ def estimate(args, scenarios_count, stop, step):
     native_fixed, native_per_time = _cost(lambda t: sweep.run_native(sweep.NATIVE_MASTER, SSP, case, t), 0.1, 1.0)
     loops = scenarios_count * (fmpy_fixed + fmpy_per_time * stop) / args.jobs
     sweeps = sweep_runs(args.sweep_parts, args.sweep_gains) * (native_fixed + native_per_time * stop) / args.jobs
-    # The checks (the surface reference, fmpy's simulate_ssp over 1 s), figures and three cluster starts.
-    fixed = 20.0 + fmpy_per_time
-    return loops + sweeps + fixed
+    # Measured on 2 cores: the runs take a quarter longer side by side than alone (one core each, and the
+    # Dask workers' overhead), and the checks, figures and three cluster starts about 35 s.
+    return 1.25 * (loops + sweeps) + 35.0 + fmpy_per_time
 
 
 def run_sweeps(args, results, stop):

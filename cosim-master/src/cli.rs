@@ -1,6 +1,7 @@
 //! The `cosim-master` command line, for the program that links the catalog's models (the composition
 //! root's `cosim-master` binary), which calls [`main`].
 
+use crate::archive::Limits;
 use crate::catalog::Catalog;
 use crate::ssp::Ssp;
 use crate::{Backend, Coupling, Options, Simulation};
@@ -36,12 +37,19 @@ struct Arguments {
     /// A parameter, as element.variable=value, applied last; repeatable.
     #[arg(long = "set", value_parser = parse_pair, value_name = "ELEMENT.VARIABLE=VALUE")]
     sets: Vec<(String, String)>,
-    /// Communication step (default: the SSP's).
-    #[arg(long)]
+    /// Communication step, positive and finite (default: the SSP's); it must divide the run.
+    #[arg(long, value_parser = positive)]
     step: Option<f64>,
-    /// Stop time (default: the SSP's).
-    #[arg(long)]
+    /// Stop time, finite and not negative (default: the SSP's).
+    #[arg(long, value_parser = not_negative)]
     stop: Option<f64>,
+    /// Raise the limit of the bytes an archive of the SSP may unpack to, per entry and in all (default 256
+    /// MiB an entry, 1 GiB an archive).
+    #[arg(long, value_name = "MIB", value_parser = clap::value_parser!(u64).range(1..=1 << 20))]
+    max_unpacked_mib: Option<u64>,
+    /// Raise the limit of the memory the run's trace may take (default 4096 MiB).
+    #[arg(long, value_name = "MIB", value_parser = clap::value_parser!(u64).range(1..=1 << 24))]
+    max_trace_mib: Option<u64>,
     #[arg(long, value_enum, default_value = "fmi")]
     backend: BackendArg,
     /// Jacobi coupling: every output read before any input is set.
@@ -57,6 +65,21 @@ struct Arguments {
     format: Format,
 }
 
+fn number(text: &str) -> Result<f64, String> {
+    let x: f64 = text.trim().parse().map_err(|_| format!("'{text}' is not a number"))?;
+    if x.is_finite() { Ok(x) } else { Err(format!("{text} is not finite")) }
+}
+
+fn positive(text: &str) -> Result<f64, String> {
+    let x = number(text)?;
+    if x > 0.0 { Ok(x) } else { Err(format!("{text} is not positive")) }
+}
+
+fn not_negative(text: &str) -> Result<f64, String> {
+    let x = number(text)?;
+    if x >= 0.0 { Ok(x) } else { Err(format!("{text} is negative")) }
+}
+
 fn parse_pair(text: &str) -> Result<(String, String), String> {
     let (name, value) = text.split_once('=').ok_or("expected element.variable=value")?;
     Ok((name.to_string(), value.to_string()))
@@ -65,8 +88,17 @@ fn parse_pair(text: &str) -> Result<(String, String), String> {
 /// Parses the process's arguments and runs; `catalog` serves `--backend direct`.
 pub fn main(catalog: Catalog) {
     let a = Arguments::parse();
+    crate::archive::remove_folders_at_signals();
+    let limits = a.max_unpacked_mib.map_or(Limits::DEFAULT, Limits::with_total_mib);
     let run = || -> Result<(), String> {
-        let mut ssp = Ssp::open(&a.ssp)?;
+        // The output is checked (made) before the run, not found out after it.
+        let mut out = match &a.out {
+            Some(path) => {
+                Some(std::fs::File::create(path).map_err(|e| format!("cannot write {}: {e}", path.display()))?)
+            }
+            None => None,
+        };
+        let mut ssp = Ssp::open_within(&a.ssp, limits)?;
         if a.list {
             for name in ssp.parameter_set_names() {
                 println!("{name}");
@@ -83,6 +115,10 @@ pub fn main(catalog: Catalog) {
         options.overrides = a.sets.clone();
         options.step = a.step;
         options.stop = a.stop;
+        options.limits = limits;
+        if let Some(mib) = a.max_trace_mib {
+            options.max_trace_bytes = mib << 20;
+        }
         let started = std::time::Instant::now();
         let mut simulation = Simulation::new(&mut ssp, &options)?;
         let n = simulation.steps();
@@ -96,13 +132,17 @@ pub fn main(catalog: Catalog) {
             Format::Csv => trace.csv().into_bytes(),
             Format::Binary => trace.binary(),
         };
-        match &a.out {
-            Some(out) => std::fs::write(out, bytes).map_err(|e| format!("cannot write {}: {e}", out.display()))?,
+        match &mut out {
+            Some(file) => file.write_all(&bytes).map_err(|e| format!("cannot write the trace: {e}"))?,
             None => std::io::stdout().write_all(&bytes).map_err(|e| format!("cannot write the trace: {e}"))?,
         }
         Ok(())
     };
     if let Err(message) = run() {
+        // A failed run leaves no partial trace behind.
+        if let Some(path) = &a.out {
+            let _ = std::fs::remove_file(path);
+        }
         eprintln!("error: {message}");
         std::process::exit(1);
     }

@@ -3,6 +3,7 @@
 //! process ([`system::Backend`]), and the master itself ([`Simulation`]). It links no model: the program
 //! that does hands it a [`catalog::Catalog`].
 
+pub mod archive;
 pub mod catalog;
 pub mod cli;
 pub mod ssp;

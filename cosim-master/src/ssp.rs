@@ -7,11 +7,12 @@
 //! (type [`MASTER_ANNOTATION`]): the communication step, and the parameter that must equal it (the
 //! controller's sample period), so that changing the step changes both.
 
+use crate::archive::{self, Limits};
 use fmi2_framework::model_description::{ModelDescription, format_real};
 use quick_xml::Reader;
 use quick_xml::Writer;
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
-use std::io::{Read, Seek, Write};
+use std::io::Write;
 use std::path::Path;
 
 pub const SSD_NAMESPACE: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
@@ -306,8 +307,9 @@ pub fn write(
 
 /// An SSP archive opened for reading.
 pub struct Ssp {
-    archive: zip::ZipArchive<std::io::Cursor<Vec<u8>>>,
+    archive: zip::ZipArchive<std::io::BufReader<std::fs::File>>,
     pub system: System,
+    limits: Limits,
 }
 
 fn attributes(e: &BytesStart) -> Result<Vec<(String, String)>, String> {
@@ -328,17 +330,30 @@ fn number(text: &str, what: &str) -> Result<f64, String> {
 }
 
 impl Ssp {
+    /// Opens an SSP with the default limits of [`Limits`].
     pub fn open(path: &Path) -> Result<Ssp, String> {
-        let bytes = std::fs::read(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
-        let mut archive = zip::ZipArchive::new(std::io::Cursor::new(bytes))
-            .map_err(|e| format!("{} is not a zip archive: {e}", path.display()))?;
-        let ssd = read_entry(&mut archive, "SystemStructure.ssd")?;
-        let system = parse_ssd(&String::from_utf8_lossy(&ssd))?;
-        Ok(Ssp { archive, system })
+        Ssp::open_within(path, Limits::DEFAULT)
+    }
+
+    /// Opens an untrusted SSP: every entry checked against `limits` and the rules of [`crate::archive`]
+    /// (exactly one SystemStructure.ssd among them) before the SSD is read and parsed.
+    pub fn open_within(path: &Path, limits: Limits) -> Result<Ssp, String> {
+        let file = std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+        let label = path.display().to_string();
+        let mut archive = archive::open(std::io::BufReader::new(file), &label, &limits)?;
+        let ssd = archive::read_entry(&mut archive, "SystemStructure.ssd", limits.max_xml_bytes, &label)?;
+        let ssd = String::from_utf8(ssd).map_err(|_| format!("{label}: SystemStructure.ssd is not UTF-8"))?;
+        let system = parse_ssd(&ssd).map_err(|e| format!("{label}: SystemStructure.ssd: {e}"))?;
+        Ok(Ssp { archive, system, limits })
     }
 
     pub fn entry(&mut self, name: &str) -> Result<Vec<u8>, String> {
-        read_entry(&mut self.archive, name)
+        let limit = if name.ends_with(".ssv") { self.limits.max_xml_bytes } else { self.limits.max_entry_bytes };
+        archive::read_entry(&mut self.archive, name, limit, "the SSP")
+    }
+
+    pub fn limits(&self) -> &Limits {
+        &self.limits
     }
 
     /// The parameter sets the archive carries, by name.
@@ -361,13 +376,6 @@ impl Ssp {
     }
 }
 
-fn read_entry<R: Read + Seek>(archive: &mut zip::ZipArchive<R>, name: &str) -> Result<Vec<u8>, String> {
-    let mut file = archive.by_name(name).map_err(|e| format!("no {name} in the SSP: {e}"))?;
-    let mut bytes = Vec::new();
-    file.read_to_end(&mut bytes).map_err(io)?;
-    Ok(bytes)
-}
-
 fn local(name: &[u8]) -> String {
     let name = String::from_utf8_lossy(name);
     name.rsplit(':').next().unwrap_or_default().to_string()
@@ -384,17 +392,22 @@ pub fn parse_ssd(xml: &str) -> Result<System, String> {
         bound: Vec::new(),
     };
     let mut depth_of_system = 0;
-    let mut depth = 0;
+    let mut depth: usize = 0;
     loop {
         let event = reader.read_event().map_err(io)?;
         let (e, empty) = match &event {
             Event::Start(e) => (e, false),
             Event::Empty(e) => (e, true),
             Event::End(_) => {
-                depth -= 1;
+                depth = depth.checked_sub(1).ok_or("an end tag without its start")?;
                 continue;
             }
-            Event::Eof => break,
+            Event::Eof => {
+                if depth != 0 {
+                    return Err(format!("the document ends with {depth} elements still open (truncated?)"));
+                }
+                break;
+            }
             _ => continue,
         };
         let a = attributes(e)?;
@@ -419,11 +432,18 @@ pub fn parse_ssd(xml: &str) -> Result<System, String> {
                 let identifier = source
                     .strip_prefix("resources/")
                     .and_then(|s| s.strip_suffix(".fmu"))
-                    .ok_or_else(|| format!("component source '{source}' is not a resources/<model>.fmu file"))?;
-                system.components.push(Component {
-                    name: get(&a, "name", "Component")?.into(),
-                    model_identifier: identifier.into(),
-                });
+                    .filter(|id| archive::is_plain_name(id))
+                    .ok_or_else(|| {
+                        format!("component source '{source}' is not a resources/<model>.fmu file of this archive")
+                    })?;
+                let name = get(&a, "name", "Component")?;
+                if system.components.iter().any(|c| c.name == name) {
+                    return Err(format!("two components are named '{name}'"));
+                }
+                if !archive::is_plain_name(name) {
+                    return Err(format!("component name '{name}' is not a plain name (letters, digits, _ - .)"));
+                }
+                system.components.push(Component { name: name.into(), model_identifier: identifier.into() });
             }
             "Connection" => system.connections.push(Connection {
                 from: (get(&a, "startElement", "Connection")?.into(), get(&a, "startConnector", "Connection")?.into()),

@@ -5,6 +5,7 @@
 //! exchange must visit the elements (an element whose outputs depend directly on an input comes after
 //! the element that feeds it, as ModelStructure declares), and the output columns.
 
+use crate::archive::Limits;
 use crate::catalog::Catalog;
 use crate::ssp::{Ssp, System};
 use crate::unit::{Fmu, Loaded, Unit, archive_description};
@@ -54,7 +55,18 @@ pub struct Options {
     pub overrides: Vec<(String, String)>,
     pub step: Option<f64>,
     pub stop: Option<f64>,
+    /// What an archive may hold (entries, unpacked bytes, XML size).
+    pub limits: Limits,
+    /// The most memory the trace of a run may take; a run that would need more is refused before it
+    /// starts.
+    pub max_trace_bytes: u64,
 }
+
+/// The default bound of a run's trace: 4 GiB.
+pub const MAX_TRACE_BYTES: u64 = 4 << 30;
+
+/// The most steps of one run, whatever memory it is given: 1e9 (a day of 1e-4 steps, 27 hours).
+pub const MAX_STEPS: f64 = 1e9;
 
 impl Options {
     pub fn new(backend: Backend) -> Options {
@@ -67,6 +79,8 @@ impl Options {
             overrides: Vec::new(),
             step: None,
             stop: None,
+            limits: Limits::DEFAULT,
+            max_trace_bytes: MAX_TRACE_BYTES,
         }
     }
 
@@ -204,15 +218,128 @@ pub fn exchange_order(system: &System, descriptions: &[&ParsedDescription]) -> R
     Ok(order)
 }
 
+/// The wiring rules every run must meet, checked before anything is loaded: each connection joins a Real
+/// output of an element of the system to a Real input of another, and no input is driven twice.
+pub fn check_wiring(system: &System, descriptions: &[&ParsedDescription]) -> Result<(), String> {
+    let index = |name: &str| system.components.iter().position(|c| c.name == name);
+    for (k, c) in system.connections.iter().enumerate() {
+        let what = format!("connection {}.{} -> {}.{}", c.from.0, c.from.1, c.to.0, c.to.1);
+        let from = index(&c.from.0).ok_or_else(|| format!("{what}: no element '{}'", c.from.0))?;
+        let to = index(&c.to.0).ok_or_else(|| format!("{what}: no element '{}'", c.to.0))?;
+        let output = descriptions[from].variables.iter().find(|v| v.name == c.from.1);
+        match output {
+            None => return Err(format!("{what}: {} has no variable '{}'", c.from.0, c.from.1)),
+            Some(v) if v.causality != "output" => {
+                return Err(format!("{what}: {}.{} is {}, not an output", c.from.0, c.from.1, v.causality));
+            }
+            Some(v) if v.type_name != "Real" => {
+                return Err(format!(
+                    "{what}: {}.{} is {}, and this master passes Real signals",
+                    c.from.0, c.from.1, v.type_name
+                ));
+            }
+            Some(_) => {}
+        }
+        let input = descriptions[to].variables.iter().find(|v| v.name == c.to.1);
+        match input {
+            None => return Err(format!("{what}: {} has no variable '{}'", c.to.0, c.to.1)),
+            Some(v) if v.causality != "input" => {
+                return Err(format!("{what}: {}.{} is {}, not an input", c.to.0, c.to.1, v.causality));
+            }
+            Some(v) if v.type_name != "Real" => {
+                return Err(format!(
+                    "{what}: {}.{} is {}, and this master passes Real signals",
+                    c.to.0, c.to.1, v.type_name
+                ));
+            }
+            Some(_) => {}
+        }
+        if let Some(first) = system.connections[..k].iter().find(|d| d.to == c.to) {
+            return Err(format!(
+                "{}.{} is driven by two connections, from {}.{} and from {}.{}",
+                c.to.0, c.to.1, first.from.0, first.from.1, c.from.0, c.from.1
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The steps of a run from `start` to `stop` by `step` on the grid t_k = start + k step, refused unless
+/// the step divides the run (within 1e-9 of a step) and the run is bounded: this master never ends a grid
+/// run short of, or past, its stop time. (The summed and listed clocks clamp their last step instead.)
+pub fn grid_steps(start: f64, stop: f64, step: f64, clock: &Clock) -> Result<f64, String> {
+    if !(step.is_finite() && step > 0.0) {
+        return Err(format!("the step {step} must be positive and finite"));
+    }
+    if !(stop.is_finite() && start.is_finite() && stop >= start) {
+        return Err(format!("the stop time {stop} must be finite and not before the start time {start}"));
+    }
+    let n = (stop - start) / step;
+    let smallest = match clock {
+        Clock::Steps(steps) => steps.iter().cloned().fold(step, f64::min),
+        _ => step,
+    };
+    let bound = (stop - start) / smallest;
+    if !(bound <= MAX_STEPS) {
+        return Err(format!(
+            "{} steps of {smallest} from {start} to {stop}: more than this master's limit of {MAX_STEPS:e}",
+            fmi2_types::number(bound.ceil())
+        ));
+    }
+    if *clock == Clock::Grid && (n - n.round()).abs() > 1e-9 * n.max(1.0) {
+        return Err(format!(
+            "the step {step} does not divide the run from {start} to {stop} ({n:.4} steps): the grid would end at {} \
+             instead; choose a step that divides it",
+            fmi2_types::number(start + n.floor() * step)
+        ));
+    }
+    Ok(bound.ceil())
+}
+
 impl Simulation {
     pub fn new(ssp: &mut Ssp, options: &Options) -> Result<Simulation, String> {
         let system = ssp.system.clone();
+        // Everything that can be known before a unit is loaded is checked first: the wiring, the
+        // experiment, the memory of the trace, the overrides.
+        let mut read = Vec::new();
+        for component in &system.components {
+            let bytes = ssp.entry(&component.source())?;
+            read.push(archive_description(std::io::Cursor::new(bytes), &component.source())?);
+        }
+        let described: Vec<&ParsedDescription> = read.iter().collect();
+        check_wiring(&system, &described)?;
+        let e = &system.experiment;
+        let steps = grid_steps(
+            e.start_time,
+            options.stop.unwrap_or(e.stop_time),
+            options.step.unwrap_or(e.step),
+            &options.clock,
+        )?;
+        let columns_count = 1 + described.iter().map(|d| d.real_outputs().count()).sum::<usize>();
+        // A row is a Vec: its f64s, its header and the allocator's bookkeeping.
+        let trace_bytes = (steps + 1.0) * (columns_count as f64 * 8.0 + 40.0);
+        if trace_bytes > options.max_trace_bytes as f64 {
+            return Err(format!(
+                "the run's trace would take {} MB ({} rows of {columns_count} columns), more than the limit of {} MB",
+                fmi2_types::number((trace_bytes / 1e6).ceil()),
+                fmi2_types::number(steps + 1.0),
+                options.max_trace_bytes / 1_000_000
+            ));
+        }
+        if let Some(p) = &e.step_parameter
+            && let Some((name, _)) = options.overrides.iter().find(|(name, _)| name == p)
+        {
+            return Err(format!(
+                "{name} is the SSP's step parameter, which the communication step sets: choose the step instead"
+            ));
+        }
         let mut units: Vec<Box<dyn Unit>> = Vec::new();
         for component in &system.components {
             let archive = std::io::Cursor::new(ssp.entry(&component.source())?);
             let unit: Box<dyn Unit> = match options.backend {
                 Backend::Fmi => {
-                    Box::new(Loaded::new(Rc::new(Fmu::unpack(archive, &component.source())?), &component.name)?)
+                    let fmu = Fmu::unpack_within(archive, &component.source(), &options.limits)?;
+                    Box::new(Loaded::new(Rc::new(fmu), &component.name)?)
                 }
                 Backend::Direct(catalog) => {
                     // Only the archive's GUID is needed: its binary is neither unpacked nor loaded.

@@ -1,20 +1,20 @@
 //! One co-simulation unit as the master drives it, whether its model is called directly in this process
 //! or its FMU binary is loaded through the C ABI: both give the same calls and the same numbers.
 
+use crate::archive::{self, Limits, TemporaryFolder};
 use fmi2_framework::logger::Logger;
 use fmi2_framework::model_description::{BaseType, ParsedDescription, parse_description};
 use fmi2_framework::{Failure, Instance, Model};
 use fmi2_host::{Binary, Slave};
 use fmi2_types::fmi2Status;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::path::Path;
 
-/// The FMI calls a master makes, with failures as messages that name the unit and the call.
 /// fmi2Warning: the call did its work; the master goes on and tells its user, on standard error.
 fn warn(element: &str, call: &str, message: &str) {
     eprintln!("warning: {element}: {call}: {message}");
 }
 
+/// The FMI calls a master makes, with failures as messages that name the unit and the call.
 pub trait Unit {
     /// The unit's model description, as a master reads it from `modelDescription.xml`.
     fn description(&self) -> &ParsedDescription;
@@ -110,36 +110,32 @@ impl<M: Model> Unit for Direct<M> {
     }
 }
 
-/// A folder that is removed with the value.
-pub struct TemporaryFolder(pub PathBuf);
-
-impl TemporaryFolder {
-    pub fn new(purpose: &str) -> TemporaryFolder {
-        static COUNT: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNT.fetch_add(1, Ordering::Relaxed);
-        TemporaryFolder(std::env::temp_dir().join(format!("cosim-master-{purpose}-{}-{n}", std::process::id())))
-    }
-}
-
-impl Drop for TemporaryFolder {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// The `modelDescription.xml` of an `.fmu` archive, read without unpacking the archive.
 pub fn archive_description<R: std::io::Read + std::io::Seek>(
     reader: R,
     label: &str,
 ) -> Result<ParsedDescription, String> {
-    use std::io::Read;
-    let mut zip = zip::ZipArchive::new(reader).map_err(|e| format!("{label} is not a zip archive: {e}"))?;
-    let mut xml = String::new();
-    zip.by_name("modelDescription.xml")
-        .map_err(|e| format!("{label}: no modelDescription.xml: {e}"))?
-        .read_to_string(&mut xml)
-        .map_err(|e| format!("{label}: modelDescription.xml: {e}"))?;
-    parse_description(&xml)
+    let limits = Limits::DEFAULT;
+    let mut zip = archive::open(reader, label, &limits)?;
+    description_of(&mut zip, label, &limits)
+}
+
+fn description_of<R: std::io::Read + std::io::Seek>(
+    zip: &mut zip::ZipArchive<R>,
+    label: &str,
+    limits: &Limits,
+) -> Result<ParsedDescription, String> {
+    let xml = archive::read_entry(zip, "modelDescription.xml", limits.max_xml_bytes, label)?;
+    let xml = String::from_utf8(xml).map_err(|_| format!("{label}: modelDescription.xml is not UTF-8"))?;
+    let description = parse_description(&xml).map_err(|e| format!("{label}: {e}"))?;
+    // The identifier names the binary's file: it must not be a path.
+    if !archive::is_plain_name(&description.model_identifier) {
+        return Err(format!(
+            "{label}: modelIdentifier '{}' is not a plain name (letters, digits, _ - .)",
+            description.model_identifier
+        ));
+    }
+    Ok(description)
 }
 
 /// An unpacked `.fmu` archive with its binary loaded, as any simulator loads it.
@@ -155,21 +151,39 @@ impl Fmu {
         Fmu::unpack(file, &archive.display().to_string())
     }
 
-    /// Unpacks an archive from any reader (a file, or an entry of an SSP).
+    /// Unpacks an archive from any reader (a file, or an entry of an SSP), with the default limits.
     pub fn unpack<R: std::io::Read + std::io::Seek>(reader: R, label: &str) -> Result<Fmu, String> {
-        let folder = TemporaryFolder::new("fmu");
-        let mut zip = zip::ZipArchive::new(reader).map_err(|e| format!("{label} is not a zip archive: {e}"))?;
-        zip.extract(&folder.0).map_err(|e| format!("cannot unpack {label}: {e}"))?;
-        let xml = std::fs::read_to_string(folder.0.join("modelDescription.xml"))
-            .map_err(|e| format!("{label}: no modelDescription.xml: {e}"))?;
-        let description = parse_description(&xml)?;
-        let library = folder.0.join(fmi2_host::Platform::native().binary_in_archive(&description.model_identifier));
+        Fmu::unpack_within(reader, label, &Limits::DEFAULT)
+    }
+
+    /// Unpacks an untrusted archive into a fresh private folder (see [`archive`]) and loads its binary.
+    pub fn unpack_within<R: std::io::Read + std::io::Seek>(
+        reader: R,
+        label: &str,
+        limits: &Limits,
+    ) -> Result<Fmu, String> {
+        let mut zip = archive::open(reader, label, limits)?;
+        let description = description_of(&mut zip, label, limits)?;
+        let folder = TemporaryFolder::new("fmu")?;
+        archive::unpack(&mut zip, folder.path(), label, limits)?;
+        let library =
+            folder.path().join(fmi2_host::Platform::native().binary_in_archive(&description.model_identifier));
+        // A plain file of the archive: what unpack wrote, never a link to elsewhere.
+        match std::fs::symlink_metadata(&library) {
+            Ok(m) if m.file_type().is_file() => {}
+            _ => {
+                return Err(format!(
+                    "{label}: no binary {} for this platform",
+                    fmi2_host::Platform::native().binary_in_archive(&description.model_identifier)
+                ));
+            }
+        }
         let binary = Binary::load(&library)?;
         Ok(Fmu { folder, description, binary })
     }
 
     pub fn instantiate(&self, name: &str) -> Result<Slave, String> {
-        let resources = fmi2_host::file_uri(&self.folder.0.join("resources"))?;
+        let resources = fmi2_host::file_uri(&self.folder.path().join("resources"))?;
         Slave::instantiate(&self.binary, name, &self.description.guid, Some(&resources), false)
     }
 }
