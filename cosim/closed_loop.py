@@ -14,17 +14,22 @@ t_(k-1). The native master `cosim-master` runs the same algorithm.
 import argparse
 import ctypes
 import dataclasses
+import io
 import math
 import pathlib
-import shutil
+import signal
 import sys
 import xml.etree.ElementTree as ElementTree
 import zipfile
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                       fmi2CallbackLoggerTYPE)
 from fmpy.ssp.ssd import read_ssd, read_ssv
+
+from . import archive as untrusted
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SSP = ROOT / "dist" / "GyroscopeLoop.ssp"
@@ -33,6 +38,9 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
 # A run stops once a recorded value leaves the finite numbers or exceeds this magnitude.
 DIVERGED = 1e12
+# The bounds of a run, as cosim-master's (cosim-master/src/system.rs): steps, and the trace's memory.
+MAX_STEPS = 1e9
+MAX_TRACE_BYTES = 4 << 30
 
 
 @dataclasses.dataclass
@@ -132,23 +140,69 @@ def start_values(ssp_path, element):
     return values
 
 
-class Element:
-    """One component of the SSP: an FMU2Slave with its model description."""
+class Log:
+    """The FMUs' log messages (formatted by fmpy's logger proxy): warnings go to standard error as they
+    come, and the last error of each instance is kept for the message of the call that failed."""
 
-    def __init__(self, component, ssp_directory):
+    def __init__(self):
+        from fmpy.fmi2 import calloc, free
+        from fmpy.logging import addLoggerProxy
+        self.errors = {}
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(ctypes.byref(self.callbacks))
+
+    def _log(self, component, instance, status, category, message):
+        text = message.decode("utf-8", errors="replace")
+        name = instance.decode("utf-8", errors="replace")
+        if status == 1:
+            print(f"warning: {name}: {text}", file=sys.stderr)
+        elif status >= 3:
+            self.errors[name] = text
+
+    def explain(self, name, failure):
+        said = self.errors.get(name)
+        return f"{failure}: {said}" if said else str(failure)
+
+
+def _check_source(component):
+    source = component.source or ""
+    identifier = source[len("resources/"):-len(".fmu")] if source.startswith("resources/") and source.endswith(".fmu") else ""
+    if not untrusted.is_plain_name(identifier):
+        raise untrusted.ArchiveError(f"component '{component.name}': source '{source}' is not a resources/<model>.fmu "
+                                     "file of this archive")
+
+
+class Element:
+    """One component of the SSP: its FMU unpacked into its own private folder, its model description, and
+    (once loaded) an FMU2Slave."""
+
+    def __init__(self, component, ssp, folder, limits):
         self.name = component.name
-        path = str(pathlib.Path(ssp_directory) / component.source)
-        self.md = read_model_description(path)
-        self.directory = extract(path)
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.directory,
-                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
-        self.slave.instantiate()
+        _check_source(component)
+        data = untrusted.read(ssp, component.source, limits.max_entry_bytes, "the SSP")
+        fmu = untrusted.open_archive(io.BytesIO(data), limits, component.source)
+        untrusted.read(fmu, "modelDescription.xml", limits.max_xml_bytes, component.source)
+        untrusted.unpack(fmu, folder, limits, component.source)
+        self.directory = folder
+        self.md = read_model_description(str(folder))
+        identifier = self.md.coSimulation.modelIdentifier
+        if not untrusted.is_plain_name(identifier):
+            raise untrusted.ArchiveError(f"{component.source}: modelIdentifier '{identifier}' is not a plain name")
+        self.slave = None
         self.variables = {v.name: v for v in self.md.modelVariables}
         # The trace and the exchange are of Real signals: an FMU's other outputs are not read.
         self.output_names = [u.variable.name for u in self.md.outputs if u.variable.type == "Real"]
         self.output_refs = refs([self.variables[n].valueReference for n in self.output_names])
         self.outputs = (ctypes.c_double * len(self.output_names))()
         self.initialized = False
+
+    def load(self, log):
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self.directory),
+                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        self.slave.instantiate(callbacks=log.callbacks)
 
     def feeds_through(self, input_name):
         return any(input_name in [d.name for d in u.dependencies] for u in self.md.outputs)
@@ -167,11 +221,58 @@ class Element:
             raise ValueError(f"{self.name}.{variable} is of type {v.type}, which this runner does not set")
 
     def close(self):
-        # fmi2Terminate is refused before initialization; a run that failed there must still free the FMU.
-        if self.initialized:
-            self.slave.terminate()
-        self.slave.freeInstance()
-        shutil.rmtree(self.directory, ignore_errors=True)
+        """Frees the instance; fmi2Terminate is refused before initialization, so a run that failed there
+        only frees it. The folder is removed by the run that made it."""
+        if self.slave is None:
+            return
+        try:
+            if self.initialized:
+                self.slave.terminate()
+        finally:
+            self.slave.freeInstance()
+            self.slave = None
+
+
+def check_wiring(names, connections, elements):
+    """The rules of cosim-master's check_wiring: each connection joins a Real output of an element of the
+    system to a Real input of another, and no input is driven twice."""
+    driven = {}
+    for c in connections:
+        what = f"connection {c.startElement}.{c.startConnector} -> {c.endElement}.{c.endConnector}"
+        for element, connector, causality in ((c.startElement, c.startConnector, "output"),
+                                              (c.endElement, c.endConnector, "input")):
+            if element not in elements:
+                raise ValueError(f"{what}: no element '{element}'")
+            v = elements[element].variables.get(connector)
+            if v is None:
+                raise ValueError(f"{what}: {element} has no variable '{connector}'")
+            if v.causality != causality:
+                raise ValueError(f"{what}: {element}.{connector} is {v.causality}, not an {causality}")
+            if v.type != "Real":
+                raise ValueError(f"{what}: {element}.{connector} is {v.type}, and this runner passes Real signals")
+        end = (c.endElement, c.endConnector)
+        if end in driven:
+            raise ValueError(f"{end[0]}.{end[1]} is driven by two connections, from {driven[end]} and from "
+                             f"{c.startElement}.{c.startConnector}")
+        driven[end] = f"{c.startElement}.{c.startConnector}"
+
+
+def check_experiment(start, stop, step, clock, columns):
+    """The rules of cosim-master's grid_steps and trace bound, before anything is loaded."""
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"the step {step} must be positive and finite")
+    if not (math.isfinite(stop) and math.isfinite(start) and stop >= start):
+        raise ValueError(f"the stop time {stop} must be finite and not before the start time {start}")
+    n = (stop - start) / step
+    if n > MAX_STEPS:
+        raise ValueError(f"{math.ceil(n):.0f} steps of {step} from {start} to {stop}: more than this runner's limit "
+                         f"of {MAX_STEPS:.0e}")
+    if clock == "grid" and abs(n - round(n)) > 1e-9 * max(n, 1.0):
+        raise ValueError(f"the step {step} does not divide the run from {start} to {stop} ({n:.4f} steps): the grid "
+                         f"would end at {start + math.floor(n) * step:g} instead; choose a step that divides it")
+    if (math.ceil(n) + 1) * columns * 8 > MAX_TRACE_BYTES:
+        raise ValueError(f"the run's trace would take {(math.ceil(n) + 1) * columns * 8 / 1e6:.0f} MB, more than the "
+                         f"limit of {MAX_TRACE_BYTES // 1_000_000} MB")
 
 
 def refs(values):
@@ -192,7 +293,8 @@ def exchange_order(names, connections, elements):
 
 
 def _check(status, what):
-    if status != 0:
+    # fmi2Warning (1): the call did its work; the FMU's message went to standard error through the log.
+    if status not in (0, 1):
         raise RuntimeError(f"{what} returned status {status}")
 
 
@@ -226,102 +328,139 @@ class _Inputs:
                    f"{self.element.name} fmi2SetRealInputDerivatives")
 
 
-def run(scenario, ssp_path=SSP, progress=None):
-    """Runs one scenario; returns a dict of numpy arrays, one per column, and 'diverged_at' (or None)."""
-    ssd = read_ssd(str(ssp_path))
-    experiment = read_experiment(ssp_path)
-    step = scenario.step if scenario.step is not None else experiment.step
-    stop = scenario.stop if scenario.stop is not None else experiment.stop
-    components = [e for e in ssd.system.elements]
-    names = [c.name for c in components]
-    directory = extract(str(ssp_path))
-    elements = {}
-    try:
-        for c in components:
-            elements[c.name] = Element(c, directory)
-        connections = ssd.system.connections
-        order = exchange_order(names, connections, elements)
-        position = {n: i for i, n in enumerate(order)}
-
-        assignments = []
-        for binding in ssd.system.parameterBindings:
-            for values in binding.parameterValues:
-                assignments += [(p.name, p.value) for p in values.parameters]
-        for name in scenario.parameter_sets:
-            assignments += [(n, text) for n, (_, text) in parameter_set(ssp_path, name).items()]
-        assignments += list(scenario.overrides.items())
-        if experiment.step_parameter:
-            assignments.append((experiment.step_parameter, repr(step)))
-
+def run(scenario, ssp_path=SSP, progress=None, limits=untrusted.LIMITS):
+    """Runs one scenario; returns a dict of numpy arrays, one per column, and 'diverged_at' (or None).
+    The SSP is untrusted input (cosim/archive.py); a run that breaks a rule is refused before any FMU is
+    loaded, and every folder it made is removed whatever happens."""
+    with untrusted.open_archive(ssp_path, limits, str(ssp_path)) as ssp:
+        # fmpy's reader parses the SSD itself: only after its size is known to be within the limit.
+        untrusted.read(ssp, "SystemStructure.ssd", limits.max_xml_bytes, str(ssp_path))
+        ssd = read_ssd(str(ssp_path))
+        experiment = read_experiment(ssp_path)
+        step = scenario.step if scenario.step is not None else experiment.step
+        stop = scenario.stop if scenario.stop is not None else experiment.stop
+        components = [e for e in ssd.system.elements]
+        names = [c.name for c in components]
         for n in names:
-            elements[n].slave.setupExperiment(startTime=experiment.start, stopTime=stop if scenario.announce_stop else None)
-            elements[n].slave.enterInitializationMode()
-        for name, text in assignments:
-            element, variable = name.split(".", 1)
-            elements[element].assign(variable, text)
+            if names.count(n) > 1:
+                raise ValueError(f"two components are named '{n}'")
+            if not untrusted.is_plain_name(n):
+                raise ValueError(f"component name '{n}' is not a plain name (letters, digits, _ - .)")
+        folders, elements, log = [], {}, Log()
+        failed = True
+        try:
+            for c in components:
+                folders.append(untrusted.private_folder("fmu"))
+                elements[c.name] = Element(c, ssp, folders[-1], limits)
+            result = _simulate(scenario, ssp_path, ssd, experiment, step, stop, names, elements, log, progress)
+            failed = False
+            return result
+        except FMICallException as e:
+            # fmpy says which call failed; the FMU's log says why.
+            name = next((n for n in names if n in str(e)), None)
+            raise RuntimeError(log.explain(name, e) if name else f"{e}: {'; '.join(log.errors.values())}") from None
+        finally:
+            closing = []
+            for el in elements.values():
+                try:
+                    el.close()
+                except Exception as e:  # noqa: BLE001 -- every element is freed, whatever the first did
+                    closing.append(f"{el.name}: {e}")
+            for folder in folders:
+                untrusted.remove(folder)
+            if closing and not failed:
+                raise RuntimeError("freeing the FMUs failed: " + "; ".join(closing))
+
+
+def _simulate(scenario, ssp_path, ssd, experiment, step, stop, names, elements, log, progress):
+    connections = ssd.system.connections
+    check_wiring(names, connections, elements)
+    columns_count = 1 + sum(len(elements[n].output_names) for n in names)
+    check_experiment(experiment.start, stop, step, scenario.clock, columns_count)
+    if experiment.step_parameter and experiment.step_parameter in scenario.overrides:
+        raise ValueError(f"{experiment.step_parameter} is the SSP's step parameter, which the communication step "
+                         "sets: choose the step instead")
+    order = exchange_order(names, connections, elements)
+    position = {n: i for i, n in enumerate(order)}
+    for n in names:
+        elements[n].load(log)
+    assignments = []
+    for binding in ssd.system.parameterBindings:
+        for values in binding.parameterValues:
+            assignments += [(p.name, p.value) for p in values.parameters]
+    for name in scenario.parameter_sets:
+        assignments += [(n, text) for n, (_, text) in parameter_set(ssp_path, name).items()]
+    assignments += list(scenario.overrides.items())
+    if experiment.step_parameter:
+        assignments.append((experiment.step_parameter, repr(step)))
+
+    for n in names:
+        elements[n].slave.setupExperiment(startTime=experiment.start, stopTime=stop if scenario.announce_stop else None)
+        elements[n].slave.enterInitializationMode()
+    for name, text in assignments:
+        element, variable = name.split(".", 1)
+        if element not in elements:
+            raise ValueError(f"parameter '{name}': no element '{element}'")
+        elements[element].assign(variable, text)
+    for n in names:
+        elements[n].slave.exitInitializationMode()
+        elements[n].initialized = True
+
+    earlier, later, every = {}, {}, {}
+    for n in names:
+        el = elements[n]
+        links = []
+        for c in connections:
+            if c.endElement == n:
+                source = elements[c.startElement]
+                links.append((el.variables[c.endConnector].valueReference, source, source.output_names.index(c.startConnector)))
+        earlier[n] = _Inputs(el, [link for link in links if position[link[1].name] < position[n]], scenario.extrapolate)
+        later[n] = _Inputs(el, [link for link in links if position[link[1].name] >= position[n]], scenario.extrapolate)
+        every[n] = _Inputs(el, links, scenario.extrapolate)
+
+    columns = ["time"]
+    all_outputs = [(n, o) for n in names for o in elements[n].output_names]
+    for n, o in all_outputs:
+        shared = sum(1 for _, other in all_outputs if other == o) > 1
+        columns.append(f"{n}.{o}" if shared else o)
+
+    points = communication_points(experiment.start, stop, step, scenario.clock)
+    steps = len(points) - 1
+    rows = np.empty((steps + 1, len(columns)))
+    report_every = max(1, steps // 20)
+    diverged_at = None
+    ordered = [elements[n] for n in order]
+    for k in range(steps + 1):
+        t = points[k]
+        for el in ordered:
+            if not scenario.jacobi:
+                earlier[el.name].set(t)
+            s = el.slave
+            _check(s.fmi2GetReal(s.component, el.output_refs, len(el.output_names), el.outputs), f"{el.name} fmi2GetReal")
+        rows[k, 0] = t
+        column = 1
         for n in names:
-            elements[n].slave.exitInitializationMode()
-            elements[n].initialized = True
-
-        earlier, later, every = {}, {}, {}
-        for n in names:
-            el = elements[n]
-            links = []
-            for c in connections:
-                if c.endElement == n:
-                    source = elements[c.startElement]
-                    links.append((el.variables[c.endConnector].valueReference, source, source.output_names.index(c.startConnector)))
-            earlier[n] = _Inputs(el, [link for link in links if position[link[1].name] < position[n]], scenario.extrapolate)
-            later[n] = _Inputs(el, [link for link in links if position[link[1].name] >= position[n]], scenario.extrapolate)
-            every[n] = _Inputs(el, links, scenario.extrapolate)
-
-        columns = ["time"]
-        all_outputs = [(n, o) for n in names for o in elements[n].output_names]
-        for n, o in all_outputs:
-            shared = sum(1 for _, other in all_outputs if other == o) > 1
-            columns.append(f"{n}.{o}" if shared else o)
-
-        points = communication_points(experiment.start, stop, step, scenario.clock)
-        steps = len(points) - 1
-        rows = np.empty((steps + 1, len(columns)))
-        report_every = max(1, steps // 20)
-        diverged_at = None
-        ordered = [elements[n] for n in order]
-        for k in range(steps + 1):
-            t = points[k]
+            width = len(elements[n].output_names)
+            rows[k, column:column + width] = elements[n].outputs
+            column += width
+        if k < steps:
             for el in ordered:
-                if not scenario.jacobi:
-                    earlier[el.name].set(t)
-                s = el.slave
-                _check(s.fmi2GetReal(s.component, el.output_refs, len(el.output_names), el.outputs), f"{el.name} fmi2GetReal")
-            rows[k, 0] = t
-            column = 1
-            for n in names:
-                width = len(elements[n].output_names)
-                rows[k, column:column + width] = elements[n].outputs
-                column += width
-            if k < steps:
-                for el in ordered:
-                    (every if scenario.jacobi else later)[el.name].set(t)
-                # The summing master's clamped last step is what is left to the stop time.
-                h = stop - t if scenario.clock == "summed" and t + step > stop else step
-                for el in ordered:
-                    _check(el.slave.fmi2DoStep(el.slave.component, t, h, 1), f"{el.name} fmi2DoStep")
-            if not np.all(np.isfinite(rows[k])) or np.max(np.abs(rows[k])) > DIVERGED:
-                rows = rows[: k + 1]
-                diverged_at = t
-                break
-            if progress is not None and k % report_every == 0:
-                progress(k / max(steps, 1))
-        if progress is not None:
-            progress(1.0)
-        result = {name: rows[:, i] for i, name in enumerate(columns)}
-        result["diverged_at"] = diverged_at
-        return result
-    finally:
-        for el in elements.values():
-            el.close()
-        shutil.rmtree(directory, ignore_errors=True)
+                (every if scenario.jacobi else later)[el.name].set(t)
+            # The summing master's clamped last step is what is left to the stop time.
+            h = stop - t if scenario.clock == "summed" and t + step > stop else step
+            for el in ordered:
+                _check(el.slave.fmi2DoStep(el.slave.component, t, h, 1), f"{el.name} fmi2DoStep")
+        if not np.all(np.isfinite(rows[k])) or np.max(np.abs(rows[k])) > DIVERGED:
+            rows = rows[: k + 1]
+            diverged_at = t
+            break
+        if progress is not None and k % report_every == 0:
+            progress(k / max(steps, 1))
+    if progress is not None:
+        progress(1.0)
+    result = {name: rows[:, i] for i, name in enumerate(columns)}
+    result["diverged_at"] = diverged_at
+    return result
 
 
 def columns_of(result):
@@ -334,6 +473,42 @@ def write_csv(result, path):
     np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
 
 
+def positive(text):
+    """An argparse type: a finite number above zero."""
+    x = _number(text)
+    if not x > 0:
+        raise argparse.ArgumentTypeError(f"{text} is not positive")
+    return x
+
+
+def not_negative(text):
+    x = _number(text)
+    if not x >= 0:
+        raise argparse.ArgumentTypeError(f"{text} is negative")
+    return x
+
+
+def _number(text):
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"{text} is not finite")
+    return x
+
+
+def _pair(text):
+    if "=" not in text or "." not in text.split("=", 1)[0]:
+        raise argparse.ArgumentTypeError(f"'{text}' is not ELEMENT.VARIABLE=VALUE")
+    return tuple(text.split("=", 1))
+
+
+def _terminate_as_exit(signum, frame):
+    # SIGTERM unwinds like an exception, so that the run's cleanup removes its folders.
+    raise SystemExit(128 + signum)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(
         description=__doc__.splitlines()[0])
@@ -341,11 +516,11 @@ def main(argv=None):
     parser.add_argument("--parameter-set", action="append", default=[],
                         metavar="NAME",
                         help="parameter set of the SSP (resources/NAME.ssv); repeatable")
-    parser.add_argument("--set", action="append", default=[],
+    parser.add_argument("--set", action="append", default=[], type=_pair,
                         metavar="ELEMENT.VARIABLE=VALUE")
-    parser.add_argument("--step", type=float,
-                        help="communication step (default: the SSP's)")
-    parser.add_argument("--stop", type=float,
+    parser.add_argument("--step", type=positive,
+                        help="communication step, positive (default: the SSP's); it must divide the run")
+    parser.add_argument("--stop", type=not_negative,
                         help="stop time (default: the SSP's)")
     parser.add_argument("--jacobi", action="store_true")
     parser.add_argument("--extrapolate", action="store_true",
@@ -355,25 +530,38 @@ def main(argv=None):
     parser.add_argument("--out", type=pathlib.Path,
                         help="CSV file to write")
     args = parser.parse_args(argv)
-    if args.list:
-        print("\n".join(parameter_set_names(args.ssp)))
-        return
-    if args.out is None:
-        parser.error("--out is required")
-    overrides = dict(pair.split("=", 1) for pair in args.set)
-    scenario = Scenario("command line", args.parameter_set, args.step, args.stop, args.jacobi, overrides,
-                        extrapolate=args.extrapolate)
+    signal.signal(signal.SIGTERM, _terminate_as_exit)
+    try:
+        if args.list:
+            print("\n".join(parameter_set_names(args.ssp)))
+            return 0
+        if args.out is None:
+            parser.error("--out is required")
+        # The output is checked (made) before the run, not found out after it.
+        args.out.write_text("")
+        overrides = dict(args.set)
+        scenario = Scenario("command line", args.parameter_set, args.step, args.stop, args.jacobi, overrides,
+                            extrapolate=args.extrapolate)
 
-    def progress(fraction):
-        print(f"\r{100 * fraction:5.1f} %", end="", file=sys.stderr, flush=True)
+        def progress(fraction):
+            print(f"\r{100 * fraction:5.1f} %", end="", file=sys.stderr, flush=True)
 
-    result = run(scenario, args.ssp, progress=progress)
-    print(file=sys.stderr)
-    if result["diverged_at"] is not None:
-        print(f"stopped at t = {result['diverged_at']}: a value left the finite numbers or exceeded {DIVERGED:g}",
-              file=sys.stderr)
-    write_csv(result, args.out)
+        try:
+            result = run(scenario, args.ssp, progress=progress)
+        except BaseException:
+            args.out.unlink(missing_ok=True)
+            raise
+        print(file=sys.stderr)
+        if result["diverged_at"] is not None:
+            print(f"stopped at t = {result['diverged_at']}: a value left the finite numbers or exceeded {DIVERGED:g}",
+                  file=sys.stderr)
+        write_csv(result, args.out)
+        return 0
+    except (OSError, ValueError, RuntimeError, KeyError, zipfile.BadZipFile) as e:
+        # A refusal or an FMU's error, said on standard error, without a traceback.
+        print(f"error: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -14,6 +14,8 @@ import zipfile
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
+
+from cosim import archive as untrusted
 from fmpy.fmi2 import FMU2Slave
 from fmpy.ssp.ssd import read_ssd
 
@@ -189,10 +191,22 @@ def test_a_loop_through_feedthrough_is_an_algebraic_loop():
         closed_loop.exchange_order(*loop)
 
 
-def test_the_loops_order_puts_the_controller_after_the_plant():
+def loaded_elements(tmp_path, names=None):
+    """Elements of the packaged SSP as run() makes them: each FMU unpacked into a folder of its own, loaded."""
     ssd = read_ssd(str(closed_loop.SSP))
-    directory = extract(str(closed_loop.SSP))
-    elements = {c.name: closed_loop.Element(c, directory) for c in ssd.system.elements}
+    log = closed_loop.Log()
+    elements = {}
+    with untrusted.open_archive(closed_loop.SSP) as ssp:
+        for c in ssd.system.elements:
+            if names is None or c.name in names:
+                (tmp_path / c.name).mkdir()
+                elements[c.name] = closed_loop.Element(c, ssp, tmp_path / c.name, untrusted.LIMITS)
+                elements[c.name].load(log)
+    return ssd, elements
+
+
+def test_the_loops_order_puts_the_controller_after_the_plant(tmp_path):
+    ssd, elements = loaded_elements(tmp_path)
     try:
         names = [c.name for c in ssd.system.elements]
         assert elements["controller"].feeds_through("x") and not elements["plant"].feeds_through("u_x")
@@ -205,11 +219,9 @@ def test_the_loops_order_puts_the_controller_after_the_plant():
 
 # Assignments
 
-def test_assign_sets_each_type_and_refuses_what_it_cannot_set():
-    ssd = read_ssd(str(closed_loop.SSP))
-    directory = extract(str(closed_loop.SSP))
-    component = next(c for c in ssd.system.elements if c.name == "controller")
-    element = closed_loop.Element(component, directory)
+def test_assign_sets_each_type_and_refuses_what_it_cannot_set(tmp_path):
+    _, elements = loaded_elements(tmp_path, ["controller"])
+    element = elements["controller"]
     try:
         s = element.slave
         assert s.instanceName == "controller", "each FMU is instantiated under its element's name"
@@ -235,7 +247,7 @@ def test_assign_sets_each_type_and_refuses_what_it_cannot_set():
             element.assign("alpha", "x")
     finally:
         element.close()
-    assert not os.path.exists(element.directory), "closing removes the extracted FMU"
+    assert element.slave is None, "closing frees the instance"
 
 
 def test_a_failing_status_names_the_call():
@@ -341,24 +353,24 @@ def test_a_diverging_run_is_the_native_masters_up_to_where_both_stop(tmp_path):
 
 
 def recording_extractions(monkeypatch):
-    """The folders closed_loop extracts archives into, recorded as it makes them."""
+    """The folders closed_loop unpacks archives into, recorded as it makes them."""
     extracted = []
-    original = closed_loop.extract
-    monkeypatch.setattr(closed_loop, "extract", lambda path: extracted.append(original(path)) or extracted[-1])
+    original = untrusted.private_folder
+    monkeypatch.setattr(untrusted, "private_folder", lambda purpose: extracted.append(original(purpose)) or extracted[-1])
     return extracted
 
 
 def test_a_run_leaves_no_extracted_files(monkeypatch):
     extracted = recording_extractions(monkeypatch)
     closed_loop.run(Scenario("tidy", stop=0.001))
-    assert len(extracted) == 4 and not any(os.path.exists(d) for d in extracted)
+    assert len(extracted) == 3 and not any(os.path.exists(d) for d in extracted)
 
 
 def test_a_run_that_fails_before_it_starts_says_why_and_frees_its_fmus(monkeypatch):
     extracted = recording_extractions(monkeypatch)
     with pytest.raises(ValueError, match="plant has no variable 'k_zz'"):
         closed_loop.run(Scenario("misspelt", stop=0.001, overrides={"plant.k_zz": "1"}))
-    assert len(extracted) == 4 and not any(os.path.exists(d) for d in extracted)
+    assert len(extracted) == 3 and not any(os.path.exists(d) for d in extracted)
 
 
 def test_columns_are_named_by_output_and_by_element_where_names_repeat():
@@ -421,14 +433,14 @@ def test_the_command_line_runs_as_a_module(tmp_path):
 
 @pytest.mark.parametrize("call", ["fmi2SetReal", "fmi2GetReal", "fmi2DoStep", "fmi2SetRealInputDerivatives"])
 def test_a_refused_call_stops_the_run_naming_the_element_and_the_call(monkeypatch, call):
-    original = closed_loop.Element.__init__
+    original = closed_loop.Element.load
 
-    def refusing(self, component, directory):
-        original(self, component, directory)
+    def refusing(self, log):
+        original(self, log)
         if self.name == "plant":
             setattr(self.slave, call, lambda *arguments: 3)
 
-    monkeypatch.setattr(closed_loop.Element, "__init__", refusing)
+    monkeypatch.setattr(closed_loop.Element, "load", refusing)
     with pytest.raises(RuntimeError, match=f"^plant {call} returned status 3$"):
         closed_loop.run(Scenario("refused", stop=0.001, extrapolate=True))
 

@@ -119,3 +119,25 @@ fn a_state_with_a_huge_angular_rate_does_not_hang_the_next_step() {
     });
     assert_eq!(status, fmi2Status::Discard, "{message}");
 }
+
+/// Finite seeds whose product overflows: the directional derivative is discarded with the reason, as
+/// fmi2GetDerivatives discards a non-finite result, and the output array is left as it was.
+#[test]
+fn a_directional_derivative_that_overflows_is_discarded() {
+    let s = slave();
+    s.initialize(0.0, None, &[]).unwrap();
+    let unknowns = [Var::Vx.into(), Var::Vy.into()];
+    let mut answer = [7.0, 7.0];
+    // d(der v_x)/d(u_x) = 1: two seeds of 1e308 on u_x, each finite, sum to infinity.
+    let status = s.directional_derivative(
+        &[Var::DerVx.into(), Var::DerVy.into()],
+        &[Var::Ux.into(), Var::Ux.into()],
+        &[1e308, 1e308],
+        &mut answer,
+    );
+    assert_eq!(status, fmi2Status::Discard, "{}", s.last_message());
+    assert!(s.last_message().contains("not finite"), "{}", s.last_message());
+    assert_eq!(answer, [7.0, 7.0], "a discarded call changes nothing");
+    let status = s.directional_derivative(&unknowns, &[Var::Ux.into()], &[1.0], &mut answer);
+    assert_eq!(status, fmi2Status::OK, "{}", s.last_message());
+}

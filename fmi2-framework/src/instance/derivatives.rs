@@ -44,13 +44,24 @@ impl<M: Model> Instance<M> {
             }
         }
         self.refresh()?;
-        for (slot, &unknown) in dv_unknown.iter_mut().zip(unknowns) {
+        // Computed apart and copied at the end, so that a discarded call changes nothing.
+        let mut answers = Vec::with_capacity(unknowns.len());
+        for &unknown in unknowns {
             let mut sum = 0.0;
             for (&known, &dv) in knowns.iter().zip(dv_known) {
                 sum += self.model.partial_derivative(&self.values, unknown, known)? * dv;
             }
-            *slot = sum;
+            // Finite seeds can still overflow: the answer is discarded, as fmi2GetDerivatives discards one.
+            if !sum.is_finite() {
+                let name = self.variable(unknown, BaseType::Real)?.name;
+                return Err(Failure::discard(format!(
+                    "the directional derivative of '{name}' is {} for these seeds: not finite",
+                    number(sum)
+                )));
+            }
+            answers.push(sum);
         }
+        dv_unknown.copy_from_slice(&answers);
         Ok(())
     }
 
