@@ -265,13 +265,13 @@ def check_experiment(start, stop, step, clock, columns):
         raise ValueError(f"the stop time {stop} must be finite and not before the start time {start}")
     n = (stop - start) / step
     if n > MAX_STEPS:
-        raise ValueError(f"{math.ceil(n):.0f} steps of {step} from {start} to {stop}: more than this runner's limit "
+        raise ValueError(f"{n:.3g} steps of {step} from {start} to {stop}: more than this runner's limit "
                          f"of {MAX_STEPS:.0e}")
     if clock == "grid" and abs(n - round(n)) > 1e-9 * max(n, 1.0):
         raise ValueError(f"the step {step} does not divide the run from {start} to {stop} ({n:.4f} steps): the grid "
                          f"would end at {start + math.floor(n) * step:g} instead; choose a step that divides it")
-    if (math.ceil(n) + 1) * columns * 8 > MAX_TRACE_BYTES:
-        raise ValueError(f"the run's trace would take {(math.ceil(n) + 1) * columns * 8 / 1e6:.0f} MB, more than the "
+    if (n + 1) * columns * 8 > MAX_TRACE_BYTES:
+        raise ValueError(f"the run's trace would take {(n + 1) * columns * 8 / 1e6:.0f} MB, more than the "
                          f"limit of {MAX_TRACE_BYTES // 1_000_000} MB")
 
 
@@ -335,8 +335,12 @@ def run(scenario, ssp_path=SSP, progress=None, limits=untrusted.LIMITS):
     with untrusted.open_archive(ssp_path, limits, str(ssp_path)) as ssp:
         # fmpy's reader parses the SSD itself: only after its size is known to be within the limit.
         untrusted.read(ssp, "SystemStructure.ssd", limits.max_xml_bytes, str(ssp_path))
-        ssd = read_ssd(str(ssp_path))
-        experiment = read_experiment(ssp_path)
+        try:
+            ssd = read_ssd(str(ssp_path))
+            experiment = read_experiment(ssp_path)
+        except (SyntaxError, ElementTree.ParseError, AttributeError, TypeError) as e:
+            # lxml's and ElementTree's refusals of a document that is not well-formed, or lacks an element.
+            raise untrusted.ArchiveError(f"{ssp_path}: SystemStructure.ssd: {e}") from None
         step = scenario.step if scenario.step is not None else experiment.step
         stop = scenario.stop if scenario.stop is not None else experiment.stop
         components = [e for e in ssd.system.elements]
@@ -538,7 +542,10 @@ def main(argv=None):
         if args.out is None:
             parser.error("--out is required")
         # The output is checked (made) before the run, not found out after it.
-        args.out.write_text("")
+        try:
+            args.out.write_text("")
+        except OSError as e:
+            raise OSError(f"cannot write {args.out}: {e.strerror}") from None
         overrides = dict(args.set)
         scenario = Scenario("command line", args.parameter_set, args.step, args.stop, args.jacobi, overrides,
                             extrapolate=args.extrapolate)

@@ -22,6 +22,7 @@ Python packages of requirements.txt and, for the native backend, the same platfo
 """
 
 import argparse
+import atexit
 import dataclasses
 import hashlib
 import io
@@ -53,6 +54,8 @@ GAIN_NAMES = ("alpha", "beta", "gamma", "K_s", "k_1", "k_2")
 # alternative set (alpha 0.05, beta 10, gamma 2000).
 DEFAULT_GAIN_RANGES = {"alpha": (1e-2, 1e2), "beta": (1e-1, 1e3), "gamma": (1e0, 1e4),
                        "K_s": (1e-1, 1e2), "k_1": (1e-1, 1e2), "k_2": (1e-1, 1e2)}
+# Seconds to wait for a --scheduler to answer.
+SCHEDULER_TIMEOUT = 10
 # What the table's verdicts aggregate: the larger of the two axes, as the report does.
 SUMMARY = ("rms_e", "max_e", "max_u", "rms_u", "tv_u", "hf_u")
 REFINE_WIDTH = 0.1  # of each range's log-width, around a refined run
@@ -235,6 +238,14 @@ def make_payload(ssp_path, backend, stop):
 _FILES = {}
 
 
+@atexit.register
+def _remove_files():
+    """The payload folders of this process (a worker's, or the serial sweep's), removed when it ends."""
+    for ssp, _ in _FILES.values():
+        shutil.rmtree(ssp.parent, ignore_errors=True)
+    _FILES.clear()
+
+
 def _files(payload):
     """The payload written once per worker process: (ssp path, master path)."""
     if payload.digest not in _FILES:
@@ -382,7 +393,10 @@ class DaskExecutor:
         from dask.distributed import Client, LocalCluster
         self.cluster = None
         if scheduler:
-            self.client = Client(scheduler)
+            try:
+                self.client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+            except (OSError, TimeoutError) as e:
+                raise RuntimeError(f"cannot reach a Dask scheduler at {scheduler} within {SCHEDULER_TIMEOUT} s: {e}") from None
         else:
             self.cluster = LocalCluster(n_workers=workers or os.cpu_count(), threads_per_worker=1,
                                         processes=True, dashboard_address=":0")
@@ -696,13 +710,53 @@ def plot(table, folder, prefix):  # pragma: no mutate block (a figure: judged by
 
 # -------------------------------------------------------------------------------------------- command
 
+def _count(least):
+    def count(text):
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
+        if n < least:
+            raise argparse.ArgumentTypeError(f"{n} is less than {least}")
+        return n
+    return count
+
+
+def _fraction(text):
+    x = closed_loop.not_negative(text)
+    if not x < 1:
+        raise argparse.ArgumentTypeError(f"{text} is not below 1: a stiffness or damping would reach zero")
+    return x
+
+
 def _range(text):
-    low, high = (float(x) for x in text.split(":"))
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"'{text}' is not LOW:HIGH")
+    low, high = (closed_loop._number(x) for x in parts)
+    if low > high:
+        raise argparse.ArgumentTypeError(f"{text}: LOW is above HIGH")
     return low, high
 
 
+def _gain_range(text):
+    name, _, bounds = text.partition("=")
+    if name not in DEFAULT_GAIN_RANGES:
+        raise argparse.ArgumentTypeError(f"'{name}' is none of the gains {', '.join(DEFAULT_GAIN_RANGES)}")
+    low, high = _range(bounds)
+    if not low > 0:
+        raise argparse.ArgumentTypeError(f"{text}: the gains are drawn log-uniformly, so LOW must be positive")
+    return name, (low, high)
+
+
 def _gains(text):
-    return {name: float(value) for name, value in (pair.split("=", 1) for pair in text.split(","))}
+    gains = {}
+    for pair in text.split(","):
+        name, _, value = pair.partition("=")
+        if name not in DEFAULT_GAIN_RANGES:
+            raise argparse.ArgumentTypeError(f"'{name}' is none of the gains {', '.join(DEFAULT_GAIN_RANGES)}")
+        gains[name] = closed_loop._number(value)
+    return gains
 
 
 def main(argv=None):
@@ -712,11 +766,11 @@ def main(argv=None):
     commands = parser.add_subparsers(dest="study", required=True)
     for study in ("robustness", "gains"):
         p = commands.add_parser(study)
-        p.add_argument("--runs", type=int, required=True,
+        p.add_argument("--runs", type=_count(1), required=True,
                        help="robustness: parts; gains: drawn gain sets")
-        p.add_argument("--seed", type=int, required=True)
+        p.add_argument("--seed", type=_count(0), required=True)
         where = p.add_mutually_exclusive_group()
-        where.add_argument("--workers", type=int,
+        where.add_argument("--workers", type=_count(1),
                            help="LocalCluster worker processes (default: the cores)")
         where.add_argument("--scheduler",
                            metavar="ADDRESS",
@@ -724,19 +778,19 @@ def main(argv=None):
         where.add_argument("--serial", action="store_true",
                            help="in this process, without Dask")
         p.add_argument("--backend", choices=("fmpy", "native"), default="native")
-        p.add_argument("--stop", type=float,
-                       help="stop time (default: the SSP's)")
+        p.add_argument("--stop", type=closed_loop.positive,
+                       help="stop time, positive (default: the SSP's)")
         p.add_argument("--ssp", type=pathlib.Path, default=closed_loop.SSP)
         p.add_argument("--out", type=pathlib.Path, required=True,
                        help="the Parquet file to write")
         p.add_argument("--plots", type=pathlib.Path,
                        help="also write the PNG figures into this folder")
     robustness = commands.choices["robustness"]
-    robustness.add_argument("--tolerance", type=float, default=0.1,
+    robustness.add_argument("--tolerance", type=_fraction, default=0.1,
                             help="relative, on each k and d (default 0.1)")
     robustness.add_argument("--omega-range", type=_range, default=(0.05, 0.15),
                             metavar="LOW:HIGH")
-    robustness.add_argument("--amplitude-max", type=float, default=0.5,
+    robustness.add_argument("--amplitude-max", type=closed_loop.not_negative, default=0.5,
                             help="of each axis's sine E")
     robustness.add_argument("--mode", choices=MODES + ("both",), default="both")
     robustness.add_argument("--parameter-set", action="append", default=[],
@@ -744,14 +798,14 @@ def main(argv=None):
                             help="an SSP parameter set applied to every run (e.g. alternative_gains); repeatable")
     g = commands.choices["gains"]
     g.add_argument("--design", choices=("lhs", "grid"), default="lhs")
-    g.add_argument("--range", action="append", default=[],
+    g.add_argument("--range", action="append", default=[], type=_gain_range,
                    metavar="GAIN=LOW:HIGH",
                    help=f"override a range (defaults: {DEFAULT_GAIN_RANGES})")
     g.add_argument("--mode", choices=MODES, default="fosmc_stc")
-    g.add_argument("--refine", type=int, default=0,
+    g.add_argument("--refine", type=_count(0), default=0,
                    metavar="K",
                    help="refine around the K best runs")
-    g.add_argument("--refine-runs", type=int,
+    g.add_argument("--refine-runs", type=_count(1),
                    help="runs of the refinement (default: --runs)")
     g.add_argument("--also", action="append", default=[], type=_gains,
                    metavar="GAIN=V,...",
@@ -761,6 +815,10 @@ def main(argv=None):
     p.add_argument("table", type=pathlib.Path)
     p.add_argument("--out", type=pathlib.Path, required=True)
     args = parser.parse_args(argv)
+    # The output's folder is checked before the sweep, not found out after it.
+    folder = args.out.parent if args.study != "plot" else args.out
+    if args.study != "plot" and not folder.is_dir():
+        parser.error(f"--out {args.out}: the folder {folder} does not exist")
 
     if args.study == "plot":
         table, info = read(args.table)
@@ -773,7 +831,7 @@ def main(argv=None):
     else:
         options = dict(design=args.design, mode=args.mode, extra=args.also, refine=args.refine,
                        refine_runs=args.refine_runs,
-                       ranges={name: _range(text) for name, text in (r.split("=", 1) for r in args.range)})
+                       ranges=dict(args.range))
     table = sweep(args.study, args.runs, args.seed, workers=args.workers, scheduler=args.scheduler,
                   backend=args.backend, out=args.out, stop=args.stop, serial=args.serial, ssp_path=args.ssp,
                   command="python -m cosim.sweep " + " ".join(argv if argv is not None else sys.argv[1:]), **options)
@@ -786,5 +844,22 @@ def main(argv=None):
     return table
 
 
+def _command_line():
+    """main() as a process: errors on standard error without a traceback, and a non-zero exit when every
+    run failed (a diverging run is a result; a run that could not be made is not)."""
+    try:
+        table = main()
+    except (OSError, ValueError, RuntimeError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    if hasattr(table, "column") and "status" in table.column_names:
+        status = table.column("status").to_pylist()
+        if status and status.count("error") == len(status):
+            errors = table.column("error").to_pylist()
+            print(f"error: every run failed; the first: {errors[0]}", file=sys.stderr)
+            return 2
+    return 0
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(_command_line())

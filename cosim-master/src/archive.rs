@@ -148,9 +148,47 @@ fn check_entries<R: Read + Seek>(zip: &mut zip::ZipArchive<R>, label: &str, limi
     Ok(())
 }
 
+/// The names of the central directory's entries, as written: the zip crate keeps one entry a name (the
+/// last), so a name written twice is found here. Stops at `most` names.
+fn central_directory_names<R: Read + Seek>(
+    reader: &mut R,
+    start: u64,
+    most: usize,
+) -> Result<Vec<Vec<u8>>, std::io::Error> {
+    reader.seek(std::io::SeekFrom::Start(start))?;
+    let mut names = Vec::new();
+    let mut header = [0u8; 46];
+    while names.len() <= most {
+        if reader.read_exact(&mut header).is_err() || header[..4] != [0x50, 0x4b, 0x01, 0x02] {
+            break;
+        }
+        let length = |at: usize| u16::from_le_bytes([header[at], header[at + 1]]) as usize;
+        let mut name = vec![0u8; length(28)];
+        reader.read_exact(&mut name)?;
+        reader.seek(std::io::SeekFrom::Current((length(30) + length(32)) as i64))?;
+        names.push(name);
+    }
+    Ok(names)
+}
+
 /// Opens an archive and checks every entry against the limits and rules, before anything is read.
 pub fn open<R: Read + Seek>(reader: R, label: &str, limits: &Limits) -> Result<zip::ZipArchive<R>, String> {
-    let mut zip = zip::ZipArchive::new(reader).map_err(|e| format!("{label} is not a zip archive: {e}"))?;
+    let not_zip = |e: zip::result::ZipError| format!("{label} is not a zip archive: {e}");
+    let zip = zip::ZipArchive::new(reader).map_err(not_zip)?;
+    let start = zip.central_directory_start();
+    let mut reader = zip.into_inner();
+    let names = central_directory_names(&mut reader, start, limits.max_entries)
+        .map_err(|e| format!("{label}: its central directory cannot be read: {e}"))?;
+    let mut seen = std::collections::HashSet::new();
+    for name in &names {
+        if !seen.insert(name.as_slice()) {
+            return Err(format!("{label}: the entry '{}' appears twice", String::from_utf8_lossy(name)));
+        }
+    }
+    let mut zip = zip::ZipArchive::new(reader).map_err(not_zip)?;
+    if names.len() > limits.max_entries {
+        return Err(format!("{label}: more than the limit of {} entries", limits.max_entries));
+    }
     check_entries(&mut zip, label, limits)?;
     Ok(zip)
 }

@@ -38,10 +38,10 @@ struct Arguments {
     #[arg(long = "set", value_parser = parse_pair, value_name = "ELEMENT.VARIABLE=VALUE")]
     sets: Vec<(String, String)>,
     /// Communication step, positive and finite (default: the SSP's); it must divide the run.
-    #[arg(long, value_parser = positive)]
+    #[arg(long, value_parser = positive, allow_hyphen_values = true)]
     step: Option<f64>,
     /// Stop time, finite and not negative (default: the SSP's).
-    #[arg(long, value_parser = not_negative)]
+    #[arg(long, value_parser = not_negative, allow_hyphen_values = true)]
     stop: Option<f64>,
     /// Raise the limit of the bytes an archive of the SSP may unpack to, per entry and in all (default 256
     /// MiB an entry, 1 GiB an archive).

@@ -1,0 +1,109 @@
+"""Every case of tests/bad_inputs.py against both masters, cosim-master and the Python runner: each is
+refused before a run starts, with the expected message on standard error and no traceback, a non-zero
+exit, nothing written outside the run's folders, and no temporary folder left behind."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from bad_inputs import CASES, ROOT
+
+MASTER = ROOT / "target" / "release" / "cosim-master"
+
+
+def commands(ssp, case, out):
+    # A case may name its own --out.
+    output = [] if "--out" in case.arguments else ["--out", str(out)]
+    return {
+        "native": [str(MASTER), "--ssp", str(ssp), *output, *case.arguments],
+        "python": [sys.executable, "-m", "cosim.closed_loop", "--ssp", str(ssp), *output, *case.arguments],
+    }
+
+
+@pytest.mark.parametrize("master", ["native", "python"])
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_a_bad_input_is_refused_by_name_and_leaves_nothing(case, master, tmp_path):
+    made = tmp_path / "made"
+    made.mkdir()
+    ssp = case.build(made) if case.build else ROOT / "dist" / "GyroscopeLoop.ssp"
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    out = tmp_path / "run.csv"
+    before = sorted(p.name for p in tmp_path.iterdir())
+    done = subprocess.run(commands(ssp, case, out)[master], cwd=ROOT, capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, TMPDIR=str(scratch)))
+    said = done.stderr
+    assert done.returncode != 0, said[-2000:]
+    assert getattr(case, master) in said, said[-2000:]
+    assert "Traceback" not in said and "panicked" not in said, said[-2000:]
+    assert list(scratch.iterdir()) == [], "no temporary folder is left"
+    assert not out.exists(), "a refused run writes no trace"
+    assert sorted(p.name for p in tmp_path.iterdir()) == before, "nothing is written beside the run"
+    assert not (made / "evil.txt").exists() and not (tmp_path / "evil.txt").exists()
+
+
+SWEEP_CASES = [
+    (["robustness", "--stop", "0"], "0 is not positive"),
+    (["robustness", "--stop", "-1"], "-1 is not positive"),
+    (["robustness", "--stop", "nan"], "nan is not finite"),
+    (["robustness", "--workers", "0"], "0 is less than 1"),
+    (["robustness", "--workers", "-1"], "-1 is less than 1"),
+    (["robustness", "--runs", "0"], "0 is less than 1"),
+    (["robustness", "--tolerance", "5"], "5 is not below 1"),
+    (["robustness", "--omega-range", "0.2:0.1"], "LOW is above HIGH"),
+    (["gains", "--refine", "-1"], "-1 is less than 0"),
+    (["gains", "--range", "gamma=-1:10"], "LOW must be positive"),
+    (["gains", "--range", "gama=1:10"], "'gama' is none of the gains"),
+    (["robustness", "--out", "/nonexistent/folder/r.parquet"], "the folder /nonexistent/folder does not exist"),
+]
+
+
+def sweep_command(arguments, tmp_path):
+    study, rest = arguments[0], arguments[1:]
+    command = [sys.executable, "-m", "cosim.sweep", study, "--runs", "1", "--seed", "1", "--stop", "0.01"]
+    if "--workers" not in rest:
+        command.append("--serial")
+    if "--out" not in rest:
+        command += ["--out", str(tmp_path / "r.parquet")]
+    return command + rest
+
+
+@pytest.mark.parametrize("arguments, said", SWEEP_CASES, ids=[" ".join(a) for a, _ in SWEEP_CASES])
+def test_the_sweep_command_line_refuses_bad_values(arguments, said, tmp_path):
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    done = subprocess.run(sweep_command(arguments, tmp_path), cwd=ROOT, capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, TMPDIR=str(scratch)))
+    assert done.returncode == 2 and said in done.stderr and "Traceback" not in done.stderr, done.stderr[-2000:]
+    assert list(scratch.iterdir()) == [] and not (tmp_path / "r.parquet").exists()
+
+
+def test_a_sweep_scheduler_that_does_not_answer_is_named(tmp_path):
+    # Port 9 on loopback: nothing listens there.
+    command = sweep_command(["robustness"], tmp_path)
+    command.remove("--serial")
+    done = subprocess.run(command + ["--scheduler", "tcp://127.0.0.1:9"], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 1, done.stderr[-2000:]
+    assert "cannot reach a Dask scheduler at tcp://127.0.0.1:9 within 10 s" in done.stderr, done.stderr[-2000:]
+    assert "Traceback" not in done.stderr
+
+
+def test_a_sweep_whose_every_run_failed_exits_non_zero(tmp_path):
+    """Every run refused by the controller (a parameter set with mu = 9, outside its range): the table is
+    written, the exit status says the sweep did nothing, and no payload folder is left."""
+    from bad_inputs import _added
+    ssp = _added(("resources/broken.ssv", 0o100644, b'<?xml version="1.0" encoding="UTF-8"?>\n'
+                  b'<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+                  b'version="1.0" name="broken"><ssv:Parameters><ssv:Parameter name="controller.mu">'
+                  b'<ssv:Real value="9"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet>'))(tmp_path)
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    command = sweep_command(["robustness", "--parameter-set", "broken", "--ssp", str(ssp)], tmp_path)
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, TMPDIR=str(scratch)))
+    assert done.returncode == 2, done.stderr[-2000:]
+    assert "every run failed; the first: " in done.stderr and "mu" in done.stderr, done.stderr[-2000:]
+    assert (tmp_path / "r.parquet").exists() and list(scratch.iterdir()) == []
