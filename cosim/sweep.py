@@ -249,7 +249,14 @@ def _remove_files():
 def _files(payload):
     """The payload written once per worker process: (ssp path, master path)."""
     if payload.digest not in _FILES:
-        folder = pathlib.Path(tempfile.mkdtemp(prefix="gyroscope-sweep-"))
+        # On a Dask worker, inside the worker's own folder, which Dask removes when the worker closes (its
+        # processes end without running atexit); elsewhere a private folder removed at exit.
+        try:
+            from distributed import get_worker
+            base = get_worker().local_directory
+        except (ImportError, ValueError):
+            base = None
+        folder = pathlib.Path(tempfile.mkdtemp(prefix="gyroscope-sweep-", dir=base))
         ssp = folder / "GyroscopeLoop.ssp"
         ssp.write_bytes(payload.ssp)
         master = None

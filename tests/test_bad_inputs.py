@@ -107,3 +107,49 @@ def test_a_sweep_whose_every_run_failed_exits_non_zero(tmp_path):
     assert done.returncode == 2, done.stderr[-2000:]
     assert "every run failed; the first: " in done.stderr and "mu" in done.stderr, done.stderr[-2000:]
     assert (tmp_path / "r.parquet").exists() and list(scratch.iterdir()) == []
+
+
+@pytest.mark.parametrize("master", ["native", "python"])
+def test_an_interrupted_run_leaves_no_folder(master, tmp_path):
+    """SIGTERM in the middle of a long run: the process ends and removes every folder it made."""
+    import signal
+    import time
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    case = next(c for c in CASES if c.name == "a negative step")
+    command = commands(ROOT / "dist" / "GyroscopeLoop.ssp", case, tmp_path / "run.csv")[master]
+    command = command[: command.index("--step")] + ["--stop", "100"]
+    process = subprocess.Popen(command, cwd=ROOT, env=dict(os.environ, TMPDIR=str(scratch)),
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not any(scratch.iterdir()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    assert any(scratch.iterdir()), "the run unpacked its FMUs"
+    process.send_signal(signal.SIGTERM)
+    _, said = process.communicate(timeout=60)
+    assert process.returncode != 0 and "Traceback" not in said, said[-2000:]
+    assert list(scratch.iterdir()) == [], "no temporary folder is left"
+
+
+def test_a_file_size_limit_is_an_error_that_cleans_up(tmp_path):
+    """Killed by a file-size limit, cosim-master used to leave its unpacked FMUs behind: the limit is now
+    the error of the write that reached it."""
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    done = subprocess.run(["bash", "-c", f'ulimit -f 64; exec "{MASTER}" --ssp dist/GyroscopeLoop.ssp --stop 0.01'],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120, env=dict(os.environ, TMPDIR=str(scratch)))
+    assert done.returncode == 1 and "cannot unpack" in done.stderr and "File too large" in done.stderr, done.stderr
+    assert list(scratch.iterdir()) == []
+
+
+def test_a_sweep_leaves_no_payload_folder(tmp_path):
+    """The sweep's processes (the client and each Dask worker) remove the SSP and master they wrote."""
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    command = sweep_command(["robustness", "--workers", "2"], tmp_path)
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, TMPDIR=str(scratch)))
+    assert done.returncode == 0, done.stderr[-2000:]
+    left = [p.name for p in scratch.iterdir() if p.name.startswith(("gyroscope-sweep-", "cosim-"))]
+    assert left == [], left

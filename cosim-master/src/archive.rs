@@ -79,11 +79,17 @@ pub fn remove_live_folders() {
     }
 }
 
-/// Removes the temporary folders and exits with 128 + the signal's number at SIGINT, SIGTERM or SIGHUP,
-/// so that an interrupted run leaves nothing behind. Once per process; a second call does nothing.
+/// Removes the temporary folders and exits with status 130 at SIGINT, SIGTERM or SIGHUP, so that an
+/// interrupted run leaves nothing behind; and makes a file-size limit (SIGXFSZ, which would kill the
+/// process where it stands) an error of the write that reached it, whose path cleans up. Once per process.
 pub fn remove_folders_at_signals() {
     static INSTALLED: std::sync::Once = std::sync::Once::new();
     INSTALLED.call_once(|| {
+        #[cfg(unix)]
+        // SAFETY: setting a signal's disposition to "ignore" runs no code in a signal context.
+        unsafe {
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+        }
         let _ = ctrlc::set_handler(|| {
             remove_live_folders();
             eprintln!("interrupted: the temporary folders are removed");
