@@ -526,6 +526,9 @@ def main(argv=None):
                         help="communication step, positive (default: the SSP's); it must divide the run")
     parser.add_argument("--stop", type=not_negative,
                         help="stop time (default: the SSP's)")
+    parser.add_argument("--max-unpacked-mib", type=positive, metavar="MIB",
+                        help="raise the limit of the bytes an archive may unpack to (default 256 MiB an entry, 1 GiB an "
+                             "archive)")
     parser.add_argument("--jacobi", action="store_true")
     parser.add_argument("--extrapolate", action="store_true",
                         help="extrapolate the inputs linearly over each step (fmi2SetRealInputDerivatives)")
@@ -554,7 +557,11 @@ def main(argv=None):
             print(f"\r{100 * fraction:5.1f} %", end="", file=sys.stderr, flush=True)
 
         try:
-            result = run(scenario, args.ssp, progress=progress)
+            limits = untrusted.LIMITS
+            if args.max_unpacked_mib:
+                size = int(args.max_unpacked_mib * (1 << 20))
+                limits = dataclasses.replace(limits, max_entry_bytes=size, max_total_bytes=size)
+            result = run(scenario, args.ssp, progress=progress, limits=limits)
         except BaseException:
             args.out.unlink(missing_ok=True)
             raise

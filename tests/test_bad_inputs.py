@@ -153,3 +153,15 @@ def test_a_sweep_leaves_no_payload_folder(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     left = [p.name for p in scratch.iterdir() if p.name.startswith(("gyroscope-sweep-", "cosim-"))]
     assert left == [], left
+
+
+@pytest.mark.parametrize("master", ["native", "python"])
+def test_the_size_limits_can_be_raised(master, tmp_path):
+    """The archive with a 300 MiB entry, refused by default, runs with --max-unpacked-mib 512."""
+    case = next(c for c in CASES if c.name == "entry past the size limit")
+    made = tmp_path / "made"
+    made.mkdir()
+    command = commands(case.build(made), case, tmp_path / "run.csv")[master] + ["--max-unpacked-mib", "512"]
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert (tmp_path / "run.csv").read_text().count("\n") == 102
