@@ -101,8 +101,13 @@ def read_experiment(ssp_path):
 
 def parameter_set(ssp_path, name):
     """The parameters of resources/<name>.ssv as {element.variable: (type, text)}."""
+    resource = f"resources/{name}.ssv"
+    with zipfile.ZipFile(ssp_path) as archive:
+        if resource in archive.namelist() and archive.getinfo(resource).file_size > untrusted.LIMITS.max_xml_bytes:
+            raise untrusted.ArchiveError(f"{ssp_path}: {resource} is larger than the limit of "
+                                         f"{untrusted.LIMITS.max_xml_bytes} bytes")
     try:
-        values = read_ssv(str(ssp_path), resource=f"resources/{name}.ssv")
+        values = read_ssv(str(ssp_path), resource=resource)
     except KeyError:
         raise ValueError(f"no parameter set '{name}' in {ssp_path} (it has: {', '.join(parameter_set_names(ssp_path))})")
     return {p.name: (p.type, p.value) for p in values.parameters}

@@ -131,6 +131,7 @@ def run_sweeps(args, results, stop):
     """The sweeps the report cites, each by the command an engineer would type (native backend, a
     LocalCluster of --jobs workers), and their findings."""
     folder = args.out / "sweeps"
+    folder.mkdir(parents=True, exist_ok=True)
     common = ["--seed", "1", "--workers", str(args.jobs), "--stop", f"{stop:g}", "--plots", str(args.docs / "figures")]
     runs = {
         "robustness_paper": ["robustness", "--runs", str(args.sweep_parts)],

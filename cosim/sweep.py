@@ -31,6 +31,7 @@ import math
 import os
 import pathlib
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -854,6 +855,8 @@ def main(argv=None):
 def _command_line():
     """main() as a process: errors on standard error without a traceback, and a non-zero exit when every
     run failed (a diverging run is a result; a run that could not be made is not)."""
+    # SIGTERM unwinds like an exception, so that the executor closes and the payload folders are removed.
+    signal.signal(signal.SIGTERM, closed_loop._terminate_as_exit)
     try:
         table = main()
     except (OSError, ValueError, RuntimeError) as e:
