@@ -13,6 +13,15 @@ from bad_inputs import CASES, ROOT
 MASTER = ROOT / "target" / "release" / "cosim-master"
 
 
+def run_in_scratch(command, tmp_path, timeout=300):
+    """The command with a temporary folder of its own (TMPDIR), to see what it leaves there."""
+    scratch = tmp_path / "tmp"
+    scratch.mkdir(exist_ok=True)
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=timeout,
+                          env=dict(os.environ, TMPDIR=str(scratch)))
+    return done, scratch
+
+
 def commands(ssp, case, out):
     # A case may name its own --out.
     output = [] if "--out" in case.arguments else ["--out", str(out)]
@@ -28,12 +37,10 @@ def test_a_bad_input_is_refused_by_name_and_leaves_nothing(case, master, tmp_pat
     made = tmp_path / "made"
     made.mkdir()
     ssp = case.build(made) if case.build else ROOT / "dist" / "GyroscopeLoop.ssp"
-    scratch = tmp_path / "tmp"
-    scratch.mkdir()
+    (tmp_path / "tmp").mkdir()
     out = tmp_path / "run.csv"
     before = sorted(p.name for p in tmp_path.iterdir())
-    done = subprocess.run(commands(ssp, case, out)[master], cwd=ROOT, capture_output=True, text=True, timeout=300,
-                          env=dict(os.environ, TMPDIR=str(scratch)))
+    done, scratch = run_in_scratch(commands(ssp, case, out)[master], tmp_path)
     said = done.stderr
     assert done.returncode != 0, said[-2000:]
     assert getattr(case, master) in said, said[-2000:]
@@ -72,10 +79,7 @@ def sweep_command(arguments, tmp_path):
 
 @pytest.mark.parametrize("arguments, said", SWEEP_CASES, ids=[" ".join(a) for a, _ in SWEEP_CASES])
 def test_the_sweep_command_line_refuses_bad_values(arguments, said, tmp_path):
-    scratch = tmp_path / "tmp"
-    scratch.mkdir()
-    done = subprocess.run(sweep_command(arguments, tmp_path), cwd=ROOT, capture_output=True, text=True, timeout=300,
-                          env=dict(os.environ, TMPDIR=str(scratch)))
+    done, scratch = run_in_scratch(sweep_command(arguments, tmp_path), tmp_path)
     assert done.returncode == 2 and said in done.stderr and "Traceback" not in done.stderr, done.stderr[-2000:]
     assert list(scratch.iterdir()) == [] and not (tmp_path / "r.parquet").exists()
 
@@ -99,11 +103,8 @@ def test_a_sweep_whose_every_run_failed_exits_non_zero(tmp_path):
                   b'<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
                   b'version="1.0" name="broken"><ssv:Parameters><ssv:Parameter name="controller.mu">'
                   b'<ssv:Real value="9"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet>'))(tmp_path)
-    scratch = tmp_path / "tmp"
-    scratch.mkdir()
     command = sweep_command(["robustness", "--parameter-set", "broken", "--ssp", str(ssp)], tmp_path)
-    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300,
-                          env=dict(os.environ, TMPDIR=str(scratch)))
+    done, scratch = run_in_scratch(command, tmp_path)
     assert done.returncode == 2, done.stderr[-2000:]
     assert "every run failed; the first: " in done.stderr and "mu" in done.stderr, done.stderr[-2000:]
     assert (tmp_path / "r.parquet").exists() and list(scratch.iterdir()) == []
@@ -135,21 +136,15 @@ def test_an_interrupted_run_leaves_no_folder(master, tmp_path):
 def test_a_file_size_limit_is_an_error_that_cleans_up(tmp_path):
     """Killed by a file-size limit, cosim-master used to leave its unpacked FMUs behind: the limit is now
     the error of the write that reached it."""
-    scratch = tmp_path / "tmp"
-    scratch.mkdir()
-    done = subprocess.run(["bash", "-c", f'ulimit -f 64; exec "{MASTER}" --ssp dist/GyroscopeLoop.ssp --stop 0.01'],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120, env=dict(os.environ, TMPDIR=str(scratch)))
+    command = ["bash", "-c", f'ulimit -f 64; exec "{MASTER}" --ssp dist/GyroscopeLoop.ssp --stop 0.01']
+    done, scratch = run_in_scratch(command, tmp_path, timeout=120)
     assert done.returncode == 1 and "cannot unpack" in done.stderr and "File too large" in done.stderr, done.stderr
     assert list(scratch.iterdir()) == []
 
 
 def test_a_sweep_leaves_no_payload_folder(tmp_path):
     """The sweep's processes (the client and each Dask worker) remove the SSP and master they wrote."""
-    scratch = tmp_path / "tmp"
-    scratch.mkdir()
-    command = sweep_command(["robustness", "--workers", "2"], tmp_path)
-    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300,
-                          env=dict(os.environ, TMPDIR=str(scratch)))
+    done, scratch = run_in_scratch(sweep_command(["robustness", "--workers", "2"], tmp_path), tmp_path)
     assert done.returncode == 0, done.stderr[-2000:]
     left = [p.name for p in scratch.iterdir() if p.name.startswith(("gyroscope-sweep-", "cosim-"))]
     assert left == [], left

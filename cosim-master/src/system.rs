@@ -224,35 +224,23 @@ pub fn check_wiring(system: &System, descriptions: &[&ParsedDescription]) -> Res
     let index = |name: &str| system.components.iter().position(|c| c.name == name);
     for (k, c) in system.connections.iter().enumerate() {
         let what = format!("connection {}.{} -> {}.{}", c.from.0, c.from.1, c.to.0, c.to.1);
-        let from = index(&c.from.0).ok_or_else(|| format!("{what}: no element '{}'", c.from.0))?;
-        let to = index(&c.to.0).ok_or_else(|| format!("{what}: no element '{}'", c.to.0))?;
-        let output = descriptions[from].variables.iter().find(|v| v.name == c.from.1);
-        match output {
-            None => return Err(format!("{what}: {} has no variable '{}'", c.from.0, c.from.1)),
-            Some(v) if v.causality != "output" => {
-                return Err(format!("{what}: {}.{} is {}, not an output", c.from.0, c.from.1, v.causality));
+        // Each end: an element of the system, a variable of it, of the right causality and type.
+        for ((element, connector), causality) in [(&c.from, "output"), (&c.to, "input")] {
+            let i = index(element).ok_or_else(|| format!("{what}: no element '{element}'"))?;
+            let v = descriptions[i]
+                .variables
+                .iter()
+                .find(|v| v.name == *connector)
+                .ok_or_else(|| format!("{what}: {element} has no variable '{connector}'"))?;
+            if v.causality != causality {
+                return Err(format!("{what}: {element}.{connector} is {}, not an {causality}", v.causality));
             }
-            Some(v) if v.type_name != "Real" => {
+            if v.type_name != "Real" {
                 return Err(format!(
-                    "{what}: {}.{} is {}, and this master passes Real signals",
-                    c.from.0, c.from.1, v.type_name
+                    "{what}: {element}.{connector} is {}, and this master passes Real signals",
+                    v.type_name
                 ));
             }
-            Some(_) => {}
-        }
-        let input = descriptions[to].variables.iter().find(|v| v.name == c.to.1);
-        match input {
-            None => return Err(format!("{what}: {} has no variable '{}'", c.to.0, c.to.1)),
-            Some(v) if v.causality != "input" => {
-                return Err(format!("{what}: {}.{} is {}, not an input", c.to.0, c.to.1, v.causality));
-            }
-            Some(v) if v.type_name != "Real" => {
-                return Err(format!(
-                    "{what}: {}.{} is {}, and this master passes Real signals",
-                    c.to.0, c.to.1, v.type_name
-                ));
-            }
-            Some(_) => {}
         }
         if let Some(first) = system.connections[..k].iter().find(|d| d.to == c.to) {
             return Err(format!(
