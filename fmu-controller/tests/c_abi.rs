@@ -202,3 +202,66 @@ fn soe_memory_runs_past_the_full_memory_limit() {
     assert_eq!(s.do_step(0.0, 50.5), Warning, "{}", s.last_message());
     assert_eq!(s.do_step(50.5, 50.5), OK, "{}", s.last_message());
 }
+
+/// A coarse communication step takes every sample it passes with the measurement held since it began: at
+/// every sample instant inside it, the law's output equals, to 1e-12 relative, that of an instance which
+/// steps exactly on the grid with the same measurement held, for steps of 2, 3, 7 and 10.5 periods. Each
+/// instant t_j inside a step is seen by a coarse step from the same start that ends there.
+#[test]
+fn coarse_steps_sample_as_the_grid_does_with_the_measurement_held() {
+    let h = 1e-4;
+    let inputs = [Var::Qx.into(), Var::Qy.into(), Var::Vx.into(), Var::Vy.into()];
+    let u = [Var::Ux.into(), Var::Uy.into()];
+    // 30 samples with a moving measurement fill the fractional memories, then the measurement is held.
+    let warmed = || {
+        let s = subject().slave();
+        s.initialize(0.0, Some(1.0), &[]).unwrap();
+        for k in 0..30 {
+            let x = 0.02 * k as f64;
+            assert_eq!(s.set_real(&inputs, &[0.5 - x, 0.5 + x, -x, 2.0 * x]), OK);
+            assert_eq!(s.do_step(k as f64 * h, h), OK);
+        }
+        assert_eq!(s.set_real(&inputs, &[0.31, -0.22, 1.5, -0.7]), OK);
+        s
+    };
+    let start = 30.0 * h;
+    // The grid: one step a period, the same measurement at every point.
+    let grid = warmed();
+    let mut on_grid = Vec::new();
+    for j in 0..=11 {
+        let mut out = [0.0; 2];
+        assert_eq!(grid.get_real(&u, &mut out), OK);
+        on_grid.push(out);
+        assert_eq!(grid.do_step(start + j as f64 * h, h), OK);
+    }
+    for periods in [2.0, 3.0, 7.0, 10.5_f64] {
+        let instants = periods.floor() as usize;
+        for j in 1..=instants {
+            let s = warmed();
+            let status = s.do_step(start, j as f64 * h);
+            assert!(status == OK || status == Warning, "{}", s.last_message());
+            let mut out = [0.0; 2];
+            assert_eq!(s.get_real(&u, &mut out), OK);
+            for axis in 0..2 {
+                let (coarse, reference) = (out[axis], on_grid[j][axis]);
+                assert!(
+                    (coarse - reference).abs() <= 1e-12 * reference.abs().max(1.0),
+                    "a step of {periods} periods, instant {j}, axis {axis}: {coarse} against the grid's {reference}"
+                );
+            }
+        }
+        // The step itself, to its end: its outputs hold the sample of its last instant.
+        let s = warmed();
+        let status = s.do_step(start, periods * h);
+        assert!(status == OK || status == Warning, "{}", s.last_message());
+        let mut out = [0.0; 2];
+        assert_eq!(s.get_real(&u, &mut out), OK);
+        // Its outputs hold the sample of the last instant it reached: t_10 for 10.5 periods, the end itself
+        // (sampled with the measurement held there) for a whole number of them.
+        assert_eq!(
+            out.map(f64::to_bits),
+            on_grid[instants].map(f64::to_bits),
+            "a step of {periods} periods at its end"
+        );
+    }
+}

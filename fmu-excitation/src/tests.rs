@@ -116,3 +116,72 @@ fn a_tuned_amplitude_takes_effect_at_the_next_point() {
     e.get(BaseType::Real, &[Var::Ex.into()], &mut out, |v, i| v.reals[i]).unwrap();
     assert_eq!(out[0], 4.0);
 }
+
+/// The Kolmogorov-Smirnov statistic of samples against the uniform distribution on [0, 1).
+fn ks_uniform(mut samples: Vec<f64>) -> f64 {
+    samples.sort_by(f64::total_cmp);
+    let n = samples.len() as f64;
+    samples.iter().enumerate().fold(0.0, |d: f64, (i, &x)| d.max((i as f64 + 1.0) / n - x).max(x - i as f64 / n))
+}
+
+/// The drawn quantities follow their stated distribution: in w_i = frequency (i + r_i) / N the r_i, and
+/// the phases phi_i / (2 pi), are uniform on [0, 1) (Kolmogorov-Smirnov over 50 seeds, 3,200 draws each,
+/// at the 1 % level: D below 1.63 / sqrt(n)); a constant or a skewed draw fails it.
+#[test]
+fn the_noise_draws_are_uniform() {
+    let (mut offsets, mut phases) = (Vec::new(), Vec::new());
+    for seed in 0..50 {
+        let mut v = Values::from_start(description());
+        v.set_integer(Var::ExShape, Shape::Noise as i32);
+        v.set_integer(Var::ExSeed, seed);
+        v.set_real(Var::ExFrequency, 8.0);
+        let parameters = [
+            Var::ExShape,
+            Var::ExOffset,
+            Var::ExAmplitude,
+            Var::ExFrequency,
+            Var::ExPhase,
+            Var::ExStartTime,
+            Var::ExSeed,
+        ];
+        let Signal::Noise { components, .. } = Signal::from_values(&v, &parameters).unwrap() else {
+            panic!("a noise signal")
+        };
+        assert_eq!(components.len(), NOISE_COMPONENTS);
+        for (i, (w, phi)) in components.iter().enumerate() {
+            offsets.push(w * NOISE_COMPONENTS as f64 / 8.0 - i as f64);
+            phases.push(phi / std::f64::consts::TAU);
+        }
+    }
+    let critical = 1.63 / (offsets.len() as f64).sqrt();
+    for (what, draws) in [("frequency offsets r_i", &offsets), ("phases", &phases)] {
+        assert!(draws.iter().all(|x| (0.0..1.0).contains(x)), "{what} in [0, 1)");
+        let d = ks_uniform(draws.clone());
+        assert!(d < critical, "{what}: D = {d} against {critical}");
+    }
+    // The test itself tells a skewed draw (r^2) and a constant one from uniform ones.
+    assert!(ks_uniform(offsets.iter().map(|r| r * r).collect()) > critical);
+    assert!(ks_uniform(vec![0.5; offsets.len()]) > critical);
+}
+
+/// Two seeds give two different signals on every axis; one seed on one axis leaves the others alone.
+#[test]
+fn two_seeds_give_different_signals_on_every_axis() {
+    let axes = [
+        (0, Var::OmegaZShape, Var::OmegaZSeed, Var::OmegaZAmplitude),
+        (1, Var::ExShape, Var::ExSeed, Var::ExAmplitude),
+        (2, Var::EyShape, Var::EySeed, Var::EyAmplitude),
+    ];
+    for (column, shape, seed, amplitude) in axes {
+        let run = |s: i32| {
+            let mut e = excitation(&[(shape, Shape::Noise as i32), (seed, s)], &[(amplitude, 0.2)]);
+            trace(&mut e, &vec![0.05; 400])
+        };
+        let (one, two) = (run(1), run(2));
+        let differing = one.iter().zip(&two).filter(|(a, b)| a[column] != b[column]).count();
+        assert!(differing > 390, "axis {column}: {differing} of 400 points differ");
+        for other in (0..3).filter(|&c| c != column) {
+            assert!(one.iter().zip(&two).all(|(a, b)| a[other] == b[other]), "axis {column}'s seed moves axis {other}");
+        }
+    }
+}
