@@ -123,3 +123,17 @@ def test_a_python_rerun_replaces_the_outcomes_of_the_mutants_it_checked(tmp_path
         (results / f"python.rerun{k}.seconds").write_text("60\n")
     modules, _, took = report.read_python(results)
     assert modules["cosim.m"]["survived"] == ["cosim.m.x_f__mutmut_2"] and took.count("re-run after") == 3
+
+
+def test_a_report_written_over_the_page_keeps_its_settings_section(tmp_path):
+    """The settings section is written by the tests that check every setting, not by the mutation report."""
+    results = make_results(tmp_path, [outcome("demo/src/lib.rs:10:5: replace f -> bool with true", "CaughtMutant")])
+    out = tmp_path / "MUTATION.md"
+    settings = "## Settings\n\n<!-- settings of the FMUs -->\n| a row |\n<!-- end of settings of the FMUs -->\n"
+    out.write_text("# An older report\n\n| demo | all | 9 |\n\n" + settings)
+    assert report.main(["--results", str(results), "--explained", str(tmp_path / "none.toml"), "--out", str(out)]) == 0
+    text = out.read_text()
+    assert text.endswith(settings) and "An older report" not in text and "| demo | all | 1 |" in text
+    out.write_text("# No section\n")
+    assert report.main(["--results", str(results), "--explained", str(tmp_path / "none.toml"), "--out", str(out)]) == 0
+    assert "## Settings" not in out.read_text()

@@ -89,3 +89,32 @@ def test_a_bound_set_unlike_the_defaults_reaches_both_masters(tmp_path):
     assert bound_run != native(), "and it is not the defaults"
     assert same(python(ssp=variant), python(overrides=changed))
     assert not same(python(ssp=variant), python())
+
+
+START, END = "<!-- settings of the masters -->", "<!-- end of settings of the masters -->"
+
+
+def test_the_settings_section_of_the_masters_is_what_these_tests_check():
+    """docs/MUTATION.md lists, per master, which test changes which SSP parameter; this test writes the
+    list from the cases it and tests/test_sweep_rows.py check, and fails once when it had to rewrite it."""
+    from test_sweep_rows import INPUTS, parameters
+    rows = {}
+    for name in closed_loop.parameter_set_names(SSP):
+        for variable in closed_loop.parameter_set(SSP, name):
+            rows.setdefault(variable, []).append(f"set `{name}`")
+    for study, inputs in INPUTS.items():
+        for variable in parameters(study, {name: 0.5 for name in inputs}):
+            rows.setdefault(variable, []).append(f"{study} sweep")
+    lines = ["", "Through both masters, cosim-master and the Python runner (`tests/test_parameter_sets.py`: each named",
+             "set against its values set by hand, and a bound set unlike the defaults; `tests/test_sweep_rows.py`:",
+             "each drawn input re-run through the other master and changed alone):", "",
+             "| SSP parameter | set by | masters |", "|---|---|---|"]
+    lines += [f"| `{v}` | {', '.join(by)} | cosim-master, Python runner |" for v, by in sorted(rows.items())]
+    section = "\n".join(lines) + "\n"
+    page = ROOT / "docs" / "MUTATION.md"
+    text = page.read_text()
+    assert START in text and END in text
+    a, b = text.index(START) + len(START), text.index(END)
+    if text[a:b] != section:
+        page.write_text(text[:a] + section + text[b:])
+        pytest.fail("docs/MUTATION.md's settings of the masters were out of date and are rewritten: commit the page")

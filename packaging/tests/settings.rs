@@ -19,8 +19,8 @@ enum Expect {
     Nothing(&'static str),
 }
 
-/// Predicted outputs (by name) at time t, from the run's settings (by name).
-type Predict = fn(&dyn Fn(&str) -> f64, f64) -> Vec<(&'static str, f64)>;
+/// What predicts the outputs, and the predicted outputs (by name) at time t from the run's settings.
+type Predict = (&'static str, fn(&dyn Fn(&str) -> f64, f64) -> Vec<(&'static str, f64)>);
 
 struct Case {
     model: &'static str,
@@ -91,18 +91,18 @@ fn excitation_reference(s: &dyn Fn(&str) -> f64, t: f64) -> Vec<(&'static str, f
     vec![signal(s, "Omega_z", t), signal(s, "E_x", t), signal(s, "E_y", t)]
 }
 
-fn reference_signal(s: &dyn Fn(&str) -> f64, t: f64) -> Vec<(&'static str, f64)> {
-    // The law samples at t_k and holds: the reference of the last sample instant at or before t.
+/// The law's reference and tracking error by hand: x_d = A sin(w t_k) at the last sample instant t_k, and
+/// e = q - q_d with the measurement held as set (eq. 11's error).
+fn reference_and_error(s: &dyn Fn(&str) -> f64, t: f64) -> Vec<(&'static str, f64)> {
     let tk = (t / s("sample_period") + 1e-9).floor() * s("sample_period");
-    vec![
-        ("x_d", s("x_d_amplitude") * (s("x_d_frequency") * tk).sin()),
-        ("y_d", s("y_d_amplitude") * (s("y_d_frequency") * tk).sin()),
-    ]
+    let (x_d, y_d) =
+        (s("x_d_amplitude") * (s("x_d_frequency") * tk).sin(), s("y_d_amplitude") * (s("y_d_frequency") * tk).sin());
+    vec![("x_d", x_d), ("y_d", y_d), ("e_x", s("x") - x_d), ("e_y", s("y") - y_d)]
 }
 
 const CHANGES: Expect = Expect::Changes(None);
-const RK: Expect = Expect::Changes(Some(plant_reference));
-const CLOSED: Expect = Expect::Changes(Some(excitation_reference));
+const RK: Expect = Expect::Changes(Some(("a Runge-Kutta integration of eqs. (5)-(10)", plant_reference)));
+const CLOSED: Expect = Expect::Changes(Some(("the signal's closed form", excitation_reference)));
 
 fn cases() -> Vec<Case> {
     let mut all = Vec::new();
@@ -142,8 +142,6 @@ fn cases() -> Vec<Case> {
         "sample_period",
         "implicit_top_order",
         "memory",
-        "x",
-        "y",
         "v_x",
         "v_y",
         "E_hat_x",
@@ -151,8 +149,12 @@ fn cases() -> Vec<Case> {
     ] {
         all.push(case(CONTROLLER, v, CHANGES));
     }
-    for v in ["x_d_amplitude", "x_d_frequency", "y_d_amplitude", "y_d_frequency"] {
-        all.push(case(CONTROLLER, v, Expect::Changes(Some(reference_signal))));
+    for v in ["x", "y", "x_d_amplitude", "x_d_frequency", "y_d_amplitude", "y_d_frequency"] {
+        all.push(case(
+            CONTROLLER,
+            v,
+            Expect::Changes(Some(("x_d = A sin(w t_k) and e = q - x_d", reference_and_error))),
+        ));
     }
     // A looser tolerance gives a design of fewer modes.
     all.push(Case { value: Some(1e-6), ..case(CONTROLLER, "memory_tolerance", CHANGES) });
@@ -271,9 +273,49 @@ fn run(binary: &std::sync::Arc<Binary>, d: &ModelDescription, settings: &[(&str,
     trace
 }
 
+const PAGE: &str = "docs/MUTATION.md";
+const START: &str = "<!-- settings of the FMUs -->";
+const END: &str = "<!-- end of settings of the FMUs -->";
+
+/// The section of docs/MUTATION.md that lists what this test checks of each variable.
+fn coverage(rows: &[(String, &str, f64, &Case)]) -> String {
+    let mut md = String::from(
+        "\nThrough each FMU's C ABI (`packaging/tests/settings.rs`):\n\n| FMU | variable | set to | after | the outputs |\n|---|---|---|---|---|\n",
+    );
+    for (model, variable, value, c) in rows {
+        let base: Vec<String> = c.base.iter().map(|(n, x)| format!("{n} = {x}")).collect();
+        let expect = match &c.expect {
+            Expect::Nothing(reason) => format!("do not change: {reason}"),
+            Expect::Changes(None) => "change".to_string(),
+            Expect::Changes(Some((by, _))) => format!("change as {by} predicts"),
+        };
+        md.push_str(&format!(
+            "| {model} | `{variable}` | {} | {} | {expect} |\n",
+            fmi2_types::number(*value),
+            base.join(", ")
+        ));
+    }
+    md
+}
+
+/// Writes the section when the page's differs, and then fails, so that the page in the repository is
+/// always what the test checks.
+fn check_page(section: &str) {
+    let page = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().join(PAGE);
+    let text = std::fs::read_to_string(&page).unwrap();
+    let (Some(a), Some(b)) = (text.find(START), text.find(END)) else { panic!("{PAGE} has no {START} ... {END}") };
+    let current = &text[a + START.len()..b];
+    if current != section {
+        let fresh = format!("{}{START}{section}{}", &text[..a], &text[b..]);
+        std::fs::write(&page, fresh).unwrap();
+        panic!("{PAGE}'s settings of the FMUs were out of date and are rewritten: commit the page");
+    }
+}
+
 #[test]
 fn every_parameter_and_input_of_every_fmu_reaches_its_outputs() {
     let cases = cases();
+    let mut rows = Vec::new();
     for entry in packaging::CATALOG.entries() {
         let d = (entry.description)();
         let model = d.info.model_identifier;
@@ -295,6 +337,7 @@ fn every_parameter_and_input_of_every_fmu_reaches_its_outputs() {
                 .find(|v| v.name == c.variable)
                 .unwrap_or_else(|| panic!("{model}.{}: no such variable", c.variable));
             let value = other_value(v, c);
+            rows.push((model.to_string(), c.variable, value, c));
             let base = run(&binary, d, c.base);
             let mut settings = c.base.to_vec();
             settings.push((c.variable, value));
@@ -311,7 +354,7 @@ fn every_parameter_and_input_of_every_fmu_reaches_its_outputs() {
                 ),
                 Expect::Changes(predict) => {
                     assert!(base != changed, "{what}: no output changed");
-                    let Some(predict) = predict else { continue };
+                    let Some((_, predict)) = predict else { continue };
                     let setting = |name: &str| {
                         settings.iter().rev().find(|(n, _)| *n == name).map(|&(_, x)| x).unwrap_or_else(|| {
                             match d.by_name(name).and_then(|v| v.start.clone()) {
@@ -335,4 +378,5 @@ fn every_parameter_and_input_of_every_fmu_reaches_its_outputs() {
             }
         }
     }
+    check_page(&coverage(&rows));
 }

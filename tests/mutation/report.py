@@ -220,6 +220,9 @@ def write_python(modules, patterns, explained, took="?"):
     return lines, problems
 
 
+SETTINGS_START = "## Settings"
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", type=pathlib.Path, required=True, help="folder with one <crate>/mutants.out per crate")
@@ -252,6 +255,11 @@ def main(argv=None):
         python_lines, python_problems = write_python(modules, patterns, explained, took)
         text += "\n".join(python_lines) + "\n"
         problems += python_problems
+    # The section "Settings" is written by the tests that check every setting (packaging/tests/settings.rs,
+    # tests/test_parameter_sets.py): a report written over the page keeps it.
+    if args.out and args.out.exists() and SETTINGS_START in args.out.read_text():
+        old = args.out.read_text()
+        text += "\n" + old[old.index(SETTINGS_START):]
     if args.out:
         args.out.write_text(text)
     else:
