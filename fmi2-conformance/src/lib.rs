@@ -4,6 +4,7 @@
 pub mod hardening;
 pub mod model_exchange;
 pub mod random_calls;
+pub mod reference;
 
 use fmi2_host::{Binary, Slave, callbacks};
 use fmi2_types::*;

@@ -158,18 +158,7 @@ fn runge_kutta(c: &Coefficients, omega_z: f64, force: [f64; 2], z: [f64; 4], h: 
         let ay = force[1] - 2.0 * omega_z * vx - c.d_xy * vx - c.d_yy * vy - c.omega_xy * x - c.omega_y2 * y;
         [vx, vy, ax, ay]
     };
-    let add = |a: [f64; 4], b: [f64; 4], s: f64| [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2], a[3] + s * b[3]];
-    let mut z = z;
-    for _ in 0..steps {
-        let k1 = f(z);
-        let k2 = f(add(z, k1, h / 2.0));
-        let k3 = f(add(z, k2, h / 2.0));
-        let k4 = f(add(z, k3, h));
-        for i in 0..4 {
-            z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-    }
-    z
+    fmi2_conformance::reference::rk4(|_, z| f(*z), 0.0, z, h, steps)
 }
 
 /// Omega_z, u and E changed during a run each reach the next step (a cached step map that ignored

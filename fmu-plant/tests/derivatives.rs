@@ -44,27 +44,9 @@ fn jacobian(c: &Coefficients, omega_z: f64, z: [f64; 4]) -> [[f64; 7]; 4] {
 }
 
 /// Classic Runge-Kutta over [0, t_end] with the force a function of time.
-fn rk4(
-    c: &Coefficients,
-    omega_z: f64,
-    mut z: [f64; 4],
-    force: impl Fn(f64) -> [f64; 2],
-    t_end: f64,
-    h: f64,
-) -> [f64; 4] {
+fn rk4(c: &Coefficients, omega_z: f64, z: [f64; 4], force: impl Fn(f64) -> [f64; 2], t_end: f64, h: f64) -> [f64; 4] {
     let n = (t_end / h).round() as usize;
-    let add = |z: [f64; 4], k: [f64; 4], s: f64| [z[0] + s * k[0], z[1] + s * k[1], z[2] + s * k[2], z[3] + s * k[3]];
-    for i in 0..n {
-        let t = i as f64 * h;
-        let k1 = field(c, omega_z, z, force(t));
-        let k2 = field(c, omega_z, add(z, k1, h / 2.0), force(t + h / 2.0));
-        let k3 = field(c, omega_z, add(z, k2, h / 2.0), force(t + h / 2.0));
-        let k4 = field(c, omega_z, add(z, k3, h), force(t + h));
-        for j in 0..4 {
-            z[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-        }
-    }
-    z
+    fmi2_conformance::reference::rk4(|t, z| field(c, omega_z, *z, force(t)), 0.0, z, h, n)
 }
 
 fn assert_close(got: &[f64], expected: &[f64], tolerance: f64, what: &str) {
@@ -163,14 +145,8 @@ fn model_exchange_integrates_to_the_exact_steps() {
         d
     };
     let h = 1.25e-4;
-    let add = |z: &[f64; 4], k: &[f64; 4], s: f64| std::array::from_fn::<f64, 4, _>(|j| z[j] + s * k[j]);
     for i in 0..16000 {
-        let t = i as f64 * h;
-        let k1 = derivative_at(t, &z);
-        let k2 = derivative_at(t + h / 2.0, &add(&z, &k1, h / 2.0));
-        let k3 = derivative_at(t + h / 2.0, &add(&z, &k2, h / 2.0));
-        let k4 = derivative_at(t + h, &add(&z, &k3, h));
-        z = std::array::from_fn(|j| z[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]));
+        z = fmi2_conformance::reference::rk4_step(derivative_at, i as f64 * h, &z, h);
         assert_eq!(me.set_continuous_states(&z), OK);
         assert_eq!(me.completed_integrator_step(), Ok((false, false)));
     }

@@ -7,6 +7,7 @@
 //! variable of a table without a case here fails the test, and so does a case for a variable that is gone.
 
 use fmi2_conformance::built_library;
+use fmi2_conformance::reference::rk4;
 use fmi2_host::{Binary, Slave};
 use fmi2_types::fmi2Status;
 use model_description::{Causality, Kind, ModelDescription, Start, Variable};
@@ -58,20 +59,8 @@ fn plant_reference(s: &dyn Fn(&str) -> f64, t: f64) -> Vec<(&'static str, f64)> 
             -(dxy + 2.0 * om) * vx - dy * vy - kxy * x - ky * y + fy,
         ]
     };
-    let mut z = [s("x0"), s("y0"), s("v_x0"), s("v_y0")];
     let n = (t / STEP).round() as usize * 20;
-    let h = t / n.max(1) as f64;
-    for _ in 0..n {
-        let add =
-            |a: [f64; 4], b: [f64; 4], c: f64| [a[0] + c * b[0], a[1] + c * b[1], a[2] + c * b[2], a[3] + c * b[3]];
-        let k1 = f(z);
-        let k2 = f(add(z, k1, h / 2.0));
-        let k3 = f(add(z, k2, h / 2.0));
-        let k4 = f(add(z, k3, h));
-        for i in 0..4 {
-            z[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-    }
+    let z = rk4(|_, z| f(*z), 0.0, [s("x0"), s("y0"), s("v_x0"), s("v_y0")], t / n.max(1) as f64, n);
     vec![("x", z[0]), ("y", z[1]), ("v_x", z[2]), ("v_y", z[3])]
 }
 
