@@ -150,10 +150,12 @@ def test_a_sweep_leaves_no_payload_folder(tmp_path):
     assert left == [], left
 
 
+@pytest.mark.parametrize("name", ["entry past the size limit", "an FMU's entry past the size limit"])
 @pytest.mark.parametrize("master", ["native", "python"])
-def test_the_size_limits_can_be_raised(master, tmp_path):
-    """The archive with a 300 MiB entry, refused by default, runs with --max-unpacked-mib 512."""
-    case = next(c for c in CASES if c.name == "entry past the size limit")
+def test_the_size_limits_can_be_raised(master, name, tmp_path):
+    """An archive with a 300 MiB entry (in the SSP, or in an FMU of it), refused by default, runs with
+    --max-unpacked-mib 512."""
+    case = next(c for c in CASES if c.name == name)
     made = tmp_path / "made"
     made.mkdir()
     command = commands(case.build(made), case, tmp_path / "run.csv")[master] + ["--max-unpacked-mib", "512"]

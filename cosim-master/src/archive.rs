@@ -112,18 +112,13 @@ pub fn is_inside(path: &str) -> bool {
     !path.is_empty() && !path.contains('\\') && Path::new(path).components().all(|c| matches!(c, Component::Normal(_)))
 }
 
+/// Each entry's kind, path and size, and the total size (the count and the names' uniqueness are checked
+/// from the central directory, by [`open`]).
 fn check_entries<R: Read + Seek>(zip: &mut zip::ZipArchive<R>, label: &str, limits: &Limits) -> Result<(), String> {
-    if zip.len() > limits.max_entries {
-        return Err(format!("{label}: {} entries, more than the limit of {}", zip.len(), limits.max_entries));
-    }
     let mut total: u64 = 0;
-    let mut names = std::collections::HashSet::new();
     for i in 0..zip.len() {
         let entry = zip.by_index_raw(i).map_err(|e| format!("{label}: entry {i}: {e}"))?;
         let name = entry.name().to_string();
-        if !names.insert(name.trim_end_matches('/').to_string()) {
-            return Err(format!("{label}: the entry '{name}' appears twice"));
-        }
         if entry.is_symlink() {
             return Err(format!("{label}: the entry '{name}' is a symbolic link, which is never created"));
         }
@@ -185,16 +180,18 @@ pub fn open<R: Read + Seek>(reader: R, label: &str, limits: &Limits) -> Result<z
     let mut reader = zip.into_inner();
     let names = central_directory_names(&mut reader, start, limits.max_entries)
         .map_err(|e| format!("{label}: its central directory cannot be read: {e}"))?;
+    if names.len() > limits.max_entries {
+        return Err(format!("{label}: more than the limit of {} entries", limits.max_entries));
+    }
+    // A folder entry "a/" and a file "a" are one name too.
     let mut seen = std::collections::HashSet::new();
     for name in &names {
-        if !seen.insert(name.as_slice()) {
+        let trimmed = name.strip_suffix(b"/").unwrap_or(name);
+        if !seen.insert(trimmed) {
             return Err(format!("{label}: the entry '{}' appears twice", String::from_utf8_lossy(name)));
         }
     }
     let mut zip = zip::ZipArchive::new(reader).map_err(not_zip)?;
-    if names.len() > limits.max_entries {
-        return Err(format!("{label}: more than the limit of {} entries", limits.max_entries));
-    }
     check_entries(&mut zip, label, limits)?;
     Ok(zip)
 }

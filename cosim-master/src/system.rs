@@ -289,10 +289,13 @@ impl Simulation {
         let system = ssp.system.clone();
         // Everything that can be known before a unit is loaded is checked first: the wiring, the
         // experiment, the memory of the trace, the overrides.
+        // Each FMU is read from the SSP once: its description now, its bytes for the unit below.
+        let mut archives = Vec::new();
         let mut read = Vec::new();
         for component in &system.components {
             let bytes = ssp.entry(&component.source())?;
-            read.push(archive_description(std::io::Cursor::new(bytes), &component.source())?);
+            read.push(archive_description(std::io::Cursor::new(&bytes), &component.source(), &options.limits)?);
+            archives.push(bytes);
         }
         let described: Vec<&ParsedDescription> = read.iter().collect();
         check_wiring(&system, &described)?;
@@ -322,18 +325,17 @@ impl Simulation {
             ));
         }
         let mut units: Vec<Box<dyn Unit>> = Vec::new();
-        for component in &system.components {
-            let archive = std::io::Cursor::new(ssp.entry(&component.source())?);
+        for ((component, bytes), archived) in system.components.iter().zip(archives).zip(&read) {
             let unit: Box<dyn Unit> = match options.backend {
                 Backend::Fmi => {
-                    let fmu = Fmu::unpack_within(archive, &component.source(), &options.limits)?;
+                    let fmu = Fmu::unpack_within(std::io::Cursor::new(bytes), &component.source(), &options.limits)?;
                     Box::new(Loaded::new(Rc::new(fmu), &component.name)?)
                 }
                 Backend::Direct(catalog) => {
                     // Only the archive's GUID is needed: its binary is neither unpacked nor loaded.
-                    let guid = archive_description(archive, &component.source())?.guid;
+                    let guid = &archived.guid;
                     let unit = (catalog.by_identifier(&component.model_identifier)?.direct)(&component.name)?;
-                    if unit.description().guid != guid {
+                    if unit.description().guid != *guid {
                         return Err(format!(
                             "{}: the SSP's FMU has GUID {guid}, the model linked into this master {}: they are different builds",
                             component.source(),

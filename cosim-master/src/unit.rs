@@ -114,10 +114,10 @@ impl<M: Model> Unit for Direct<M> {
 pub fn archive_description<R: std::io::Read + std::io::Seek>(
     reader: R,
     label: &str,
+    limits: &Limits,
 ) -> Result<ParsedDescription, String> {
-    let limits = Limits::DEFAULT;
-    let mut zip = archive::open(reader, label, &limits)?;
-    description_of(&mut zip, label, &limits)
+    let mut zip = archive::open(reader, label, limits)?;
+    description_of(&mut zip, label, limits)
 }
 
 fn description_of<R: std::io::Read + std::io::Seek>(
