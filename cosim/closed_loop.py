@@ -167,8 +167,9 @@ class Log:
         elif status >= 3:
             self.errors[name] = text
 
-    def explain(self, name, failure):
-        said = self.errors.get(name)
+    def explain(self, failure):
+        """The failed call, with what the FMUs said of it (by instance)."""
+        said = "; ".join(f"{name}: {text}" for name, text in self.errors.items())
         return f"{failure}: {said}" if said else str(failure)
 
 
@@ -366,8 +367,7 @@ def run(scenario, ssp_path=SSP, progress=None, limits=untrusted.LIMITS):
             return result
         except FMICallException as e:
             # fmpy says which call failed; the FMU's log says why.
-            name = next((n for n in names if n in str(e)), None)
-            raise RuntimeError(log.explain(name, e) if name else f"{e}: {'; '.join(log.errors.values())}") from None
+            raise RuntimeError(log.explain(e)) from None
         finally:
             closing = []
             for el in elements.values():
@@ -484,20 +484,21 @@ def write_csv(result, path):
 
 def positive(text):
     """An argparse type: a finite number above zero."""
-    x = _number(text)
+    x = finite_number(text)
     if not x > 0:
         raise argparse.ArgumentTypeError(f"{text} is not positive")
     return x
 
 
 def not_negative(text):
-    x = _number(text)
+    x = finite_number(text)
     if not x >= 0:
         raise argparse.ArgumentTypeError(f"{text} is negative")
     return x
 
 
-def _number(text):
+def finite_number(text):
+    """An argparse type: a finite number."""
     try:
         x = float(text)
     except ValueError:

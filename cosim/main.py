@@ -123,7 +123,8 @@ def estimate(args, scenarios_count, stop, step):
     loops = scenarios_count * (fmpy_fixed + fmpy_per_time * stop) / args.jobs
     sweeps = sweep_runs(args.sweep_parts, args.sweep_gains) * (native_fixed + native_per_time * stop) / args.jobs
     # Measured on 2 cores: the runs take a quarter longer side by side than alone (one core each, and the
-    # Dask workers' overhead), and the checks, figures and three cluster starts about 35 s.
+    # Dask workers' overhead), and the checks, figures and three cluster starts about 35 s, besides fmpy's
+    # simulate_ssp over one unit of time.
     return 1.25 * (loops + sweeps) + 35.0 + fmpy_per_time
 
 

@@ -741,16 +741,21 @@ def _range(text):
     parts = text.split(":")
     if len(parts) != 2:
         raise argparse.ArgumentTypeError(f"'{text}' is not LOW:HIGH")
-    low, high = (closed_loop._number(x) for x in parts)
+    low, high = (closed_loop.finite_number(x) for x in parts)
     if low > high:
         raise argparse.ArgumentTypeError(f"{text}: LOW is above HIGH")
     return low, high
 
 
-def _gain_range(text):
-    name, _, bounds = text.partition("=")
+def _gain(name):
     if name not in DEFAULT_GAIN_RANGES:
         raise argparse.ArgumentTypeError(f"'{name}' is none of the gains {', '.join(DEFAULT_GAIN_RANGES)}")
+    return name
+
+
+def _gain_range(text):
+    name, _, bounds = text.partition("=")
+    _gain(name)
     low, high = _range(bounds)
     if not low > 0:
         raise argparse.ArgumentTypeError(f"{text}: the gains are drawn log-uniformly, so LOW must be positive")
@@ -761,9 +766,7 @@ def _gains(text):
     gains = {}
     for pair in text.split(","):
         name, _, value = pair.partition("=")
-        if name not in DEFAULT_GAIN_RANGES:
-            raise argparse.ArgumentTypeError(f"'{name}' is none of the gains {', '.join(DEFAULT_GAIN_RANGES)}")
-        gains[name] = closed_loop._number(value)
+        gains[_gain(name)] = closed_loop.finite_number(value)
     return gains
 
 
