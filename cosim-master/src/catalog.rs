@@ -2,16 +2,20 @@
 //! it by the crate that links them (the workspace's composition root, `packaging`). The master itself
 //! links no model.
 
-use crate::unit::{Direct, Unit};
+use crate::unit::{Direct, Fmi3Options, Unit};
 use fmi2_framework::Model;
 use fmi2_framework::model_description::ModelDescription;
+
+/// Makes a unit of a model called in-process, named, as its FMI 2 or (with options) FMI 3 archive.
+pub type DirectUnit = fn(&str, Option<Fmi3Options>) -> Result<Box<dyn Unit>, String>;
 
 pub struct Entry {
     /// The cargo package that builds the FMU's cdylib.
     pub package: &'static str,
     pub description: fn() -> &'static ModelDescription,
-    /// A fresh instance of the model, called directly.
-    pub direct: fn(&str) -> Result<Box<dyn Unit>, String>,
+    /// A fresh instance of the model, called directly: as its FMI 2 archive describes it, or with FMI 3
+    /// options as its FMI 3 archive does.
+    pub direct: DirectUnit,
 }
 
 impl Entry {
@@ -29,8 +33,8 @@ impl Entry {
     }
 }
 
-fn direct<M: Model>(name: &str) -> Result<Box<dyn Unit>, String> {
-    Ok(Box::new(Direct::<M>::new(name)?))
+fn direct<M: Model>(name: &str, fmi3: Option<Fmi3Options>) -> Result<Box<dyn Unit>, String> {
+    Ok(Box::new(Direct::<M>::new(name, fmi3)?))
 }
 
 /// The FMUs a program links, by model identifier.

@@ -55,6 +55,10 @@ struct Arguments {
     /// Jacobi coupling: every output read before any input is set.
     #[arg(long)]
     jacobi: bool,
+    /// FMI 3: allow early return; a unit that returns early at its own instant (the controller at its
+    /// samples) makes that time a communication point, and the others step to it.
+    #[arg(long)]
+    early_return: bool,
     /// List the SSP's parameter sets and stop.
     #[arg(long)]
     list: bool,
@@ -111,6 +115,7 @@ pub fn main(catalog: Catalog) {
         };
         let mut options = Options::new(backend);
         options.coupling = if a.jacobi { Coupling::Jacobi } else { Coupling::GaussSeidel };
+        options.early_return = a.early_return;
         options.parameter_sets = a.parameter_sets.clone();
         options.overrides = a.sets.clone();
         options.step = a.step;

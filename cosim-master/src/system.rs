@@ -8,7 +8,7 @@
 use crate::archive::Limits;
 use crate::catalog::Catalog;
 use crate::ssp::{Ssp, System};
-use crate::unit::{Fmu, Loaded, Unit, archive_description};
+use crate::unit::{Fmi3Options, Fmu, Fmu3, Loaded, Loaded3, Unit, archive_description};
 use fmi2_framework::model_description::ParsedDescription;
 use std::rc::Rc;
 
@@ -60,6 +60,9 @@ pub struct Options {
     /// The most memory the trace of a run may take; a run that would need more is refused before it
     /// starts.
     pub max_trace_bytes: u64,
+    /// FMI 3: let a unit that declares `mightReturnEarlyFromDoStep` end a step at its own instant; the
+    /// other units then step to that time, which becomes a communication point of its own.
+    pub early_return: bool,
 }
 
 /// The default bound of a run's trace: 4 GiB.
@@ -81,6 +84,7 @@ impl Options {
             stop: None,
             limits: Limits::DEFAULT,
             max_trace_bytes: MAX_TRACE_BYTES,
+            early_return: false,
         }
     }
 
@@ -326,15 +330,22 @@ impl Simulation {
         }
         let mut units: Vec<Box<dyn Unit>> = Vec::new();
         for ((component, bytes), archived) in system.components.iter().zip(archives).zip(&read) {
+            let fmi3 =
+                (archived.fmi_version == 3).then_some(Fmi3Options { early_return_allowed: options.early_return });
             let unit: Box<dyn Unit> = match options.backend {
+                Backend::Fmi if fmi3.is_some() => {
+                    let label = component.source();
+                    let fmu = Fmu3::unpack_within(std::io::Cursor::new(bytes), &label, &options.limits)?;
+                    Box::new(Loaded3::new(Rc::new(fmu), &component.name, fmi3.unwrap_or_default())?)
+                }
                 Backend::Fmi => {
                     let fmu = Fmu::unpack_within(std::io::Cursor::new(bytes), &component.source(), &options.limits)?;
                     Box::new(Loaded::new(Rc::new(fmu), &component.name)?)
                 }
                 Backend::Direct(catalog) => {
-                    // Only the archive's GUID is needed: its binary is neither unpacked nor loaded.
+                    // Only the archive's GUID (FMI 3: token) is needed: its binary is neither unpacked nor loaded.
                     let guid = &archived.guid;
-                    let unit = (catalog.by_identifier(&component.model_identifier)?.direct)(&component.name)?;
+                    let unit = (catalog.by_identifier(&component.model_identifier)?.direct)(&component.name, fmi3)?;
                     if unit.description().guid != *guid {
                         return Err(format!(
                             "{}: the SSP's FMU has GUID {guid}, the model linked into this master {}: they are different builds",
@@ -509,7 +520,12 @@ impl Simulation {
     fn next_step(&self) -> (f64, f64) {
         let t = self.time;
         match &self.clock {
-            Clock::Grid => (self.step, self.start + (self.k + 1) as f64 * self.step),
+            Clock::Grid => {
+                let next = self.start + (self.k + 1) as f64 * self.step;
+                // Off the grid only after an early return: the step then ends at the next grid point.
+                let on_grid = t == self.start + self.k as f64 * self.step;
+                (if on_grid { self.step } else { next - t }, next)
+            }
             Clock::Summed | Clock::Steps(_) => {
                 let wanted = match &self.clock {
                     Clock::Steps(steps) => steps[self.k % steps.len()],
@@ -558,11 +574,34 @@ impl Simulation {
                 }
             }
             let (step, next) = self.next_step();
-            for position in 0..n {
-                let i = self.order[position];
-                self.elements[i].unit.do_step(t, step)?;
+            // A unit that may return early steps first; the others then step to the time it reached.
+            let mut reached: Option<f64> = None;
+            for early_first in [true, false] {
+                for position in 0..n {
+                    let i = self.order[position];
+                    let el = &mut self.elements[i];
+                    if el.unit.description().might_return_early != early_first {
+                        continue;
+                    }
+                    let h = reached.map_or(step, |r| r - t);
+                    if let Some(r) = el.unit.do_step(t, h)? {
+                        if reached.is_some() || !early_first {
+                            return Err(format!(
+                                "{} returned early at {r} after another unit stepped further: this master does not \
+                                 roll units back",
+                                el.name
+                            ));
+                        }
+                        reached = Some(r);
+                    }
+                }
             }
-            self.time = next;
+            self.time = reached.unwrap_or(next);
+            self.done = false;
+            if reached.is_some() {
+                // An extra communication point between two of the grid: the grid's count stays.
+                return Ok(());
+            }
         }
         self.k += 1;
         self.done = last;

@@ -5,8 +5,10 @@ use crate::archive::{self, Limits, TemporaryFolder};
 use fmi2_framework::logger::Logger;
 use fmi2_framework::model_description::{BaseType, ParsedDescription, parse_description};
 use fmi2_framework::{Failure, Instance, Model};
+use fmi2_host::fmi3::{Binary3, CoSimulationOptions, Instance3};
 use fmi2_host::{Binary, Slave};
 use fmi2_types::fmi2Status;
+use fmi3_types::fmi3Status;
 use std::path::Path;
 
 /// fmi2Warning: the call did its work; the master goes on and tells its user, on standard error.
@@ -25,7 +27,9 @@ pub trait Unit {
     fn set_integers(&mut self, vrs: &[u32], ks: &[i32]) -> Result<(), String>;
     fn set_booleans(&mut self, vrs: &[u32], bs: &[bool]) -> Result<(), String>;
     fn get_reals(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), String>;
-    fn do_step(&mut self, current: f64, step: f64) -> Result<(), String>;
+    /// Steps from `current` by `step`; `Some(t)` when the unit returned early at t (FMI 3, where the
+    /// master allowed it), `None` when it reached the end of the step.
+    fn do_step(&mut self, current: f64, step: f64) -> Result<Option<f64>, String>;
     fn terminate(&mut self) -> Result<(), String>;
 }
 
@@ -35,17 +39,25 @@ pub struct Direct<M: Model> {
     name: String,
     instance: Instance<M>,
     description: ParsedDescription,
+    fmi3: bool,
+}
+
+/// How a master instantiates an FMI 3 co-simulation unit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Fmi3Options {
+    pub early_return_allowed: bool,
 }
 
 impl<M: Model> Direct<M> {
-    pub fn new(name: &str) -> Result<Direct<M>, String> {
+    /// The model as its FMI 2 archive or, with `fmi3`, as its FMI 3 archive describes it (there, with
+    /// early return allowed where the master asks for it).
+    pub fn new(name: &str, fmi3: Option<Fmi3Options>) -> Result<Direct<M>, String> {
         let table = M::description();
         let logger = Logger::new(None, std::ptr::null_mut(), name, false, &table.info.log_categories);
-        Ok(Direct {
-            name: name.to_string(),
-            instance: Instance::new(logger, None, fmi2_framework::Interface::CoSimulation),
-            description: parse_description(&table.xml())?,
-        })
+        let mut instance = Instance::new(logger, None, fmi2_framework::Interface::CoSimulation);
+        instance.allow_early_return(fmi3.is_some_and(|o| o.early_return_allowed));
+        let xml = if fmi3.is_some() { table.xml3() } else { table.xml() };
+        Ok(Direct { name: name.to_string(), instance, description: parse_description(&xml)?, fmi3: fmi3.is_some() })
     }
 
     fn check(&self, call: &str, outcome: Result<(), Failure>) -> Result<(), String> {
@@ -99,9 +111,14 @@ impl<M: Model> Unit for Direct<M> {
         self.check("fmi2GetReal", outcome)
     }
 
-    fn do_step(&mut self, current: f64, step: f64) -> Result<(), String> {
-        let outcome = self.instance.do_step(current, step);
-        self.check("fmi2DoStep", outcome)
+    fn do_step(&mut self, current: f64, step: f64) -> Result<Option<f64>, String> {
+        if !self.fmi3 {
+            let outcome = self.instance.do_step(current, step);
+            return self.check("fmi2DoStep", outcome).map(|()| None);
+        }
+        let (end, outcome) = self.instance.do_step_until_event(current, step);
+        self.check("fmi3DoStep", outcome)?;
+        Ok(end.filter(|e| e.early_return).map(|e| e.time))
     }
 
     fn terminate(&mut self) -> Result<(), String> {
@@ -253,11 +270,163 @@ impl Unit for Loaded {
         self.check("fmi2GetReal", self.slave.get_real(vrs, out))
     }
 
-    fn do_step(&mut self, current: f64, step: f64) -> Result<(), String> {
-        self.check("fmi2DoStep", self.slave.do_step(current, step))
+    fn do_step(&mut self, current: f64, step: f64) -> Result<Option<f64>, String> {
+        self.check("fmi2DoStep", self.slave.do_step(current, step)).map(|()| None)
     }
 
     fn terminate(&mut self) -> Result<(), String> {
         self.check("fmi2Terminate", self.slave.terminate())
+    }
+}
+
+/// An unpacked FMI 3 archive with its binary (`binaries/<tuple>/`) loaded.
+pub struct Fmu3 {
+    pub folder: TemporaryFolder,
+    pub description: ParsedDescription,
+    pub binary: std::sync::Arc<Binary3>,
+}
+
+impl Fmu3 {
+    pub fn open(archive: &Path) -> Result<Fmu3, String> {
+        let file = std::fs::File::open(archive).map_err(|e| format!("cannot open {}: {e}", archive.display()))?;
+        Fmu3::unpack_within(file, &archive.display().to_string(), &Limits::DEFAULT)
+    }
+
+    /// Unpacks an untrusted archive into a fresh private folder (see [`archive`]) and loads its binary.
+    pub fn unpack_within<R: std::io::Read + std::io::Seek>(
+        reader: R,
+        label: &str,
+        limits: &Limits,
+    ) -> Result<Fmu3, String> {
+        let mut zip = archive::open(reader, label, limits)?;
+        let description = description_of(&mut zip, label, limits)?;
+        if description.fmi_version != 3 {
+            return Err(format!("{label}: an FMI {}.0 archive, not FMI 3.0", description.fmi_version));
+        }
+        let folder = TemporaryFolder::new("fmu")?;
+        archive::unpack(&mut zip, folder.path(), label, limits)?;
+        let inside = fmi2_host::Platform::native().binary_in_fmi3_archive(&description.model_identifier);
+        let library = folder.path().join(&inside);
+        match std::fs::symlink_metadata(&library) {
+            Ok(m) if m.file_type().is_file() => {}
+            _ => return Err(format!("{label}: no binary {inside} for this platform")),
+        }
+        let binary = Binary3::load(&library)?;
+        Ok(Fmu3 { folder, description, binary })
+    }
+}
+
+/// An instance of an FMI 3 binary in co-simulation, driven through its C functions.
+pub struct Loaded3 {
+    name: String,
+    instance: Instance3,
+    description: ParsedDescription,
+    start: f64,
+    stop: Option<f64>,
+    /// The log messages already looked at for warnings.
+    told: usize,
+    _fmu: std::rc::Rc<Fmu3>,
+}
+
+impl Loaded3 {
+    pub fn new(fmu: std::rc::Rc<Fmu3>, name: &str, options: Fmi3Options) -> Result<Loaded3, String> {
+        let resources = fmu.folder.path().join("resources");
+        let resources = format!("{}{}", resources.display(), std::path::MAIN_SEPARATOR);
+        let instance = Instance3::co_simulation(
+            &fmu.binary,
+            name,
+            &fmu.description.guid,
+            Some(&resources),
+            CoSimulationOptions { early_return_allowed: options.early_return_allowed, ..Default::default() },
+        )?;
+        Ok(Loaded3 {
+            name: name.to_string(),
+            instance,
+            description: fmu.description.clone(),
+            start: 0.0,
+            stop: None,
+            told: 0,
+            _fmu: fmu,
+        })
+    }
+
+    /// The FMI 3 host's errors name the call; warnings went to the log, and are told here once.
+    fn check<T>(&mut self, outcome: Result<T, String>) -> Result<T, String> {
+        let messages = self.instance.messages();
+        for message in messages[self.told.min(messages.len())..].iter().filter(|m| m.status == fmi3Status::Warning) {
+            warn(&self.name, &message.category, &message.text);
+        }
+        self.told = messages.len();
+        outcome.map_err(|e| format!("{}: {e}", self.name))
+    }
+}
+
+impl Unit for Loaded3 {
+    fn description(&self) -> &ParsedDescription {
+        &self.description
+    }
+
+    /// FMI 3 sets the experiment up on entering initialization.
+    fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), String> {
+        (self.start, self.stop) = (start, stop);
+        Ok(())
+    }
+
+    fn enter_initialization(&mut self) -> Result<(), String> {
+        let outcome = self.instance.enter_initialization_mode(self.start, self.stop);
+        self.check(outcome)
+    }
+
+    fn exit_initialization(&mut self) -> Result<(), String> {
+        let outcome = self.instance.exit_initialization_mode();
+        self.check(outcome)
+    }
+
+    fn set_reals(&mut self, vrs: &[u32], xs: &[f64]) -> Result<(), String> {
+        let outcome = self.instance.set_float64(vrs, xs);
+        self.check(outcome)
+    }
+
+    /// The master's integers are FMI 2's: Int32 variables, and enumerations, which FMI 3 sets as Int64.
+    fn set_integers(&mut self, vrs: &[u32], ks: &[i32]) -> Result<(), String> {
+        for (&vr, &k) in vrs.iter().zip(ks) {
+            let enumeration =
+                self.description.variables.iter().any(|v| v.value_reference == vr && v.type_name == "Enumeration");
+            let outcome = if enumeration {
+                self.instance.set_int64(&[vr], &[k as i64])
+            } else {
+                self.instance.set_int32(&[vr], &[k])
+            };
+            self.check(outcome)?;
+        }
+        Ok(())
+    }
+
+    fn set_booleans(&mut self, vrs: &[u32], bs: &[bool]) -> Result<(), String> {
+        let outcome = self.instance.set_boolean(vrs, bs);
+        self.check(outcome)
+    }
+
+    fn get_reals(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), String> {
+        let values = self.instance.get_float64(vrs).map_err(|e| format!("{}: {e}", self.name))?;
+        out.copy_from_slice(&values);
+        Ok(())
+    }
+
+    fn do_step(&mut self, current: f64, step: f64) -> Result<Option<f64>, String> {
+        let step3 = self.instance.do_step(current, step);
+        let step3 = self.check(step3)?;
+        if step3.status == fmi3Status::Discard {
+            return Err(format!(
+                "{}: fmi3DoStep from {current} by {step} returned fmi3Discard at {}",
+                self.name, step3.last_successful_time
+            ));
+        }
+        Ok(step3.early_return.then_some(step3.last_successful_time))
+    }
+
+    fn terminate(&mut self) -> Result<(), String> {
+        let outcome = self.instance.terminate();
+        self.check(outcome)
     }
 }

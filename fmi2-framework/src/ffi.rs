@@ -5,7 +5,7 @@
 use crate::instance::{Instance, Snapshot};
 use crate::logger::Logger;
 use crate::model::{Failure, Model};
-use crate::state::{self, Interface, State, States};
+use crate::state::{self, Face, Interface, State, States};
 use crate::types::*;
 use model_description::BaseType;
 use std::any::TypeId;
@@ -19,15 +19,34 @@ fn call<M: Model>(
     allowed: States,
     body: impl FnOnce(&mut Instance<M>) -> Result<(), Failure>,
 ) -> fmi2Status {
+    call_in::<M>(Face::Fmi2, c, function, allowed, body)
+}
+
+/// `call` for the functions of either face: an instance made through the other face is refused.
+pub(crate) fn call_in<M: Model>(
+    face: Face,
+    c: fmi2Component,
+    function: &'static str,
+    allowed: States,
+    body: impl FnOnce(&mut Instance<M>) -> Result<(), Failure>,
+) -> fmi2Status {
     if !crate::library::is_registered(c as usize, TypeId::of::<M>()) {
         // No instance, so no logger: the status is all that can be said.
         return fmi2Status::Error;
     }
     // SAFETY: the registry holds only pointers made by `Box::into_raw` of an `Instance<M>` not yet freed.
     let instance = unsafe { &mut *(c as *mut Instance<M>) };
+    if instance.face != face {
+        let made_by = match instance.face {
+            Face::Fmi2 => "fmi2Instantiate",
+            Face::Fmi3 => "an fmi3Instantiate function",
+        };
+        instance.logger.error(&format!("{function}: the instance was made by {made_by}; call that face's functions"));
+        return fmi2Status::Error;
+    }
     let state = instance.state();
     if !allowed.contains(state) {
-        let message = format!("{function}: not allowed in state {}", state.name());
+        let message = format!("{function}: not allowed in state {}", state.name_in(face));
         instance.logger.error(&message);
         if state != State::Fatal {
             instance.core.state = State::Error;
@@ -66,7 +85,18 @@ fn call_for<M: Model>(
     allowed: States,
     body: impl FnOnce(&mut Instance<M>) -> Result<(), Failure>,
 ) -> fmi2Status {
-    call::<M>(c, function, States::ALL, |inst| {
+    call_for_in::<M>(Face::Fmi2, c, function, interface, allowed, body)
+}
+
+pub(crate) fn call_for_in<M: Model>(
+    face: Face,
+    c: fmi2Component,
+    function: &'static str,
+    interface: Interface,
+    allowed: States,
+    body: impl FnOnce(&mut Instance<M>) -> Result<(), Failure>,
+) -> fmi2Status {
+    call_in::<M>(face, c, function, States::ALL, |inst| {
         if inst.interface() != interface {
             return Err(Failure::error(format!(
                 "a {} function, but the instance was instantiated for {}",
@@ -75,14 +105,14 @@ fn call_for<M: Model>(
             )));
         }
         if !allowed.contains(inst.state()) {
-            return Err(Failure::error(format!("not allowed in state {}", inst.state().name())));
+            return Err(Failure::error(format!("not allowed in state {}", inst.state().name_in(face))));
         }
         body(inst)
     })
 }
 
 /// The slice behind a C array, refusing NULL with a non-zero count.
-unsafe fn slice<'a, T>(ptr: *const T, n: size_t, what: &str) -> Result<&'a [T], Failure> {
+pub(crate) unsafe fn slice<'a, T>(ptr: *const T, n: size_t, what: &str) -> Result<&'a [T], Failure> {
     if n == 0 {
         return Ok(&[]);
     }
@@ -93,7 +123,7 @@ unsafe fn slice<'a, T>(ptr: *const T, n: size_t, what: &str) -> Result<&'a [T], 
     Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
 }
 
-unsafe fn slice_mut<'a, T>(ptr: *mut T, n: size_t, what: &str) -> Result<&'a mut [T], Failure> {
+pub(crate) unsafe fn slice_mut<'a, T>(ptr: *mut T, n: size_t, what: &str) -> Result<&'a mut [T], Failure> {
     if n == 0 {
         return Ok(&mut []);
     }
@@ -104,7 +134,7 @@ unsafe fn slice_mut<'a, T>(ptr: *mut T, n: size_t, what: &str) -> Result<&'a mut
     Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
 }
 
-unsafe fn text(ptr: fmi2String) -> Option<String> {
+pub(crate) unsafe fn text(ptr: fmi2String) -> Option<String> {
     // SAFETY: a non-NULL fmi2String is a NUL-terminated C string.
     (!ptr.is_null()).then(|| unsafe { CStr::from_ptr(ptr) }.to_string_lossy().into_owned())
 }
@@ -268,7 +298,20 @@ pub unsafe fn set_debug_logging<M: Model>(
     n: size_t,
     categories: *const fmi2String,
 ) -> fmi2Status {
-    call::<M>(c, "fmi2SetDebugLogging", state::SET_DEBUG_LOGGING, |inst| {
+    unsafe { set_debug_logging_in::<M>(Face::Fmi2, "fmi2SetDebugLogging", c, logging_on != FMI2_FALSE, n, categories) }
+}
+
+/// # Safety
+/// As `set_debug_logging`, for either face.
+pub(crate) unsafe fn set_debug_logging_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    logging_on: bool,
+    n: size_t,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    call_in::<M>(face, c, function, state::SET_DEBUG_LOGGING, |inst| {
         // SAFETY: checked for NULL; the master promises n entries.
         let pointers = unsafe { slice(categories, n, "categories") }?;
         let mut names = Vec::with_capacity(n);
@@ -276,7 +319,7 @@ pub unsafe fn set_debug_logging<M: Model>(
             // SAFETY: NULL or a NUL-terminated string.
             names.push(unsafe { text(p) }.ok_or_else(|| Failure::error("a category name is NULL"))?);
         }
-        inst.logger.set_debug_logging(logging_on != FMI2_FALSE, &names).map_err(Failure::error)
+        inst.logger.set_debug_logging(logging_on, &names).map_err(Failure::error)
     })
 }
 
@@ -451,7 +494,18 @@ fn hand_out<M: Model>(inst: &mut Instance<M>, snapshot: Snapshot<M>) -> fmi2FMUs
 /// # Safety
 /// `state` must be NULL or point to an `fmi2FMUstate`.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    call::<M>(c, "fmi2GetFMUstate", state::FMU_STATE, |inst| {
+    unsafe { get_fmu_state_in::<M>(Face::Fmi2, "fmi2GetFMUstate", c, state) }
+}
+
+/// # Safety
+/// As `get_fmu_state`, for either face.
+pub(crate) unsafe fn get_fmu_state_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    call_in::<M>(face, c, function, state::FMU_STATE, |inst| {
         if state.is_null() {
             return Err(Failure::error("FMUstate is NULL"));
         }
@@ -468,7 +522,16 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
 }
 
 pub fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    call::<M>(c, "fmi2SetFMUstate", state::FMU_STATE, |inst| {
+    set_fmu_state_in::<M>(Face::Fmi2, "fmi2SetFMUstate", c, state)
+}
+
+pub(crate) fn set_fmu_state_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    state: fmi2FMUstate,
+) -> fmi2Status {
+    call_in::<M>(face, c, function, state::FMU_STATE, |inst| {
         let snapshot = known_state(inst, state)?.clone();
         inst.restore(&snapshot)
     })
@@ -477,7 +540,18 @@ pub fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Sta
 /// # Safety
 /// `state` must be NULL or point to an `fmi2FMUstate`.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    call::<M>(c, "fmi2FreeFMUstate", state::FMU_STATE, |inst| {
+    unsafe { free_fmu_state_in::<M>(Face::Fmi2, "fmi2FreeFMUstate", c, state) }
+}
+
+/// # Safety
+/// As `free_fmu_state`, for either face.
+pub(crate) unsafe fn free_fmu_state_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    call_in::<M>(face, c, function, state::FMU_STATE, |inst| {
         if state.is_null() {
             return Err(Failure::error("FMUstate is NULL"));
         }
@@ -502,7 +576,19 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     state: fmi2FMUstate,
     size: *mut size_t,
 ) -> fmi2Status {
-    call::<M>(c, "fmi2SerializedFMUstateSize", state::FMU_STATE, |inst| {
+    unsafe { serialized_fmu_state_size_in::<M>(Face::Fmi2, "fmi2SerializedFMUstateSize", c, state, size) }
+}
+
+/// # Safety
+/// As `serialized_fmu_state_size`, for either face.
+pub(crate) unsafe fn serialized_fmu_state_size_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut size_t,
+) -> fmi2Status {
+    call_in::<M>(face, c, function, state::FMU_STATE, |inst| {
         if size.is_null() {
             return Err(Failure::error("size is NULL"));
         }
@@ -520,15 +606,32 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     bytes: *mut fmi2Byte,
     size: size_t,
 ) -> fmi2Status {
-    call::<M>(c, "fmi2SerializeFMUstate", state::FMU_STATE, |inst| {
+    unsafe { serialize_fmu_state_in::<M>(Face::Fmi2, "fmi2SerializeFMUstate", c, state, bytes as *mut u8, size) }
+}
+
+/// # Safety
+/// As `serialize_fmu_state`, for either face.
+pub(crate) unsafe fn serialize_fmu_state_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    bytes: *mut u8,
+    size: size_t,
+) -> fmi2Status {
+    call_in::<M>(face, c, function, state::FMU_STATE, |inst| {
         let serialized = Instance::serialize(known_state(inst, state)?);
         if size < serialized.len() {
             return Err(Failure::error(format!(
-                "the buffer holds {size} bytes; the state needs {} (ask fmi2SerializedFMUstateSize)",
-                serialized.len()
+                "the buffer holds {size} bytes; the state needs {} (ask {})",
+                serialized.len(),
+                match face {
+                    Face::Fmi2 => "fmi2SerializedFMUstateSize",
+                    Face::Fmi3 => "fmi3SerializedFMUStateSize",
+                }
             )));
         }
-        let out = unsafe { slice_mut(bytes as *mut u8, size, "serializedState")? };
+        let out = unsafe { slice_mut(bytes, size, "serializedState")? };
         out[..serialized.len()].copy_from_slice(&serialized);
         Ok(())
     })
@@ -542,13 +645,28 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     size: size_t,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    call::<M>(c, "fmi2DeSerializeFMUstate", state::FMU_STATE, |inst| {
+    unsafe { deserialize_fmu_state_in::<M>(Face::Fmi2, "fmi2DeSerializeFMUstate", c, bytes as *const u8, size, state) }
+}
+
+/// # Safety
+/// As `deserialize_fmu_state`, for either face.
+pub(crate) unsafe fn deserialize_fmu_state_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    bytes: *const u8,
+    size: size_t,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    call_in::<M>(face, c, function, state::FMU_STATE, |inst| {
         if state.is_null() {
             return Err(Failure::error("FMUstate is NULL"));
         }
-        let input = unsafe { slice(bytes as *const u8, size, "serializedState")? };
+        let input = unsafe { slice(bytes, size, "serializedState")? };
         let snapshot =
             Instance::<M>::deserialize(input).map_err(|why| Failure::error(format!("cannot read the state: {why}")))?;
+        inst.check_restorable(&snapshot)
+            .map_err(|f| Failure::error(format!("cannot read the state: {}", f.message)))?;
         let existing = unsafe { *state };
         if existing.is_null() {
             unsafe { *state = hand_out(inst, snapshot) };
@@ -746,13 +864,17 @@ pub unsafe fn new_discrete_states<M: Model>(c: fmi2Component, info: *mut fmi2Eve
 }
 
 pub fn enter_continuous_time_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    call_for::<M>(
-        c,
-        "fmi2EnterContinuousTimeMode",
-        Interface::ModelExchange,
-        state::ENTER_CONTINUOUS_TIME_MODE,
-        |inst| inst.enter_continuous_time_mode(),
-    )
+    enter_continuous_time_mode_in::<M>(Face::Fmi2, "fmi2EnterContinuousTimeMode", c)
+}
+
+pub(crate) fn enter_continuous_time_mode_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+) -> fmi2Status {
+    call_for_in::<M>(face, c, function, Interface::ModelExchange, state::ENTER_CONTINUOUS_TIME_MODE, |inst| {
+        inst.enter_continuous_time_mode()
+    })
 }
 
 /// # Safety
@@ -777,13 +899,34 @@ pub unsafe fn completed_integrator_step<M: Model>(
 }
 
 pub fn set_time<M: Model>(c: fmi2Component, time: fmi2Real) -> fmi2Status {
-    call_for::<M>(c, "fmi2SetTime", Interface::ModelExchange, state::SET_TIME, |inst| inst.set_time(time))
+    set_time_in::<M>(Face::Fmi2, "fmi2SetTime", c, time)
+}
+
+pub(crate) fn set_time_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    time: fmi2Real,
+) -> fmi2Status {
+    call_for_in::<M>(face, c, function, Interface::ModelExchange, state::SET_TIME, |inst| inst.set_time(time))
 }
 
 /// # Safety
 /// `x` must be NULL or hold `nx` elements.
 pub unsafe fn set_continuous_states<M: Model>(c: fmi2Component, x: *const fmi2Real, nx: size_t) -> fmi2Status {
-    call_for::<M>(c, "fmi2SetContinuousStates", Interface::ModelExchange, state::SET_CONTINUOUS_STATES, |inst| {
+    unsafe { set_continuous_states_in::<M>(Face::Fmi2, "fmi2SetContinuousStates", c, x, nx) }
+}
+
+/// # Safety
+/// As `set_continuous_states`, for either face.
+pub(crate) unsafe fn set_continuous_states_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    x: *const fmi2Real,
+    nx: size_t,
+) -> fmi2Status {
+    call_for_in::<M>(face, c, function, Interface::ModelExchange, state::SET_CONTINUOUS_STATES, |inst| {
         let values = unsafe { slice(x, nx, "x")? };
         inst.set_continuous_states(values)
     })
@@ -792,7 +935,19 @@ pub unsafe fn set_continuous_states<M: Model>(c: fmi2Component, x: *const fmi2Re
 /// # Safety
 /// `derivatives` must be NULL or hold `nx` elements.
 pub unsafe fn get_derivatives<M: Model>(c: fmi2Component, derivatives: *mut fmi2Real, nx: size_t) -> fmi2Status {
-    call_for::<M>(c, "fmi2GetDerivatives", Interface::ModelExchange, state::GET_DERIVATIVES, |inst| {
+    unsafe { get_derivatives_in::<M>(Face::Fmi2, "fmi2GetDerivatives", c, derivatives, nx) }
+}
+
+/// # Safety
+/// As `get_derivatives`, for either face.
+pub(crate) unsafe fn get_derivatives_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    derivatives: *mut fmi2Real,
+    nx: size_t,
+) -> fmi2Status {
+    call_for_in::<M>(face, c, function, Interface::ModelExchange, state::GET_DERIVATIVES, |inst| {
         let out = unsafe { slice_mut(derivatives, nx, "derivatives")? };
         inst.derivatives(out)
     })
@@ -801,7 +956,19 @@ pub unsafe fn get_derivatives<M: Model>(c: fmi2Component, derivatives: *mut fmi2
 /// # Safety
 /// `indicators` must be NULL or hold `ni` elements.
 pub unsafe fn get_event_indicators<M: Model>(c: fmi2Component, indicators: *mut fmi2Real, ni: size_t) -> fmi2Status {
-    call_for::<M>(c, "fmi2GetEventIndicators", Interface::ModelExchange, state::GET_EVENT_INDICATORS, |inst| {
+    unsafe { get_event_indicators_in::<M>(Face::Fmi2, "fmi2GetEventIndicators", c, indicators, ni) }
+}
+
+/// # Safety
+/// As `get_event_indicators`, for either face.
+pub(crate) unsafe fn get_event_indicators_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    indicators: *mut fmi2Real,
+    ni: size_t,
+) -> fmi2Status {
+    call_for_in::<M>(face, c, function, Interface::ModelExchange, state::GET_EVENT_INDICATORS, |inst| {
         unsafe { slice_mut(indicators, ni, "eventIndicators")? };
         inst.event_indicators(ni)
     })
@@ -810,7 +977,19 @@ pub unsafe fn get_event_indicators<M: Model>(c: fmi2Component, indicators: *mut 
 /// # Safety
 /// `x` must be NULL or hold `nx` elements.
 pub unsafe fn get_continuous_states<M: Model>(c: fmi2Component, x: *mut fmi2Real, nx: size_t) -> fmi2Status {
-    call_for::<M>(c, "fmi2GetContinuousStates", Interface::ModelExchange, state::GET_CONTINUOUS_STATES, |inst| {
+    unsafe { get_continuous_states_in::<M>(Face::Fmi2, "fmi2GetContinuousStates", c, x, nx) }
+}
+
+/// # Safety
+/// As `get_continuous_states`, for either face.
+pub(crate) unsafe fn get_continuous_states_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    x: *mut fmi2Real,
+    nx: size_t,
+) -> fmi2Status {
+    call_for_in::<M>(face, c, function, Interface::ModelExchange, state::GET_CONTINUOUS_STATES, |inst| {
         let out = unsafe { slice_mut(x, nx, "x")? };
         inst.continuous_states(out)
     })
@@ -823,7 +1002,21 @@ pub unsafe fn get_nominals_of_continuous_states<M: Model>(
     x_nominal: *mut fmi2Real,
     nx: size_t,
 ) -> fmi2Status {
-    call_for::<M>(c, "fmi2GetNominalsOfContinuousStates", Interface::ModelExchange, state::GET_NOMINALS, |inst| {
+    unsafe {
+        get_nominals_of_continuous_states_in::<M>(Face::Fmi2, "fmi2GetNominalsOfContinuousStates", c, x_nominal, nx)
+    }
+}
+
+/// # Safety
+/// As `get_nominals_of_continuous_states`, for either face.
+pub(crate) unsafe fn get_nominals_of_continuous_states_in<M: Model>(
+    face: Face,
+    function: &'static str,
+    c: fmi2Component,
+    x_nominal: *mut fmi2Real,
+    nx: size_t,
+) -> fmi2Status {
+    call_for_in::<M>(face, c, function, Interface::ModelExchange, state::GET_NOMINALS, |inst| {
         let out = unsafe { slice_mut(x_nominal, nx, "x_nominal")? };
         inst.nominals(out)
     })

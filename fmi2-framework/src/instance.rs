@@ -4,7 +4,7 @@
 use crate::logger::Logger;
 use crate::model::{Context, Failure, Model, Phase, StateContext, Values};
 use crate::snapshot::{self, StateReader, StateWriter};
-use crate::state::{Interface, State};
+use crate::state::{Face, Interface, State};
 use crate::types::{fmi2Status, number};
 use model_description::{BaseType, Causality, Kind, Variability, Variable};
 use std::collections::HashSet;
@@ -61,9 +61,10 @@ impl Core {
             1 => Interface::CoSimulation,
             other => return Err(format!("unknown interface code {other}")),
         };
+        // Event Mode is also co-simulation's, in FMI 3 with eventModeUsed (checked where it is restored).
         let only_in = match state {
             State::StepComplete | State::StepFailed => Some(Interface::CoSimulation),
-            State::EventMode | State::ContinuousTimeMode => Some(Interface::ModelExchange),
+            State::ContinuousTimeMode => Some(Interface::ModelExchange),
             _ => None,
         };
         if only_in.is_some_and(|i| i != interface) {
@@ -143,6 +144,22 @@ pub struct Instance<M: Model> {
     /// The FMU states this instance handed out and has not freed: a pointer not in here is refused.
     pub(crate) fmu_states: HashSet<usize>,
     pub resource_location: Option<String>,
+    /// The C face it was made through; the other face's functions refuse it.
+    pub(crate) face: Face,
+    /// FMI 3 co-simulation: the master handles events in Event Mode (eventModeUsed), and lets a step
+    /// return before its end (earlyReturnAllowed).
+    pub(crate) event_mode_used: bool,
+    pub(crate) early_return_allowed: bool,
+}
+
+/// How an FMI 3 step ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepEnd {
+    /// The time reached: the step's end, or the model's event instant before it.
+    pub time: f64,
+    pub early_return: bool,
+    /// The time reached is one of the model's event instants and the master uses Event Mode.
+    pub event_handling_needed: bool,
 }
 
 impl<M: Model> Drop for Instance<M> {
@@ -170,11 +187,27 @@ impl<M: Model> Instance<M> {
         let values = Values::from_start(M::description());
         let model = M::new(&values);
         crate::library::instance_created();
-        Instance { logger, core: Core::new(interface), values, model, fmu_states: HashSet::new(), resource_location }
+        Instance {
+            logger,
+            core: Core::new(interface),
+            values,
+            model,
+            fmu_states: HashSet::new(),
+            resource_location,
+            face: Face::Fmi2,
+            event_mode_used: false,
+            early_return_allowed: false,
+        }
     }
 
     pub fn interface(&self) -> Interface {
         self.core.interface
+    }
+
+    /// FMI 3 co-simulation as a master in this process asks for it (`earlyReturnAllowed`): steps end at
+    /// the model's event instants (see `do_step_until_event`).
+    pub fn allow_early_return(&mut self, allowed: bool) {
+        self.early_return_allowed = allowed;
     }
 
     pub fn state(&self) -> State {
@@ -221,6 +254,7 @@ impl<M: Model> Instance<M> {
         self.core.stale = true;
         self.refresh()?;
         self.core.state = match self.core.interface {
+            Interface::CoSimulation if self.event_mode_used => State::EventMode,
             Interface::CoSimulation => State::StepComplete,
             Interface::ModelExchange => State::EventMode,
         };
@@ -486,6 +520,55 @@ impl<M: Model> Instance<M> {
         }
     }
 
+    /// FMI 3's step: where the master allows early return and the model has an event instant inside the
+    /// step, the step ends there, exactly at that instant. How it ended comes with every outcome but an
+    /// error: after a warning the step is done, after a discard the time is the last successful one.
+    pub fn do_step_until_event(&mut self, current: f64, step: f64) -> (Option<StepEnd>, Result<(), Failure>) {
+        let start = self.core.start_time;
+        let mut end = StepEnd { time: current + step, early_return: false, event_handling_needed: false };
+        let mut taken = step;
+        if self.early_return_allowed
+            && current.is_finite()
+            && step.is_finite()
+            && let Some(instant) = self.model.next_event_time(current, start)
+            && instant > current
+            && instant < current + step - time_tolerance(instant, step)
+        {
+            taken = instant - current;
+            end = StepEnd { time: instant, early_return: true, event_handling_needed: false };
+        }
+        let outcome = self.do_step(current, taken);
+        let status = outcome.as_ref().err().map_or(fmi2Status::OK, |f| f.status);
+        let reached = match status {
+            fmi2Status::OK | fmi2Status::Warning => {
+                // current + (instant - current) may differ from the instant by an ulp: the instant is the time.
+                self.core.time = end.time;
+                self.core.last_successful_time = end.time;
+                end.event_handling_needed = self.event_mode_used && self.model.at_event(end.time, start);
+                Some(end)
+            }
+            fmi2Status::Discard => Some(StepEnd {
+                time: self.core.last_successful_time,
+                early_return: false,
+                event_handling_needed: false,
+            }),
+            _ => None,
+        };
+        (reached, outcome)
+    }
+
+    /// FMI 3: the discrete states are updated where the master asks, in Event Mode; the next event is the
+    /// model's next instant.
+    pub fn update_discrete_states(&mut self) -> Result<Option<f64>, Failure> {
+        self.refresh()?;
+        Ok(self.model.next_event_time(self.core.time, self.core.start_time))
+    }
+
+    pub fn enter_step_mode(&mut self) -> Result<(), Failure> {
+        self.core.state = State::StepComplete;
+        Ok(())
+    }
+
     /// Whether a Real input may carry this slope: zero always (it agrees with holding the input), another
     /// only where the FMU interpolates inputs and the model follows this one.
     pub(crate) fn may_follow(vr: u32, slope: f64) -> bool {
@@ -520,6 +603,23 @@ impl<M: Model> Instance<M> {
         Snapshot { core: self.core.clone(), values: self.values.clone(), model: self.model.clone() }
     }
 
+    /// Co-simulation has an Event Mode only in FMI 3, for an instance made with eventModeUsed: a state
+    /// taken there fits no other instance.
+    pub(crate) fn check_restorable(&self, snapshot: &Snapshot<M>) -> Result<(), Failure> {
+        if snapshot.core.state != State::EventMode
+            || snapshot.core.interface != Interface::CoSimulation
+            || self.event_mode_used
+        {
+            return Ok(());
+        }
+        Err(Failure::error(match self.face {
+            Face::Fmi2 => "state EventMode does not exist in co-simulation",
+            Face::Fmi3 => {
+                "the FMU state was taken in co-simulation's Event Mode, which this instance does not use (eventModeUsed)"
+            }
+        }))
+    }
+
     pub fn restore(&mut self, snapshot: &Snapshot<M>) -> Result<(), Failure> {
         if snapshot.core.interface != self.core.interface {
             return Err(Failure::error(format!(
@@ -528,6 +628,7 @@ impl<M: Model> Instance<M> {
                 self.core.interface.name()
             )));
         }
+        self.check_restorable(snapshot)?;
         self.core = snapshot.core.clone();
         self.core.stale = true;
         let generation = self.values.parameter_generation + 1;

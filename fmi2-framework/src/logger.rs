@@ -1,10 +1,18 @@
 use crate::types::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
+use fmi3_types::{fmi3LogMessageCallback, fmi3Status};
 use model_description::LogCategory;
 use std::ffi::CString;
 
+/// Where messages go: the callback of the FMI version the instance was made through.
+#[derive(Clone, Copy)]
+pub enum Sink {
+    Fmi2(fmi2CallbackLogger),
+    Fmi3(fmi3LogMessageCallback),
+}
+
 /// The master's logger callback with the instance's category switches.
 pub struct Logger {
-    callback: fmi2CallbackLogger,
+    sink: Sink,
     environment: fmi2ComponentEnvironment,
     instance_name: CString,
     /// Each debug category and whether it is on; errors and warnings always reach the master.
@@ -29,8 +37,18 @@ impl Logger {
         logging_on: bool,
         categories: &[LogCategory],
     ) -> Self {
+        Self::to_sink(Sink::Fmi2(callback), environment, instance_name, logging_on, categories)
+    }
+
+    pub fn to_sink(
+        sink: Sink,
+        environment: fmi2ComponentEnvironment,
+        instance_name: &str,
+        logging_on: bool,
+        categories: &[LogCategory],
+    ) -> Self {
         Logger {
-            callback,
+            sink,
             environment,
             instance_name: c_text(instance_name),
             categories: categories.iter().map(|c| (c.name, logging_on)).collect(),
@@ -67,19 +85,25 @@ impl Logger {
         if !always && !self.enabled(category) {
             return;
         }
-        let Some(callback) = self.callback else { return };
         let category = c_text(category);
         let message = c_text(message);
-        // The message is the argument of a "%s" format: a '%' in it is never read as a directive.
-        unsafe {
-            callback(
-                self.environment,
-                self.instance_name.as_ptr(),
-                status,
-                category.as_ptr(),
-                c"%s".as_ptr(),
-                message.as_ptr(),
-            );
+        match self.sink {
+            // The message is the argument of a "%s" format: a '%' in it is never read as a directive.
+            Sink::Fmi2(Some(callback)) => unsafe {
+                callback(
+                    self.environment,
+                    self.instance_name.as_ptr(),
+                    status,
+                    category.as_ptr(),
+                    c"%s".as_ptr(),
+                    message.as_ptr(),
+                );
+            },
+            // FMI 3 passes the message as it is: no format.
+            Sink::Fmi3(Some(callback)) => unsafe {
+                callback(self.environment, fmi3_status(status), category.as_ptr(), message.as_ptr());
+            },
+            Sink::Fmi2(None) | Sink::Fmi3(None) => {}
         }
     }
 
@@ -97,6 +121,17 @@ impl Logger {
 
     pub fn wants_trace(&self) -> bool {
         self.enabled(CATEGORY_ALL)
+    }
+}
+
+/// The FMI 3 status of the same meaning (the codes agree; fmi2Pending has none and never occurs here).
+pub fn fmi3_status(status: fmi2Status) -> fmi3Status {
+    match status {
+        fmi2Status::OK => fmi3Status::OK,
+        fmi2Status::Warning => fmi3Status::Warning,
+        fmi2Status::Discard => fmi3Status::Discard,
+        fmi2Status::Error | fmi2Status::Pending => fmi3Status::Error,
+        fmi2Status::Fatal => fmi3Status::Fatal,
     }
 }
 

@@ -212,6 +212,18 @@ pub trait Model: Clone + 'static {
         true
     }
 
+    /// The first instant after `time` at which the model acts by itself (a sample instant of a sampled
+    /// law), for a master that lets a step return early there (FMI 3). `None`: the model has no such
+    /// instants. Instants within the model's own tolerance of `time` are `time` itself, not the next.
+    fn next_event_time(&self, _time: f64, _start_time: f64) -> Option<f64> {
+        None
+    }
+
+    /// Whether `time` is, within the model's tolerance, one of those instants.
+    fn at_event(&self, _time: f64, _start_time: f64) -> bool {
+        false
+    }
+
     /// Writes the internal state that `values` does not hold (memories, integrals), in a layout the model
     /// owns.
     fn write_state(&self, ctx: &StateContext, out: &mut StateWriter);

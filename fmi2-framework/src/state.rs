@@ -33,7 +33,23 @@ impl Interface {
     }
 }
 
+/// The C face an instance was made through: its functions, names and status type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Face {
+    Fmi2,
+    Fmi3,
+}
+
 impl State {
+    /// The state's name in the standard of `face` (FMI 3 calls co-simulation's StepComplete Step Mode).
+    pub fn name_in(self, face: Face) -> &'static str {
+        match (face, self) {
+            (Face::Fmi3, State::StepComplete) => "StepMode",
+            (Face::Fmi3, State::StepFailed) => "StepMode (after fmi3Discard)",
+            _ => self.name(),
+        }
+    }
+
     pub const fn bit(self) -> u16 {
         1 << self as u8
     }
@@ -145,3 +161,13 @@ pub const GET_CONTINUOUS_STATES: States =
 pub const GET_EVENT_INDICATORS: States = GET_CONTINUOUS_STATES;
 pub const GET_DERIVATIVES: States = States::of(&[EventMode, ContinuousTimeMode, Terminated, Error]);
 pub const GET_NOMINALS: States = States::of(&[Instantiated, EventMode, ContinuousTimeMode, Terminated, Error]);
+
+// FMI 3.0 (section 4.2 of its standard): the sets that differ from FMI 2's.
+
+/// Model Exchange leaves Continuous-Time Mode for an event; co-simulation with eventModeUsed leaves Step
+/// Mode (checked against the instance's flag).
+pub const FMI3_ENTER_EVENT_MODE: States = States::of(&[EventMode, ContinuousTimeMode, StepComplete]);
+pub const FMI3_UPDATE_DISCRETE_STATES: States = States::of(&[EventMode]);
+pub const FMI3_ENTER_STEP_MODE: States = States::of(&[EventMode]);
+/// fmi3EnterInitializationMode also sets up the experiment, as fmi2SetupExperiment did.
+pub const FMI3_ENTER_INITIALIZATION: States = States::of(&[Instantiated]);

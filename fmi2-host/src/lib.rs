@@ -2,6 +2,8 @@
 //! the 10 Model Exchange ones where the binary has them) and wraps an instance. It records what the FMU
 //! logs.
 
+pub mod fmi3;
+
 use fmi2_types::*;
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::path::Path;
@@ -99,6 +101,19 @@ impl Platform {
     /// The binary's path inside an FMU archive.
     pub fn binary_in_archive(self, model_identifier: &str) -> String {
         format!("binaries/{}/{model_identifier}{}", self.folder(), self.suffix())
+    }
+
+    /// The folder under `binaries/` in an FMI 3.0 archive (its platform tuple, section 2.5.1.1).
+    pub const fn fmi3_folder(self) -> &'static str {
+        match self {
+            Platform::Linux64 => "x86_64-linux",
+            Platform::Win64 => "x86_64-windows",
+        }
+    }
+
+    /// The binary's path inside an FMI 3.0 archive.
+    pub fn binary_in_fmi3_archive(self, model_identifier: &str) -> String {
+        format!("binaries/{}/{model_identifier}{}", self.fmi3_folder(), self.suffix())
     }
 
     /// The file cargo writes for a package's cdylib.

@@ -2,7 +2,9 @@
 
 pub mod law;
 
-use fmi2_framework::model_description::{DefaultExperiment, EnumItem, EnumType, ModelDescription, Unit, Variable};
+use fmi2_framework::model_description::{
+    DefaultExperiment, EnumItem, EnumType, InternalInstants, ModelDescription, Unit, Variable,
+};
 use fmi2_framework::types::number;
 use fmi2_framework::{
     Context, Failure, LibraryStatic, Model, Phase, StateContext, StateReader, StateWriter, Values, variable_table,
@@ -152,6 +154,10 @@ pub fn description() -> &'static ModelDescription {
             experiment: DefaultExperiment::fixed_step(paper::STOP_TIME, paper::SAMPLE_PERIOD),
             equations: EQUATIONS,
         );
+        let mut info = info;
+        // FMI 3: a step may return early at the law's sample instants, and the master may take them in
+        // Event Mode; their spacing is sample_period.
+        info.capabilities.internal_instants = Some(InternalInstants { spacing_variable: "sample_period" });
         ModelDescription::new(info, Var::table()).expect("the controller's variable table follows the FMI rules")
     })
 }
@@ -486,6 +492,25 @@ impl Model for FosmcStcController {
         Ok(())
     }
 
+    /// The next sample instant after `time`: one within the grid tolerance of `time` is `time` itself.
+    fn next_event_time(&self, time: f64, start_time: f64) -> Option<f64> {
+        let law = self.law.as_ref()?;
+        let h = law.settings.sample_period;
+        // The instants before `time` are taken; at most two more are looked at.
+        let mut k = law.samples().max(((time - start_time) / h).floor().max(0.0) as u64);
+        while grid_instant(start_time, k, h) <= time + GRID_TOLERANCE * h {
+            k += 1;
+        }
+        Some(grid_instant(start_time, k, h))
+    }
+
+    fn at_event(&self, time: f64, start_time: f64) -> bool {
+        self.law.as_ref().is_some_and(|law| {
+            let h = law.settings.sample_period;
+            on_grid(time, grid_instant(start_time, ((time - start_time) / h).round().max(0.0) as u64, h), h)
+        })
+    }
+
     fn write_state(&self, _ctx: &StateContext, out: &mut StateWriter) {
         match &self.law {
             None => out.bool(false),
@@ -512,6 +537,7 @@ impl Model for FosmcStcController {
 }
 
 fmi2_framework::export_fmi2!(FosmcStcController);
+fmi2_framework::export_fmi3!(FosmcStcController);
 
 #[cfg(test)]
 mod tests;

@@ -251,6 +251,7 @@ impl Model for GyroscopeExcitation {
 }
 
 fmi2_framework::export_fmi2!(GyroscopeExcitation);
+fmi2_framework::export_fmi3!(GyroscopeExcitation);
 
 #[cfg(test)]
 mod tests;

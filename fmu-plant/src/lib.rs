@@ -364,6 +364,7 @@ impl Model for GyroscopePlant {
 }
 
 fmi2_framework::export_fmi2!(GyroscopePlant, model_exchange);
+fmi2_framework::export_fmi3!(GyroscopePlant);
 
 #[cfg(test)]
 mod tests;

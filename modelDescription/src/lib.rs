@@ -6,6 +6,7 @@
 
 mod html;
 mod xml;
+mod xml3;
 
 pub use html::{documentation_html, variables_markdown};
 pub use xml::{ParsedDescription, ParsedVariable, parse_description, parse_scalar_variables};
@@ -327,6 +328,17 @@ pub struct Capabilities {
     /// The FMU also carries the Model Exchange interface (its continuous states are the variables that
     /// a state derivative names).
     pub model_exchange: bool,
+    /// FMI 3 co-simulation: the model acts at instants of its own (a sampled law), where a step may
+    /// return early (`mightReturnEarlyFromDoStep`) and the master may handle them in Event Mode
+    /// (`hasEventMode`); `fixedInternalStepSize` names the variable that holds their spacing.
+    pub internal_instants: Option<InternalInstants>,
+}
+
+/// The instants a co-simulation FMU acts at by itself, for FMI 3's description.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InternalInstants {
+    /// The variable whose start value is the spacing of the instants (`fixedInternalStepSize`).
+    pub spacing_variable: &'static str,
 }
 
 impl Capabilities {
@@ -340,6 +352,7 @@ impl Capabilities {
             max_output_derivative_order: 0,
             provides_directional_derivative: false,
             model_exchange: false,
+            internal_instants: None,
         }
     }
 }
@@ -373,6 +386,7 @@ pub struct ModelDescription {
     /// run at every solver evaluation read it.
     states: Vec<u32>,
     guid: String,
+    instantiation_token: String,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -447,8 +461,22 @@ impl ModelDescription {
             }
         }
         let states = variables.iter().filter_map(|v| v.derivative_of).collect();
-        let mut description = ModelDescription { info, variables, states, guid: String::new() };
+        if let Some(instants) = &info.capabilities.internal_instants {
+            let spacing = variables.iter().find(|v| v.name == instants.spacing_variable);
+            let positive_parameter = |v: &Variable| {
+                v.causality == Causality::Parameter && matches!(v.start, Some(Start::Real(h)) if h > 0.0)
+            };
+            if !spacing.is_some_and(positive_parameter) {
+                return Err(TableError(format!(
+                    "internal instants: '{}' is no parameter with a positive Real start value",
+                    instants.spacing_variable
+                )));
+            }
+        }
+        let mut description =
+            ModelDescription { info, variables, states, guid: String::new(), instantiation_token: String::new() };
         description.guid = guid_of(&xml::write(&description, ""));
+        description.instantiation_token = guid_of(&xml3::write(&description, ""));
         Ok(description)
     }
 
@@ -458,6 +486,30 @@ impl ModelDescription {
 
     pub fn xml(&self) -> String {
         xml::write(self, &self.guid)
+    }
+
+    /// FMI 3's `instantiationToken`: the same hash, of the FMI 3 description written without it.
+    pub fn instantiation_token(&self) -> &str {
+        &self.instantiation_token
+    }
+
+    /// The FMI 3.0 `modelDescription.xml` of the same table.
+    pub fn xml3(&self) -> String {
+        xml3::write(self, &self.instantiation_token)
+    }
+
+    /// FMI 3's independent variable `time` takes the value reference after the table's variables.
+    pub fn time_value_reference(&self) -> u32 {
+        self.variables.len() as u32
+    }
+
+    /// The spacing of the FMU's own instants (`fixedInternalStepSize`), if it has any.
+    pub fn fixed_internal_step_size(&self) -> Option<f64> {
+        let instants = self.info.capabilities.internal_instants.as_ref()?;
+        match self.by_name(instants.spacing_variable)?.start {
+            Some(Start::Real(h)) => Some(h),
+            _ => None,
+        }
     }
 
     pub fn variable(&self, vr: u32) -> Option<&Variable> {

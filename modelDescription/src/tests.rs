@@ -82,3 +82,51 @@ fn reals_format_round_trip() {
         assert_eq!(format_real(x).parse::<f64>().unwrap().to_bits(), x.to_bits());
     }
 }
+
+/// The FMI 3 description of the same table reads back to the same variables, types named as FMI 2's,
+/// with the independent variable `time` after them and the token in place of the GUID.
+#[test]
+fn fmi3_xml_reads_back_to_the_table() {
+    let d = sample().unwrap();
+    let parsed = parse_description(&d.xml3()).unwrap();
+    assert_eq!(parsed.fmi_version, 3);
+    assert_eq!(parsed.guid, d.instantiation_token());
+    assert_ne!(d.instantiation_token(), d.guid());
+    assert_eq!(parsed.variables.len(), d.variables.len() + 1);
+    let time = &parsed.variables[0];
+    assert_eq!((time.name.as_str(), time.value_reference, time.causality.as_str()), ("time", 3, "independent"));
+    for (p, v) in parsed.variables[1..].iter().zip(&d.variables) {
+        assert_eq!((p.name.as_str(), p.value_reference, p.type_name.as_str()), (v.name, v.value_reference, "Real"));
+        assert_eq!(p.causality, v.causality.as_str());
+        let start = p.start.as_ref().map(|s| s.parse::<f64>().unwrap());
+        let expected = v.start.as_ref().map(|s| match s {
+            Start::Real(x) => *x,
+            _ => unreachable!(),
+        });
+        assert_eq!(start, expected, "{} start must read back to the same bits", v.name);
+    }
+    assert_eq!(parsed.variables[3].dependencies.as_deref(), Some(&["u".to_string()][..]));
+    let xml = d.xml3();
+    assert!(xml.contains(r#"<Output valueReference="2" dependencies="1"/>"#), "{xml}");
+    assert!(xml.contains(r#"<InitialUnknown valueReference="2" dependencies="0 1"/>"#), "{xml}");
+    assert!(xml.contains(r#"fmiVersion="3.0""#) && !xml.contains("ScalarVariable"), "{xml}");
+    // A co-simulation FMU without instants of its own neither returns early nor has Event Mode.
+    assert!(xml.contains(r#"mightReturnEarlyFromDoStep="false""#) && xml.contains(r#"hasEventMode="false""#));
+    assert!(!xml.contains("fixedInternalStepSize"), "{xml}");
+}
+
+#[test]
+fn internal_instants_give_the_fixed_internal_step_size() {
+    let base = sample().unwrap();
+    let mut info = base.info.clone();
+    info.capabilities.internal_instants = Some(InternalInstants { spacing_variable: "gain" });
+    let d = ModelDescription::new(info.clone(), base.variables.clone()).unwrap();
+    assert_eq!(d.fixed_internal_step_size(), Some(1.8e-7));
+    let xml = d.xml3();
+    assert!(xml.contains(r#"fixedInternalStepSize="1.8e-7""#) && xml.contains(r#"hasEventMode="true""#), "{xml}");
+    // The FMI 2 description does not change: its GUID is the table's without the FMI 3 capabilities.
+    assert_eq!(d.xml(), base.xml());
+    info.capabilities.internal_instants = Some(InternalInstants { spacing_variable: "u" });
+    let refused = ModelDescription::new(info, base.variables.clone()).unwrap_err();
+    assert!(refused.0.contains("'u' is no parameter with a positive Real start"), "{}", refused.0);
+}

@@ -3,25 +3,25 @@ use quick_xml::Writer;
 use quick_xml::events::{BytesDecl, BytesStart, Event};
 use std::io::Cursor;
 
-type XmlWriter = Writer<Cursor<Vec<u8>>>;
+pub(crate) type XmlWriter = Writer<Cursor<Vec<u8>>>;
 
-fn bool_text(b: bool) -> &'static str {
+pub(crate) fn bool_text(b: bool) -> &'static str {
     if b { "true" } else { "false" }
 }
 
-fn empty(w: &mut XmlWriter, element: BytesStart) {
+pub(crate) fn empty(w: &mut XmlWriter, element: BytesStart) {
     w.write_event(Event::Empty(element)).expect("writing to memory");
 }
 
-fn open(w: &mut XmlWriter, element: BytesStart) {
+pub(crate) fn open(w: &mut XmlWriter, element: BytesStart) {
     w.write_event(Event::Start(element)).expect("writing to memory");
 }
 
-fn close(w: &mut XmlWriter, name: &str) {
+pub(crate) fn close(w: &mut XmlWriter, name: &str) {
     w.write_event(Event::End(quick_xml::events::BytesEnd::new(name))).expect("writing to memory");
 }
 
-fn element<'a>(name: &'a str, attributes: &[(&str, &str)]) -> BytesStart<'a> {
+pub(crate) fn element<'a>(name: &'a str, attributes: &[(&str, &str)]) -> BytesStart<'a> {
     let mut e = BytesStart::new(name);
     for &(key, value) in attributes {
         e.push_attribute((key, value));
@@ -81,23 +81,7 @@ pub(crate) fn write(d: &ModelDescription, guid: &str) -> String {
     attributes.extend(fmu_state);
     empty(&mut w, element("CoSimulation", &attributes));
 
-    open(&mut w, element("UnitDefinitions", &[]));
-    for unit in &info.units {
-        open(&mut w, element("Unit", &[("name", unit.name)]));
-        let exponents: Vec<(&str, String)> = [("kg", unit.kg), ("m", unit.m), ("s", unit.s), ("rad", unit.rad)]
-            .into_iter()
-            .filter(|&(_, e)| e != 0)
-            .map(|(n, e)| (n, e.to_string()))
-            .collect();
-        let mut base: Vec<(&str, &str)> = exponents.iter().map(|(n, e)| (*n, e.as_str())).collect();
-        let factor = format_real(unit.factor);
-        if unit.factor != 1.0 {
-            base.push(("factor", &factor));
-        }
-        empty(&mut w, element("BaseUnit", &base));
-        close(&mut w, "Unit");
-    }
-    close(&mut w, "UnitDefinitions");
+    write_units(&mut w, info);
 
     let enum_types = d.enum_types();
     if !enum_types.is_empty() {
@@ -118,22 +102,7 @@ pub(crate) fn write(d: &ModelDescription, guid: &str) -> String {
         close(&mut w, "TypeDefinitions");
     }
 
-    open(&mut w, element("LogCategories", &[]));
-    for c in &info.log_categories {
-        empty(&mut w, element("Category", &[("name", c.name), ("description", c.description)]));
-    }
-    close(&mut w, "LogCategories");
-
-    let ex = &info.default_experiment;
-    let (start, stop, step, tol) =
-        (format_real(ex.start_time), format_real(ex.stop_time), format_real(ex.step_size), format_real(ex.tolerance));
-    empty(
-        &mut w,
-        element(
-            "DefaultExperiment",
-            &[("startTime", &start), ("stopTime", &stop), ("stepSize", &step), ("tolerance", &tol)],
-        ),
-    );
+    write_categories_and_experiment(&mut w, info, "fmi2");
 
     open(&mut w, element("ModelVariables", &[]));
     for v in &d.variables {
@@ -158,16 +127,7 @@ pub(crate) fn write(d: &ModelDescription, guid: &str) -> String {
         }
         close(&mut w, "Derivatives");
     }
-    let states = d.continuous_states();
-    let initial_unknowns: Vec<&Variable> = d
-        .variables
-        .iter()
-        .filter(|v| {
-            v.is_initial_unknown()
-                || (states.contains(&v.value_reference)
-                    && matches!(v.initial, Some(crate::Initial::Approx | crate::Initial::Calculated)))
-        })
-        .collect();
+    let initial_unknowns = initial_unknowns(d);
     if !initial_unknowns.is_empty() {
         open(&mut w, element("InitialUnknowns", &[]));
         for v in initial_unknowns {
@@ -181,6 +141,64 @@ pub(crate) fn write(d: &ModelDescription, guid: &str) -> String {
     let mut text = String::from_utf8(w.into_inner().into_inner()).expect("quick-xml writes UTF-8");
     text.push('\n');
     text
+}
+
+/// `UnitDefinitions`, the same in FMI 2.0 and 3.0.
+/// `ModelStructure/InitialUnknowns`: the outputs, calculated parameters and state derivatives computed at
+/// initialization, and the continuous states whose start is not exact.
+pub(crate) fn initial_unknowns(d: &ModelDescription) -> Vec<&Variable> {
+    let states = d.continuous_states();
+    d.variables
+        .iter()
+        .filter(|v| {
+            v.is_initial_unknown()
+                || (states.contains(&v.value_reference)
+                    && matches!(v.initial, Some(crate::Initial::Approx | crate::Initial::Calculated)))
+        })
+        .collect()
+}
+
+pub(crate) fn write_units(w: &mut XmlWriter, info: &crate::ModelInfo) {
+    open(w, element("UnitDefinitions", &[]));
+    for unit in &info.units {
+        open(w, element("Unit", &[("name", unit.name)]));
+        let exponents: Vec<(&str, String)> = [("kg", unit.kg), ("m", unit.m), ("s", unit.s), ("rad", unit.rad)]
+            .into_iter()
+            .filter(|&(_, e)| e != 0)
+            .map(|(n, e)| (n, e.to_string()))
+            .collect();
+        let mut base: Vec<(&str, &str)> = exponents.iter().map(|(n, e)| (*n, e.as_str())).collect();
+        let factor = format_real(unit.factor);
+        if unit.factor != 1.0 {
+            base.push(("factor", &factor));
+        }
+        empty(w, element("BaseUnit", &base));
+        close(w, "Unit");
+    }
+    close(w, "UnitDefinitions");
+}
+
+/// `LogCategories` and `DefaultExperiment`, the same in FMI 2.0 and 3.0.
+/// The categories' descriptions name the statuses of FMI 2 (`fmi2Error`); `status_prefix` is the one of
+/// the description written.
+pub(crate) fn write_categories_and_experiment(w: &mut XmlWriter, info: &crate::ModelInfo, status_prefix: &str) {
+    open(w, element("LogCategories", &[]));
+    for c in &info.log_categories {
+        let description = c.description.replace("fmi2", status_prefix);
+        empty(w, element("Category", &[("name", c.name), ("description", &description)]));
+    }
+    close(w, "LogCategories");
+
+    let ex = &info.default_experiment;
+    let (start, stop, step, tol) =
+        (format_real(ex.start_time), format_real(ex.stop_time), format_real(ex.step_size), format_real(ex.tolerance));
+    empty(
+        w,
+        element(
+            "DefaultExperiment",
+            &[("startTime", &start), ("stopTime", &stop), ("stepSize", &step), ("tolerance", &tol)],
+        ),
+    );
 }
 
 fn write_unknown(w: &mut XmlWriter, v: &Variable, dependencies: &[u32]) {
@@ -263,11 +281,16 @@ pub struct ParsedVariable {
 /// What a master needs of a model description.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParsedDescription {
+    /// 2 or 3: the `fmiVersion` the description follows.
+    pub fmi_version: u8,
+    /// FMI 2's `guid`, or FMI 3's `instantiationToken`: what the binary is instantiated with.
     pub guid: String,
     pub model_identifier: String,
     /// The identifier of the `ModelExchange` element, if the FMU has that interface.
     pub model_exchange_identifier: Option<String>,
     pub variables: Vec<ParsedVariable>,
+    /// FMI 3 co-simulation: a step may end before the time asked (`mightReturnEarlyFromDoStep`).
+    pub might_return_early: bool,
 }
 
 impl ParsedDescription {
@@ -312,10 +335,30 @@ pub fn parse_scalar_variables(xml: &str) -> Result<(String, Vec<ParsedVariable>)
     Ok((d.guid, d.variables))
 }
 
-/// Reads the GUID, the co-simulation model identifier and every `ScalarVariable`.
+/// FMI 3's variable elements under the FMI 2 type names the masters read them by (`Real` for Float64).
+fn fmi2_type_name(fmi3_element: &str) -> Option<&'static str> {
+    Some(match fmi3_element {
+        "Float64" | "Float32" => "Real",
+        "Int8" | "UInt8" | "Int16" | "UInt16" | "Int32" | "UInt32" | "Int64" | "UInt64" => "Integer",
+        "Enumeration" => "Enumeration",
+        "Boolean" => "Boolean",
+        "String" => "String",
+        "Binary" => "Binary",
+        "Clock" => "Clock",
+        _ => return None,
+    })
+}
+
+/// Reads the GUID (FMI 3: the instantiation token), the co-simulation model identifier and every
+/// variable, of an FMI 2.0 or 3.0 description.
 pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
     use quick_xml::Reader;
     let mut reader = Reader::from_str(xml);
+    let mut fmi_version = 2u8;
+    let mut might_return_early = false;
+    let mut in_variables = false;
+    let mut in_structure = false;
+    let mut outputs3: Vec<(u32, Vec<u32>)> = Vec::new();
     let mut guid = None;
     let mut model_identifier = None;
     let mut model_exchange_identifier = None;
@@ -330,12 +373,73 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
         }
     };
     loop {
-        match reader.read_event().map_err(|e| e.to_string())? {
+        let event = reader.read_event().map_err(|e| e.to_string())?;
+        // An FMI 3 variable with children (a String's Start) opens an element; the others are empty.
+        let opens = matches!(event, Event::Start(_));
+        match event {
             Event::Start(e) | Event::Empty(e) => {
                 let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
                 match name.as_str() {
-                    "fmiModelDescription" => guid = attr(&e, "guid")?,
-                    "CoSimulation" => model_identifier = attr(&e, "modelIdentifier")?,
+                    "fmiModelDescription" => {
+                        let version = attr(&e, "fmiVersion")?.ok_or("no fmiVersion attribute")?;
+                        fmi_version = match version.split('.').next() {
+                            Some("2") => 2,
+                            Some("3") => 3,
+                            _ => return Err(format!("fmiVersion '{version}': only 2.0 and 3.0 are read")),
+                        };
+                        guid = attr(&e, if fmi_version == 3 { "instantiationToken" } else { "guid" })?;
+                    }
+                    "ModelVariables" => in_variables = true,
+                    "ModelStructure" => in_structure = true,
+                    "Output" if fmi_version == 3 && in_structure => {
+                        let vr: u32 = attr(&e, "valueReference")?
+                            .ok_or("Output without valueReference")?
+                            .parse()
+                            .map_err(|_| "bad Output valueReference")?;
+                        let dependencies: Vec<u32> = match attr(&e, "dependencies")? {
+                            Some(list) => list
+                                .split_whitespace()
+                                .map(|d| d.parse().map_err(|_| "bad dependency value reference"))
+                                .collect::<Result<_, _>>()?,
+                            None => Vec::new(),
+                        };
+                        outputs3.push((vr, dependencies));
+                    }
+                    element if fmi_version == 3 && in_variables && current.is_none() => {
+                        let Some(type_name) = fmi2_type_name(element) else { continue };
+                        let variable = ParsedVariable {
+                            name: attr(&e, "name")?.ok_or("a variable without name")?,
+                            value_reference: attr(&e, "valueReference")?
+                                .ok_or("a variable without valueReference")?
+                                .parse()
+                                .map_err(|_| "bad valueReference")?,
+                            causality: attr(&e, "causality")?.unwrap_or_else(|| "local".into()),
+                            variability: attr(&e, "variability")?.unwrap_or_else(|| {
+                                if type_name == "Real" { "continuous".into() } else { "discrete".into() }
+                            }),
+                            initial: attr(&e, "initial")?,
+                            type_name: type_name.to_string(),
+                            start: attr(&e, "start")?,
+                            dependencies: None,
+                            derivative_of: attr(&e, "derivative")?
+                                .map(|r| r.parse().map_err(|_| "bad derivative value reference"))
+                                .transpose()?,
+                        };
+                        if opens {
+                            current = Some(variable);
+                        } else {
+                            variables.push(variable);
+                        }
+                    }
+                    "Start" if fmi_version == 3 => {
+                        if let Some(v) = current.as_mut() {
+                            v.start = attr(&e, "value")?;
+                        }
+                    }
+                    "CoSimulation" => {
+                        model_identifier = attr(&e, "modelIdentifier")?;
+                        might_return_early = attr(&e, "mightReturnEarlyFromDoStep")?.as_deref() == Some("true");
+                    }
                     "ModelExchange" => model_exchange_identifier = attr(&e, "modelIdentifier")?,
                     "Outputs" => in_outputs = true,
                     "Unknown" if in_outputs => {
@@ -387,11 +491,36 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
                 }
             }
             Event::End(e) if e.name().as_ref() == b"Outputs" => in_outputs = false,
+            Event::End(e) if e.name().as_ref() == b"ModelVariables" => in_variables = false,
+            Event::End(e) if e.name().as_ref() == b"ModelStructure" => in_structure = false,
+            Event::End(e)
+                if fmi_version == 3
+                    && current.is_some()
+                    && fmi2_type_name(&String::from_utf8_lossy(e.name().as_ref())).is_some() =>
+            {
+                variables.push(current.take().ok_or("unbalanced variable element")?);
+            }
             Event::End(e) if e.name().as_ref() == b"ScalarVariable" => {
                 variables.push(current.take().ok_or("unbalanced ScalarVariable")?);
             }
             Event::Eof => break,
             _ => {}
+        }
+    }
+    if fmi_version == 3 {
+        let by_reference = |variables: &[ParsedVariable], vr: u32| -> Result<usize, String> {
+            variables
+                .iter()
+                .position(|v| v.value_reference == vr)
+                .ok_or_else(|| format!("ModelStructure names value reference {vr}, which no variable has"))
+        };
+        for (vr, dependencies) in &outputs3 {
+            let names = dependencies
+                .iter()
+                .map(|&d| Ok(variables[by_reference(&variables, d)?].name.clone()))
+                .collect::<Result<_, String>>()?;
+            let i = by_reference(&variables, *vr)?;
+            variables[i].dependencies = Some(names);
         }
     }
     let name_of = |index: usize| -> Result<String, String> {
@@ -409,9 +538,11 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
         variables[i].dependencies = Some(dependencies);
     }
     Ok(ParsedDescription {
-        guid: guid.ok_or("no guid attribute")?,
+        fmi_version,
+        guid: guid.ok_or(if fmi_version == 3 { "no instantiationToken attribute" } else { "no guid attribute" })?,
         model_identifier: model_identifier.ok_or("no CoSimulation element with a modelIdentifier")?,
         model_exchange_identifier,
         variables,
+        might_return_early,
     })
 }

@@ -88,15 +88,49 @@ pub fn build_release(root: &Path, entries: &[&Entry], platform: Platform) -> Res
     Ok(())
 }
 
-/// The C functions an FMU of this description exports: the 34 of co-simulation, and the 10 of Model
-/// Exchange where it has that interface.
-pub fn fmi2_functions(description: &ModelDescription) -> Vec<&'static str> {
+/// The C functions an FMU of this description exports: FMI 2's 34 of co-simulation, and its 10 of Model
+/// Exchange where it has that interface; and FMI 3's 75 (one binary serves both archives).
+pub fn exported_functions(description: &ModelDescription) -> Vec<&'static str> {
     let mut names = fmi2_host::FUNCTION_NAMES.to_vec();
     if description.info.capabilities.model_exchange {
         names.extend(fmi2_host::MODEL_EXCHANGE_FUNCTION_NAMES);
     }
+    names.extend(fmi2_host::fmi3::FUNCTION_NAMES);
     names.sort_unstable();
     names
+}
+
+/// The standard an archive follows: its description, its platform folders, how its binary is checked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Standard {
+    Fmi2,
+    Fmi3,
+}
+
+impl Standard {
+    pub const ALL: [Standard; 2] = [Standard::Fmi2, Standard::Fmi3];
+
+    pub fn xml(self, description: &ModelDescription) -> String {
+        match self {
+            Standard::Fmi2 => description.xml(),
+            Standard::Fmi3 => description.xml3(),
+        }
+    }
+
+    pub fn binary_in_archive(self, platform: Platform, model_identifier: &str) -> String {
+        match self {
+            Standard::Fmi2 => platform.binary_in_archive(model_identifier),
+            Standard::Fmi3 => platform.binary_in_fmi3_archive(model_identifier),
+        }
+    }
+
+    /// Where its archives go inside the output folder: FMI 2's at the top, FMI 3's in `fmi3/`.
+    pub fn folder(self, out_dir: &Path) -> PathBuf {
+        match self {
+            Standard::Fmi2 => out_dir.to_path_buf(),
+            Standard::Fmi3 => out_dir.join("fmi3"),
+        }
+    }
 }
 
 /// The exported names and the imported DLLs of a Windows binary, from its PE tables.
@@ -166,25 +200,41 @@ pub fn check_pe_tables(exports: &[String], imports: &[String], expected: &[&str]
 pub fn check_binary(platform: Platform, binary: &Path, description: &ModelDescription) -> Result<(), String> {
     if platform == Platform::native() {
         let loaded = fmi2_host::Binary::load(binary)?;
-        return fmi2_host::Slave::instantiate(&loaded, "packaging-check", description.guid(), None, false)
-            .map(drop)
-            .map_err(|e| format!("{}: {e}", binary.display()));
+        fmi2_host::Slave::instantiate(&loaded, "packaging-check", description.guid(), None, false)
+            .map_err(|e| format!("{}: {e}", binary.display()))?;
+        let loaded = fmi2_host::fmi3::Binary3::load(binary)?;
+        return fmi2_host::fmi3::Instance3::co_simulation(
+            &loaded,
+            "packaging-check",
+            description.instantiation_token(),
+            None,
+            Default::default(),
+        )
+        .map(drop);
     }
     match platform {
         Platform::Win64 => {
             let bytes = std::fs::read(binary).map_err(|e| format!("cannot read {}: {e}", binary.display()))?;
             let (exports, imports) = pe_tables(&bytes).map_err(|e| format!("{}: {e}", binary.display()))?;
-            check_pe_tables(&exports, &imports, &fmi2_functions(description))
+            check_pe_tables(&exports, &imports, &exported_functions(description))
                 .map_err(|e| format!("{}: {e}", binary.display()))
         }
         Platform::Linux64 => Err(format!("{}: a linux64 binary is only checked on Linux", binary.display())),
     }
 }
 
-/// Writes `<out_dir>/<modelIdentifier>.fmu` from built binaries, one per platform; returns its path.
-pub fn write_archive(entry: &Entry, binaries: &[(Platform, PathBuf)], out_dir: &Path) -> Result<PathBuf, String> {
+/// Writes `<modelIdentifier>.fmu` of a standard from built binaries, one per platform, into the
+/// standard's folder of `out_dir`; returns its path.
+pub fn write_archive(
+    entry: &Entry,
+    standard: Standard,
+    binaries: &[(Platform, PathBuf)],
+    out_dir: &Path,
+) -> Result<PathBuf, String> {
     let description = (entry.description)();
-    let mut files: Vec<(String, Vec<u8>)> = vec![("modelDescription.xml".into(), description.xml().into_bytes())];
+    let out_dir = &standard.folder(out_dir);
+    let mut files: Vec<(String, Vec<u8>)> =
+        vec![("modelDescription.xml".into(), standard.xml(description).into_bytes())];
     for (platform, binary) in binaries {
         if !binary.is_file() {
             return Err(format!(
@@ -196,7 +246,7 @@ pub fn write_archive(entry: &Entry, binaries: &[(Platform, PathBuf)], out_dir: &
         }
         check_binary(*platform, binary, description)?;
         let library = std::fs::read(binary).map_err(|e| format!("cannot read {}: {e}", binary.display()))?;
-        files.push((platform.binary_in_archive(entry.identifier()), library));
+        files.push((standard.binary_in_archive(*platform, entry.identifier()), library));
     }
     files.push(("documentation/index.html".into(), documentation_html(description).into_bytes()));
     std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
@@ -214,9 +264,15 @@ pub fn write_archive(entry: &Entry, binaries: &[(Platform, PathBuf)], out_dir: &
     Ok(path)
 }
 
-/// Writes `<out_dir>/GyroscopeLoop.ssp` around the archives already in `out_dir`.
-pub fn write_loop(out_dir: &Path) -> Result<PathBuf, String> {
-    let description = gyroscope_loop();
+/// Writes `GyroscopeLoop.ssp` of a standard around its archives, already in the standard's folder of
+/// `out_dir`. FMI 3's binds no step parameter: the controller keeps its sample period and returns early
+/// at its instants, so that a master may step coarser without opening the loop.
+pub fn write_loop(out_dir: &Path, standard: Standard) -> Result<PathBuf, String> {
+    let out_dir = &standard.folder(out_dir);
+    let mut description = gyroscope_loop();
+    if standard == Standard::Fmi3 {
+        description.system.experiment.step_parameter = None;
+    }
     let fmus: Vec<(String, PathBuf)> = description
         .system
         .components

@@ -66,11 +66,15 @@ fn main() {
                 .iter()
                 .map(|&platform| (platform, packaging::release_dir(&root, platform).join(entry.library_file(platform))))
                 .collect();
-            let path = packaging::write_archive(entry, &binaries, &out)?;
-            println!("wrote {}", path.display());
+            for standard in packaging::Standard::ALL {
+                let path = packaging::write_archive(entry, standard, &binaries, &out)?;
+                println!("wrote {}", path.display());
+            }
         }
         if arguments.models.is_empty() {
-            println!("wrote {}", packaging::write_loop(&out)?.display());
+            for standard in packaging::Standard::ALL {
+                println!("wrote {}", packaging::write_loop(&out, standard)?.display());
+            }
         }
         Ok(())
     };

@@ -1,7 +1,7 @@
 //! The win64 binaries in the packaged archives (`dist/`, written by the packaging command before the
 //! tests run): exactly the FMI functions exported, undecorated, and only Windows' own DLLs imported.
 
-use packaging::{Platform, check_pe_tables, fmi2_functions, pe_tables};
+use packaging::{Platform, check_pe_tables, exported_functions, pe_tables};
 use std::io::Read;
 
 fn win64_binary(identifier: &str) -> Vec<u8> {
@@ -18,8 +18,8 @@ fn every_archive_carries_a_dll_with_exactly_the_fmi_functions() {
     for entry in packaging::CATALOG.entries() {
         let description = (entry.description)();
         let (exports, imports) = pe_tables(&win64_binary(entry.identifier())).unwrap();
-        let expected = fmi2_functions(description);
-        assert_eq!(expected.len(), if description.info.capabilities.model_exchange { 44 } else { 34 });
+        let expected = exported_functions(description);
+        assert_eq!(expected.len(), 75 + if description.info.capabilities.model_exchange { 44 } else { 34 });
         assert_eq!(exports, expected, "{}", entry.identifier());
         assert!(imports.iter().any(|dll| dll.eq_ignore_ascii_case("kernel32.dll")), "{imports:?}");
         check_pe_tables(&exports, &imports, &expected).unwrap_or_else(|e| panic!("{}: {e}", entry.identifier()));

@@ -17,6 +17,48 @@ impl<M: Model> Instance<M> {
         dv_known: &[f64],
         dv_unknown: &mut [f64],
     ) -> Result<(), Failure> {
+        self.check_jacobian_entries(unknowns, knowns)?;
+        Self::check_seeds(knowns, dv_known)?;
+        self.refresh()?;
+        // Computed apart and copied at the end, so that a discarded call changes nothing.
+        let mut answers = Vec::with_capacity(unknowns.len());
+        for &unknown in unknowns {
+            let mut sum = 0.0;
+            for (&known, &dv) in knowns.iter().zip(dv_known) {
+                sum += self.model.partial_derivative(&self.values, unknown, known)? * dv;
+            }
+            answers.push(self.finite_derivative(unknown, sum)?);
+        }
+        dv_unknown.copy_from_slice(&answers);
+        Ok(())
+    }
+
+    /// The adjoint (FMI 3's fmi3GetAdjointDerivative): sensitivity = J^T seed, one entry per known, with
+    /// the seed given per unknown.
+    pub fn adjoint_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        sensitivity: &mut [f64],
+    ) -> Result<(), Failure> {
+        self.check_jacobian_entries(unknowns, knowns)?;
+        Self::check_seeds(unknowns, seed)?;
+        self.refresh()?;
+        let mut answers = Vec::with_capacity(knowns.len());
+        for &known in knowns {
+            let mut sum = 0.0;
+            for (&unknown, &weight) in unknowns.iter().zip(seed) {
+                sum += weight * self.model.partial_derivative(&self.values, unknown, known)?;
+            }
+            answers.push(self.finite_derivative(known, sum)?);
+        }
+        sensitivity.copy_from_slice(&answers);
+        Ok(())
+    }
+
+    /// The unknowns are outputs or state derivatives, the knowns inputs or continuous states.
+    fn check_jacobian_entries(&self, unknowns: &[u32], knowns: &[u32]) -> Result<(), Failure> {
         let description = M::description();
         if !description.info.capabilities.provides_directional_derivative {
             return Err(Failure::error("not provided (providesDirectionalDerivative=\"false\")"));
@@ -31,7 +73,7 @@ impl<M: Model> Instance<M> {
                 )));
             }
         }
-        for (&vr, &dv) in knowns.iter().zip(dv_known) {
+        for &vr in knowns {
             let v = self.variable(vr, BaseType::Real)?;
             if v.causality != Causality::Input && !states.contains(&vr) {
                 return Err(Failure::error(format!(
@@ -39,30 +81,30 @@ impl<M: Model> Instance<M> {
                     v.name
                 )));
             }
-            if !dv.is_finite() {
-                return Err(Failure::error(format!("the seed of '{}' is {}, not finite", v.name, number(dv))));
-            }
         }
-        self.refresh()?;
-        // Computed apart and copied at the end, so that a discarded call changes nothing.
-        let mut answers = Vec::with_capacity(unknowns.len());
-        for &unknown in unknowns {
-            let mut sum = 0.0;
-            for (&known, &dv) in knowns.iter().zip(dv_known) {
-                sum += self.model.partial_derivative(&self.values, unknown, known)? * dv;
-            }
-            // Finite seeds can still overflow: the answer is discarded, as fmi2GetDerivatives discards one.
-            if !sum.is_finite() {
-                let name = self.variable(unknown, BaseType::Real)?.name;
-                return Err(Failure::discard(format!(
-                    "the directional derivative of '{name}' is {} for these seeds: not finite",
-                    number(sum)
-                )));
-            }
-            answers.push(sum);
-        }
-        dv_unknown.copy_from_slice(&answers);
         Ok(())
+    }
+
+    fn check_seeds(seeded: &[u32], seeds: &[f64]) -> Result<(), Failure> {
+        for (&vr, &dv) in seeded.iter().zip(seeds) {
+            if !dv.is_finite() {
+                let name = M::description().variables[vr as usize].name;
+                return Err(Failure::error(format!("the seed of '{name}' is {}, not finite", number(dv))));
+            }
+        }
+        Ok(())
+    }
+
+    /// Finite seeds can still overflow: the answer is discarded, as fmi2GetDerivatives discards one.
+    fn finite_derivative(&self, vr: u32, sum: f64) -> Result<f64, Failure> {
+        if !sum.is_finite() {
+            let name = self.variable(vr, BaseType::Real)?.name;
+            return Err(Failure::discard(format!(
+                "the directional derivative of '{name}' is {} for these seeds: not finite",
+                number(sum)
+            )));
+        }
+        Ok(sum)
     }
 
     /// Checks every entry before any is taken, so that a refused call changes nothing.
