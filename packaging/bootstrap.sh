@@ -13,15 +13,24 @@ command -v c++ >/dev/null 2>&1 || need_apt+=(g++)  # libFuzzer, built by cargo f
 # The win64 binaries: Debian's mingw-w64 links them; Wine runs the Windows tests.
 command -v x86_64-w64-mingw32-gcc >/dev/null 2>&1 || need_apt+=(gcc-mingw-w64-x86-64)
 command -v wine >/dev/null 2>&1 || need_apt+=(wine wine64)
+# The aarch64-linux binaries of the FMI 3 archives: Debian's cross gcc links them, qemu-user runs their tests.
+command -v aarch64-linux-gnu-gcc >/dev/null 2>&1 || need_apt+=(gcc-aarch64-linux-gnu libc6-dev-arm64-cross)
+command -v qemu-aarch64 >/dev/null 2>&1 || need_apt+=(qemu-user)
+# The C fmusim of ../shared/tools (the FMI 3 tests) links Debian's SUNDIALS, minizip and libxml2.
+for lib in libminizip.so.1:libminizip1 libsundials_cvode.so.6:libsundials-cvode6 libxml2.so.2:libxml2; do
+    ldconfig -p | grep -q "${lib%%:*}" || need_apt+=("${lib##*:}")
+done
 if ((${#need_apt[@]})); then
     echo "bootstrap: installing ${need_apt[*]}"
     apt-get update -qq && apt-get install -y -qq "${need_apt[@]}"
 fi
 
-if ! rustup target list --installed | grep -qx x86_64-pc-windows-gnu; then
-    echo "bootstrap: adding the Rust target x86_64-pc-windows-gnu"
-    rustup target add x86_64-pc-windows-gnu
-fi
+for target in x86_64-pc-windows-gnu aarch64-unknown-linux-gnu; do
+    if ! rustup target list --installed | grep -qx "$target"; then
+        echo "bootstrap: adding the Rust target $target"
+        rustup target add "$target"
+    fi
+done
 
 if [[ ! -x .venv/bin/python ]] || ! cmp -s requirements.lock .venv/requirements.installed; then
     echo "bootstrap: creating .venv from requirements.lock"

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # All the tests: the code's layout and lints (rustfmt, clippy), build, package the FMUs and the SSP of the
 # loop (which the Rust master's tests and the fmpy tests run), the Rust unit, C-ABI, property-based and
-# master tests, the fmpy tests and the examples, the win64 binaries under Wine (conformance suites, and the
-# closed loop identical to linux64's), then valgrind memcheck over 1,000 lives and 100 loads of each FMU.
+# master tests, the fmpy tests and the examples, the win64 binaries under Wine and the aarch64-linux ones
+# under qemu-user (conformance suites of both FMI faces, and the closed loops identical to x86_64-linux's),
+# then valgrind memcheck over 1,000 lives and 100 loads of each FMU.
 # The long checks (fuzzing, the mutation sample) are tests/run_long.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,5 +17,6 @@ cargo run --release -q -p packaging --bin cross-check -- --dist dist --out dist/
 cargo test --release --workspace
 .venv/bin/python -m pytest tests -q
 bash tests/wine/run_tests.sh
+bash tests/aarch64/run_tests.sh
 valgrind --quiet --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=1 \
     target/release/lifecycle --dist dist

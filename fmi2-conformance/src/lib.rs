@@ -1,6 +1,7 @@
 //! Checks of the FMI 2.0 rules every FMU of the project must meet, run through the C ABI against a built
 //! binary. Each FMU's integration tests call these with its own variables.
 
+pub mod fmi3;
 pub mod hardening;
 pub mod model_exchange;
 pub mod random_calls;

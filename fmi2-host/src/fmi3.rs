@@ -132,6 +132,27 @@ functions3! { Functions3 {
     free_fmu_state: "fmi3FreeFMUState" => unsafe extern "C" fn(fmi3Instance, *mut fmi3FMUState) -> fmi3Status,
     get_directional_derivative: "fmi3GetDirectionalDerivative" => unsafe extern "C" fn(fmi3Instance, *const Vr, size_t, *const Vr, size_t, *const fmi3Float64, size_t, *mut fmi3Float64, size_t) -> fmi3Status,
     get_adjoint_derivative: "fmi3GetAdjointDerivative" => unsafe extern "C" fn(fmi3Instance, *const Vr, size_t, *const Vr, size_t, *const fmi3Float64, size_t, *mut fmi3Float64, size_t) -> fmi3Status,
+    get_version: "fmi3GetVersion" => unsafe extern "C" fn() -> fmi3String,
+    set_debug_logging: "fmi3SetDebugLogging" => unsafe extern "C" fn(fmi3Instance, fmi3Boolean, size_t, *const fmi3String) -> fmi3Status,
+    instantiate_scheduled_execution: "fmi3InstantiateScheduledExecution" => unsafe extern "C" fn(fmi3String, fmi3String, fmi3String, fmi3Boolean, fmi3Boolean, fmi3InstanceEnvironment, fmi3LogMessageCallback, fmi3ClockUpdateCallback, fmi3LockPreemptionCallback, fmi3UnlockPreemptionCallback) -> fmi3Instance,
+    reset: "fmi3Reset" => unsafe extern "C" fn(fmi3Instance) -> fmi3Status,
+    get_float32: "fmi3GetFloat32" => unsafe extern "C" fn(fmi3Instance, *const Vr, size_t, *mut fmi3Float32, size_t) -> fmi3Status,
+    get_string: "fmi3GetString" => unsafe extern "C" fn(fmi3Instance, *const Vr, size_t, *mut fmi3String, size_t) -> fmi3Status,
+    get_clock: "fmi3GetClock" => unsafe extern "C" fn(fmi3Instance, *const Vr, size_t, *mut fmi3Clock) -> fmi3Status,
+    enter_configuration_mode: "fmi3EnterConfigurationMode" => unsafe extern "C" fn(fmi3Instance) -> fmi3Status,
+    evaluate_discrete_states: "fmi3EvaluateDiscreteStates" => unsafe extern "C" fn(fmi3Instance) -> fmi3Status,
+    serialized_fmu_state_size: "fmi3SerializedFMUStateSize" => unsafe extern "C" fn(fmi3Instance, fmi3FMUState, *mut size_t) -> fmi3Status,
+    serialize_fmu_state: "fmi3SerializeFMUState" => unsafe extern "C" fn(fmi3Instance, fmi3FMUState, *mut fmi3Byte, size_t) -> fmi3Status,
+    deserialize_fmu_state: "fmi3DeserializeFMUState" => unsafe extern "C" fn(fmi3Instance, *const fmi3Byte, size_t, *mut fmi3FMUState) -> fmi3Status,
+    get_number_of_continuous_states: "fmi3GetNumberOfContinuousStates" => unsafe extern "C" fn(fmi3Instance, *mut size_t) -> fmi3Status,
+    get_number_of_event_indicators: "fmi3GetNumberOfEventIndicators" => unsafe extern "C" fn(fmi3Instance, *mut size_t) -> fmi3Status,
+    get_number_of_variable_dependencies: "fmi3GetNumberOfVariableDependencies" => unsafe extern "C" fn(fmi3Instance, Vr, *mut size_t) -> fmi3Status,
+    enter_continuous_time_mode: "fmi3EnterContinuousTimeMode" => unsafe extern "C" fn(fmi3Instance) -> fmi3Status,
+    set_time: "fmi3SetTime" => unsafe extern "C" fn(fmi3Instance, fmi3Float64) -> fmi3Status,
+    set_continuous_states: "fmi3SetContinuousStates" => unsafe extern "C" fn(fmi3Instance, *const fmi3Float64, size_t) -> fmi3Status,
+    get_continuous_states: "fmi3GetContinuousStates" => unsafe extern "C" fn(fmi3Instance, *mut fmi3Float64, size_t) -> fmi3Status,
+    get_continuous_state_derivatives: "fmi3GetContinuousStateDerivatives" => unsafe extern "C" fn(fmi3Instance, *mut fmi3Float64, size_t) -> fmi3Status,
+    completed_integrator_step: "fmi3CompletedIntegratorStep" => unsafe extern "C" fn(fmi3Instance, fmi3Boolean, *mut fmi3Boolean, *mut fmi3Boolean) -> fmi3Status,
 } }
 
 /// A loaded FMI 3 binary.
@@ -293,6 +314,52 @@ impl Instance3 {
 
     pub fn messages(&self) -> Vec<LogMessage3> {
         self.log.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    }
+
+    /// The text of the last message the FMU logged (empty if none).
+    pub fn last_message(&self) -> String {
+        self.log.lock().unwrap_or_else(|p| p.into_inner()).last().map(|m| m.text.clone()).unwrap_or_default()
+    }
+
+    pub fn clear_messages(&self) {
+        self.log.lock().unwrap_or_else(|p| p.into_inner()).clear();
+    }
+
+    /// The instance's FMU state, serialized (taken, serialized, freed).
+    pub fn serialized_state(&self) -> Result<Vec<u8>, String> {
+        let f = self.f();
+        let mut state: fmi3FMUState = std::ptr::null_mut();
+        check(unsafe { (f.get_fmu_state)(self.instance, &mut state) }, "fmi3GetFMUState", &self.log)?;
+        let mut size = 0;
+        let sized = check(
+            unsafe { (f.serialized_fmu_state_size)(self.instance, state, &mut size) },
+            "fmi3SerializedFMUStateSize",
+            &self.log,
+        );
+        let mut bytes = vec![0u8; size];
+        let written = sized.and_then(|()| {
+            check(
+                unsafe { (f.serialize_fmu_state)(self.instance, state, bytes.as_mut_ptr(), size) },
+                "fmi3SerializeFMUState",
+                &self.log,
+            )
+        });
+        check(unsafe { (f.free_fmu_state)(self.instance, &mut state) }, "fmi3FreeFMUState", &self.log)?;
+        written.map(|()| bytes)
+    }
+
+    /// Restores a serialized FMU state (deserialized, set, freed).
+    pub fn restore_serialized(&self, bytes: &[u8]) -> Result<(), String> {
+        let f = self.f();
+        let mut state: fmi3FMUState = std::ptr::null_mut();
+        check(
+            unsafe { (f.deserialize_fmu_state)(self.instance, bytes.as_ptr(), bytes.len(), &mut state) },
+            "fmi3DeserializeFMUState",
+            &self.log,
+        )?;
+        let set = check(unsafe { (f.set_fmu_state)(self.instance, state) }, "fmi3SetFMUState", &self.log);
+        check(unsafe { (f.free_fmu_state)(self.instance, &mut state) }, "fmi3FreeFMUState", &self.log)?;
+        set
     }
 
     fn f(&self) -> &Functions3 {

@@ -67,20 +67,34 @@ pub const MODEL_EXCHANGE_FUNCTION_NAMES: [&str; 10] = [
 pub enum Platform {
     Linux64,
     Win64,
+    /// FMI 3 archives only (`aarch64-linux`): FMI 2's `linux64` means x86_64.
+    Aarch64Linux,
 }
 
 impl Platform {
-    pub const ALL: [Platform; 2] = [Platform::Linux64, Platform::Win64];
+    pub const ALL: [Platform; 3] = [Platform::Linux64, Platform::Win64, Platform::Aarch64Linux];
 
     /// The platform this host runs on.
     pub const fn native() -> Platform {
-        if cfg!(windows) { Platform::Win64 } else { Platform::Linux64 }
+        if cfg!(windows) {
+            Platform::Win64
+        } else if cfg!(target_arch = "aarch64") {
+            Platform::Aarch64Linux
+        } else {
+            Platform::Linux64
+        }
+    }
+
+    /// Whether FMI 2.0 has a platform folder for it (section 2.3 knows win32/64, linux32/64, darwin32/64).
+    pub const fn in_fmi2(self) -> bool {
+        !matches!(self, Platform::Aarch64Linux)
     }
 
     pub const fn folder(self) -> &'static str {
         match self {
             Platform::Linux64 => "linux64",
             Platform::Win64 => "win64",
+            Platform::Aarch64Linux => "aarch64-linux",
         }
     }
 
@@ -88,12 +102,13 @@ impl Platform {
         match self {
             Platform::Linux64 => "x86_64-unknown-linux-gnu",
             Platform::Win64 => "x86_64-pc-windows-gnu",
+            Platform::Aarch64Linux => "aarch64-unknown-linux-gnu",
         }
     }
 
     const fn suffix(self) -> &'static str {
         match self {
-            Platform::Linux64 => ".so",
+            Platform::Linux64 | Platform::Aarch64Linux => ".so",
             Platform::Win64 => ".dll",
         }
     }
@@ -108,6 +123,7 @@ impl Platform {
         match self {
             Platform::Linux64 => "x86_64-linux",
             Platform::Win64 => "x86_64-windows",
+            Platform::Aarch64Linux => "aarch64-linux",
         }
     }
 
@@ -119,7 +135,7 @@ impl Platform {
     /// The file cargo writes for a package's cdylib.
     pub fn cargo_library(self, package: &str) -> String {
         let prefix = match self {
-            Platform::Linux64 => "lib",
+            Platform::Linux64 | Platform::Aarch64Linux => "lib",
             Platform::Win64 => "",
         };
         format!("{prefix}{}{}", package.replace('-', "_"), self.suffix())

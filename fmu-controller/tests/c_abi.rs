@@ -11,6 +11,7 @@ use fmu_controller::Var;
 use fmi2_types::fmi2Status::Warning;
 
 fmi2_conformance::conformance_tests!(subject, steps = 300);
+fmi2_conformance::conformance_tests_fmi3!(subject, steps = 300);
 
 /// The controller owns its grid: off-grid points hold u, a coarse step takes every sample it passes, a
 /// step shorter than the tolerance changes nothing.
@@ -264,4 +265,72 @@ fn coarse_steps_sample_as_the_grid_does_with_the_measurement_held() {
             "a step of {periods} periods at its end"
         );
     }
+}
+
+/// FMI 3 with early return allowed: a step of ten sample periods ends at the next sample instant, exactly,
+/// and the outputs there are the ones an FMI 2 instance stepping at the sample period gives, bit for bit.
+#[test]
+fn fmi3_returns_early_at_each_sample_instant() {
+    use fmi2_host::fmi3::CoSimulationOptions;
+    let subject = subject();
+    let h = gyroscope_dynamics::paper::SAMPLE_PERIOD;
+    let early = subject.instance3(CoSimulationOptions { early_return_allowed: true, ..Default::default() });
+    // The stop time of slave_in's, for the same memory design.
+    early.enter_initialization_mode(0.0, Some(10.0)).unwrap();
+    early.exit_initialization_mode().unwrap();
+    let fmi2 = subject.slave_in(Reached::StepComplete);
+    let u = [Var::Ux.into(), Var::Uy.into()];
+    let (mut t, mut k) = (0.0, 0u32);
+    while k < 30 {
+        let step = early.do_step(t, 1e-3).unwrap();
+        k += 1;
+        assert!(step.early_return, "t = {t}: the step of 1e-3 returns at the next instant");
+        assert_eq!(step.last_successful_time, k as f64 * h, "exactly at t_k = t_0 + k h");
+        assert!(!step.event_handling_needed, "no Event Mode unless the master uses it");
+        assert_eq!(fmi2.do_step((k - 1) as f64 * h, h), OK, "{}", fmi2.last_message());
+        let mut expected = [0.0; 2];
+        assert_eq!(fmi2.get_real(&u, &mut expected), OK);
+        let got = early.get_float64(&u).unwrap();
+        assert_eq!(got.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), expected.map(f64::to_bits), "t_{k}");
+        t = step.last_successful_time;
+    }
+    assert!(early.messages().iter().all(|m| m.status != fmi3_types::fmi3Status::Warning), "no coarse-step warning");
+    // A step that ends on an instant (within the grid tolerance) does not return early.
+    let step = early.do_step(t, h * (1.0 + 1e-12)).unwrap();
+    assert!(!step.early_return);
+}
+
+/// FMI 3 with Event Mode: after initialization and at every sample instant the master updates the
+/// discrete states in Event Mode, which give the next instant; stepping in Event Mode is refused.
+#[test]
+fn fmi3_takes_its_samples_in_event_mode() {
+    use fmi2_host::fmi3::CoSimulationOptions;
+    let subject = subject();
+    let h = gyroscope_dynamics::paper::SAMPLE_PERIOD;
+    for early_return_allowed in [true, false] {
+        let s =
+            subject.instance3(CoSimulationOptions { early_return_allowed, event_mode_used: true, logging_on: true });
+        s.enter_initialization_mode(0.0, Some(1.0)).unwrap();
+        s.exit_initialization_mode().unwrap();
+        assert_eq!(s.update_discrete_states().unwrap(), Some(h), "the next instant after t_0");
+        s.enter_step_mode().unwrap();
+        let step = s.do_step(0.0, 1e-3).unwrap();
+        assert!(step.event_handling_needed, "the step ends at an instant: {step:?}");
+        assert_eq!(step.early_return, early_return_allowed, "{step:?}");
+        let reached = if early_return_allowed { h } else { 1e-3 };
+        assert_eq!(step.last_successful_time, reached);
+        // Without early return the coarse step passes nine instants with held inputs: said, as in FMI 2.
+        assert_eq!(step.status == fmi3_types::fmi3Status::Warning, !early_return_allowed, "{step:?}");
+        s.enter_event_mode().unwrap();
+        s.set_float64(&[Var::Qx.into()], &[0.25]).unwrap();
+        let next = s.update_discrete_states().unwrap().expect("a next instant");
+        assert!((next - (reached + h)).abs() < 1e-15, "{next} after {reached}");
+        s.enter_step_mode().unwrap();
+        assert!(s.do_step(reached, h).is_ok(), "{}", s.last_message());
+    }
+    let s = subject.instance3(CoSimulationOptions { event_mode_used: true, ..Default::default() });
+    s.enter_initialization_mode(0.0, None).unwrap();
+    s.exit_initialization_mode().unwrap();
+    let refused = s.do_step(0.0, h).unwrap_err();
+    assert!(refused.contains("not allowed in state EventMode"), "{refused}");
 }

@@ -4,3 +4,4 @@ mod common;
 use common::subject;
 
 fmi2_conformance::conformance_tests!(subject, steps = 200);
+fmi2_conformance::conformance_tests_fmi3!(subject, steps = 200);

@@ -14,6 +14,7 @@ fn exports_all_44_functions() {
 }
 
 fmi2_conformance::conformance_tests!(subject, steps = 200);
+fmi2_conformance::conformance_tests_fmi3!(subject, steps = 200);
 
 /// A state that overflows makes the step fail (fmi2Discard, StepFailed): still readable and terminable.
 #[test]

@@ -225,7 +225,7 @@ pub fn write(dist: &Path, out: &Path, tool: &str, version: &str) -> Result<Vec<P
         });
         let options =
             format!("StartTime, 0\nStopTime, {}\nStepSize, {}\nRelTol, {}\n", case.stop, case.step, case.tolerance);
-        for platform in Platform::ALL {
+        for platform in Platform::ALL.into_iter().filter(|p| p.in_fmi2()) {
             let folder = out
                 .join("fmus/2.0")
                 .join(case.interface.folder())

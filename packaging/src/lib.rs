@@ -80,9 +80,13 @@ pub fn build_release(root: &Path, entries: &[&Entry], platform: Platform) -> Res
     if !status.success() {
         return Err(format!(
             "cargo build --release for {} failed ({status}); the cross-build needs `rustup target add {}` and \
-             Debian's gcc-mingw-w64-x86-64, which packaging/bootstrap.sh installs",
+             Debian's {}, which packaging/bootstrap.sh installs",
             platform.folder(),
-            platform.rust_target()
+            platform.rust_target(),
+            match platform {
+                Platform::Aarch64Linux => "gcc-aarch64-linux-gnu and libc6-dev-arm64-cross",
+                _ => "gcc-mingw-w64-x86-64",
+            }
         ));
     }
     Ok(())
@@ -131,6 +135,30 @@ impl Standard {
             Standard::Fmi3 => out_dir.join("fmi3"),
         }
     }
+}
+
+/// Checks a Linux binary of another machine from its ELF tables: its architecture, and that it exports
+/// at least the FMI functions (a Rust cdylib exports nothing else but what the linker adds).
+pub fn check_elf_exports(bytes: &[u8], platform: Platform, expected: &[&str]) -> Result<(), String> {
+    use object::{Object, ObjectSymbol};
+    let file = object::File::parse(bytes).map_err(|e| format!("not an ELF file: {e}"))?;
+    let machine = match platform {
+        Platform::Aarch64Linux => object::Architecture::Aarch64,
+        _ => object::Architecture::X86_64,
+    };
+    if file.architecture() != machine {
+        return Err(format!("built for {:?}, not {machine:?}", file.architecture()));
+    }
+    let exported: std::collections::HashSet<String> = file
+        .dynamic_symbols()
+        .filter(|s| s.is_definition() && s.is_global())
+        .filter_map(|s| s.name().ok().map(String::from))
+        .collect();
+    let missing: Vec<&&str> = expected.iter().filter(|name| !exported.contains(**name)).collect();
+    if !missing.is_empty() {
+        return Err(format!("the FMI functions {missing:?} are not exported"));
+    }
+    Ok(())
 }
 
 /// The exported names and the imported DLLs of a Windows binary, from its PE tables.
@@ -219,7 +247,11 @@ pub fn check_binary(platform: Platform, binary: &Path, description: &ModelDescri
             check_pe_tables(&exports, &imports, &exported_functions(description))
                 .map_err(|e| format!("{}: {e}", binary.display()))
         }
-        Platform::Linux64 => Err(format!("{}: a linux64 binary is only checked on Linux", binary.display())),
+        Platform::Aarch64Linux | Platform::Linux64 => {
+            let bytes = std::fs::read(binary).map_err(|e| format!("cannot read {}: {e}", binary.display()))?;
+            check_elf_exports(&bytes, platform, &exported_functions(description))
+                .map_err(|e| format!("{}: {e}", binary.display()))
+        }
     }
 }
 

@@ -15,8 +15,9 @@ struct Arguments {
     /// Package what is already built instead of running cargo build first.
     #[arg(long)]
     no_build: bool,
-    /// Platforms to carry binaries for (default: linux64 and win64).
-    #[arg(long = "platform", value_name = "PLATFORM", value_parser = ["linux64", "win64"])]
+    /// Platforms to carry binaries for (default: linux64 and win64 in both standards' archives, and
+    /// aarch64-linux in FMI 3's).
+    #[arg(long = "platform", value_name = "PLATFORM", value_parser = ["linux64", "win64", "aarch64-linux"])]
     platforms: Vec<String>,
     /// Print the catalog (model identifier, cargo package, archive name) and stop: the one list of FMUs
     /// that scripts and tests ask for.
@@ -55,10 +56,21 @@ fn main() {
             Platform::ALL.into_iter().filter(|p| arguments.platforms.iter().any(|name| name == p.folder())).collect()
         };
         let root = packaging::workspace_root()?;
+        let mut platforms = platforms;
         if !arguments.no_build {
+            let mut built = Vec::new();
             for &platform in &platforms {
-                packaging::build_release(&root, &entries, platform)?;
+                match packaging::build_release(&root, &entries, platform) {
+                    Ok(()) => built.push(platform),
+                    // The FMI 3 archives go without aarch64 binaries, said in one line; the test command's
+                    // aarch64 tests then fail with the reason.
+                    Err(why) if platform == Platform::Aarch64Linux => {
+                        eprintln!("package-fmus: no aarch64-linux binaries in the FMI 3 archives: {why}")
+                    }
+                    Err(why) => return Err(why),
+                }
             }
+            platforms = built;
         }
         let out = if arguments.out.is_absolute() { arguments.out.clone() } else { root.join(&arguments.out) };
         for entry in &entries {
@@ -67,6 +79,11 @@ fn main() {
                 .map(|&platform| (platform, packaging::release_dir(&root, platform).join(entry.library_file(platform))))
                 .collect();
             for standard in packaging::Standard::ALL {
+                let binaries: Vec<(Platform, PathBuf)> = binaries
+                    .iter()
+                    .filter(|(p, _)| standard == packaging::Standard::Fmi3 || p.in_fmi2())
+                    .cloned()
+                    .collect();
                 let path = packaging::write_archive(entry, standard, &binaries, &out)?;
                 println!("wrote {}", path.display());
             }

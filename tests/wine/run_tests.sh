@@ -2,7 +2,8 @@
 # The win64 FMUs under Wine, driven by Windows builds of the project's own hosts:
 #   1. the C-ABI conformance suite of each FMU (its tests/c_abi.rs, cross-built, run by tests/wine/run.sh);
 #   2. the closed loop from dist/GyroscopeLoop.ssp (its win64 binaries) by the Windows cosim-master,
-#      whose trace at T = 1 must be the native run's byte for byte.
+#      whose trace at T = 1 must be the native run's byte for byte; and the FMI 3 loop from
+#      dist/fmi3/GyroscopeLoop.ssp (its x86_64-windows binaries), with and without early return, likewise.
 # Needs the packaged archives (cargo run -p packaging) and what packaging/bootstrap.sh installs.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -28,4 +29,18 @@ for case in "paper" "fosmc_stc disturbance" "fosmc alternative_gains"; do
         exit 1
     fi
     echo "closed loop ($case), T = 1: linux64 and win64 traces identical ($(wc -l <"$out/$name.linux64.csv") rows)"
+done
+for case in "--step 1e-4" "--step 1e-3 --early-return"; do
+    name="fmi3$(echo "$case" | tr -d ' -')"
+    # shellcheck disable=SC2086
+    target/release/cosim-master --ssp dist/fmi3/GyroscopeLoop.ssp $case --stop 1 --out "$out/$name.x86_64-linux.csv" >/dev/null
+    # shellcheck disable=SC2086
+    tests/wine/run.sh "target/$target/release/cosim-master.exe" --ssp dist/fmi3/GyroscopeLoop.ssp $case --stop 1 \
+        --out "$out/$name.x86_64-windows.csv" >/dev/null
+    if ! cmp -s "$out/$name.x86_64-linux.csv" "$out/$name.x86_64-windows.csv"; then
+        echo "the FMI 3 closed loop ($case) differs between x86_64-linux and x86_64-windows:"
+        cmp "$out/$name.x86_64-linux.csv" "$out/$name.x86_64-windows.csv" || true
+        exit 1
+    fi
+    echo "FMI 3 closed loop ($case), T = 1: x86_64-linux and x86_64-windows traces identical ($(wc -l <"$out/$name.x86_64-linux.csv") rows)"
 done

@@ -7,11 +7,20 @@ use cosim_master::{Backend, Options, Simulation, Trace};
 use std::path::PathBuf;
 
 pub fn ssp_path() -> PathBuf {
+    ssp_in("dist")
+}
+
+/// The FMI 3 loop, `dist/fmi3/GyroscopeLoop.ssp`.
+pub fn fmi3_ssp_path() -> PathBuf {
+    ssp_in("dist/fmi3")
+}
+
+fn ssp_in(folder: &str) -> PathBuf {
     let manifest = std::env::var("CARGO_MANIFEST_DIR").expect("cargo test sets CARGO_MANIFEST_DIR");
     let path = PathBuf::from(manifest)
         .parent()
         .expect("the crate sits in the workspace")
-        .join("dist")
+        .join(folder)
         .join("GyroscopeLoop.ssp");
     assert!(
         path.is_file(),
@@ -26,9 +35,13 @@ pub fn open() -> Ssp {
 }
 
 pub fn run(backend: Backend, sets: &[&str], configure: impl FnOnce(&mut Options)) -> Trace {
+    run_ssp(&ssp_path(), backend, sets, configure)
+}
+
+pub fn run_ssp(ssp: &std::path::Path, backend: Backend, sets: &[&str], configure: impl FnOnce(&mut Options)) -> Trace {
     let mut options = Options::new(backend).with_sets(sets);
     configure(&mut options);
-    Simulation::new(&mut open(), &options).unwrap().run().unwrap()
+    Simulation::new(&mut Ssp::open(ssp).unwrap(), &options).unwrap().run().unwrap()
 }
 
 /// The columns of the closed loop before the excitation FMU existed.
