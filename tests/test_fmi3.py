@@ -169,3 +169,20 @@ def test_omsimulator_runs_the_fmi3_loop_as_the_native_master(tmp_path):
     assert last[0] == 1.0
     for name in ("x", "y"):
         assert abs(last[column[f"plant.{name}"]] - end[header.index(name)]) < 2e-9, name
+
+
+def test_fmpy_runs_the_excitation_in_model_exchange_with_its_time_event():
+    """The excitation has no continuous states in Model Exchange: its outputs are functions of time, and a
+    step's time is a time event (fmi3UpdateDiscreteStates gives it), which fmpy lands on."""
+    values = {"E_x_shape": 2, "E_x_amplitude": 1.5, "E_x_start_time": 0.00505, "Omega_z_shape": 3,
+              "Omega_z_amplitude": 0.2, "Omega_z_frequency": 100.0}
+    md = read_model_description(archive("GyroscopeExcitation"))
+    assert md.modelExchange is not None and md.numberOfContinuousStates == 0
+    result = simulate_fmu(archive("GyroscopeExcitation"), fmi_type="ModelExchange", stop_time=0.01,
+                          output_interval=1e-3, start_values=values)
+    t = result["time"]
+    assert 0.00505 in t, "the time event is a point of the result"
+    assert np.array_equal(result["E_x"], np.where(t >= 0.00505, 1.5, 0.0))
+    assert np.allclose(result["Omega_z"], 0.1 + 0.2 * np.sin(100.0 * t), rtol=0, atol=1e-15)
+    # Its FMI 2 archive, published before, offers co-simulation only.
+    assert read_model_description(str(DIST / "GyroscopeExcitation.fmu")).modelExchange is None

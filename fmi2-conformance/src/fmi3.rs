@@ -166,7 +166,7 @@ pub fn instantiation(subject: &Subject) {
     let model_exchange = Instance3::model_exchange(&b, "x", subject.token(), false);
     assert_eq!(
         model_exchange.is_ok(),
-        subject.description.info.capabilities.model_exchange,
+        subject.description.fmi3_model_exchange(),
         "Model Exchange exactly when declared: {:?}",
         model_exchange.err()
     );

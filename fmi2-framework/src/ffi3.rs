@@ -100,7 +100,7 @@ unsafe fn instantiate<M: Model>(
         let Some(interface) = interface else {
             return refuse(format!("'{name}': {identifier} offers no scheduled execution"));
         };
-        if interface == Interface::ModelExchange && !description.info.capabilities.model_exchange {
+        if interface == Interface::ModelExchange && !description.fmi3_model_exchange() {
             return refuse(format!("'{name}': {identifier} offers co-simulation only, no Model Exchange"));
         }
         // SAFETY: NULL or a NUL-terminated string.

@@ -527,7 +527,9 @@ impl<M: Model> Instance<M> {
         let start = self.core.start_time;
         let mut end = StepEnd { time: current + step, early_return: false, event_handling_needed: false };
         let mut taken = step;
+        // Only an FMU that declares instants of its own (mightReturnEarlyFromDoStep) returns early.
         if self.early_return_allowed
+            && M::description().info.capabilities.internal_instants.is_some()
             && current.is_finite()
             && step.is_finite()
             && let Some(instant) = self.model.next_event_time(current, start)

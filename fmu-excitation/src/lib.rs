@@ -138,6 +138,9 @@ pub fn description() -> &'static ModelDescription {
             experiment: DefaultExperiment::fixed_step(paper::STOP_TIME, paper::SAMPLE_PERIOD),
             equations: EQUATIONS,
         );
+        let mut info = info;
+        // FMI 3 Model Exchange: no continuous states; a step's time is a time event.
+        info.capabilities.fmi3_model_exchange = true;
         ModelDescription::new(info, Var::table()).expect("the excitation's variable table follows the FMI rules")
     })
 }
@@ -239,6 +242,19 @@ impl Model for GyroscopeExcitation {
 
     fn do_step(&mut self, _ctx: &mut Context, _step: f64) -> Result<(), Failure> {
         Ok(())
+    }
+
+    /// The next step time after `time` of a Step signal: a time event in Model Exchange, where the output
+    /// jumps (the step takes effect at its time: t >= start_time).
+    fn next_event_time(&self, time: f64, _start_time: f64) -> Option<f64> {
+        let signals = self.signals.as_deref()?;
+        signals
+            .iter()
+            .filter_map(|s| match s {
+                Signal::Step { at, .. } if *at > time => Some(*at),
+                _ => None,
+            })
+            .reduce(f64::min)
     }
 
     /// The signals follow from the parameters, which the FMU state holds.

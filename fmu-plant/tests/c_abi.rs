@@ -83,3 +83,70 @@ fmi2_conformance::model_exchange_tests!(
         (Var::OmegaZ.into(), 0.7)
     ]
 );
+
+/// FMI 3 Model Exchange: the Jacobian of the state derivatives through fmi3GetDirectionalDerivative is
+/// the FMI 2 face's, and fmi3GetAdjointDerivative with a unit seed on one unknown gives that unknown's
+/// row of it (sensitivity = J^T seed), value for value.
+#[test]
+fn fmi3_jacobian_and_adjoint_match_the_fmi2_directional_derivative() {
+    use fmi2_host::fmi3::Instance3;
+    let subject = subject();
+    let description = fmu_plant::description();
+    let unknowns: Vec<u32> = description.derivatives().map(|v| v.value_reference).collect();
+    let mut knowns: Vec<u32> = description.continuous_states().to_vec();
+    knowns.extend([Var::Ux, Var::Uy, Var::DisturbanceX, Var::OmegaZ].map(u32::from));
+    // The FMI 2 Jacobian, column by column, in Model Exchange at the initial point.
+    let fmi2 = subject.me_slave();
+    fmi2.initialize(0.0, None, &[(Var::X0.into(), 0.3), (Var::Vy0.into(), -0.2)]).unwrap();
+    let mut jacobian = vec![vec![0.0; knowns.len()]; unknowns.len()];
+    for (j, &known) in knowns.iter().enumerate() {
+        let mut column = vec![0.0; unknowns.len()];
+        assert_eq!(fmi2.directional_derivative(&unknowns, &[known], &[1.0], &mut column), fmi2_types::fmi2Status::OK);
+        for (i, x) in column.into_iter().enumerate() {
+            jacobian[i][j] = x;
+        }
+    }
+    let fmi3 = Instance3::model_exchange(&subject.binary3(), "jacobian", subject.token(), false).unwrap();
+    fmi3.enter_initialization_mode(0.0, None).unwrap();
+    fmi3.set_float64(&[Var::X0.into(), Var::Vy0.into()], &[0.3, -0.2]).unwrap();
+    fmi3.exit_initialization_mode().unwrap();
+    let f = &fmi3.binary.functions;
+    for (j, &known) in knowns.iter().enumerate() {
+        let mut column = vec![0.0; unknowns.len()];
+        let status = unsafe {
+            (f.get_directional_derivative)(
+                fmi3.instance,
+                unknowns.as_ptr(),
+                unknowns.len(),
+                &known,
+                1,
+                &1.0,
+                1,
+                column.as_mut_ptr(),
+                column.len(),
+            )
+        };
+        assert_eq!(status, fmi3_types::fmi3Status::OK, "{}", fmi3.last_message());
+        let expected: Vec<f64> = jacobian.iter().map(|row| row[j]).collect();
+        assert_eq!(column, expected, "column of value reference {known}");
+    }
+    assert!(jacobian.iter().flatten().any(|&x| x != 0.0 && x != 1.0), "a Jacobian with entries of the model");
+    for (i, &unknown) in unknowns.iter().enumerate() {
+        let mut row = vec![0.0; knowns.len()];
+        let status = unsafe {
+            (f.get_adjoint_derivative)(
+                fmi3.instance,
+                &unknown,
+                1,
+                knowns.as_ptr(),
+                knowns.len(),
+                &1.0,
+                1,
+                row.as_mut_ptr(),
+                row.len(),
+            )
+        };
+        assert_eq!(status, fmi3_types::fmi3Status::OK, "{}", fmi3.last_message());
+        assert_eq!(row, jacobian[i], "row of value reference {unknown}");
+    }
+}

@@ -332,6 +332,9 @@ pub struct Capabilities {
     /// return early (`mightReturnEarlyFromDoStep`) and the master may handle them in Event Mode
     /// (`hasEventMode`); `fixedInternalStepSize` names the variable that holds their spacing.
     pub internal_instants: Option<InternalInstants>,
+    /// The FMI 3 archive also offers Model Exchange (an FMU without continuous states whose outputs are
+    /// functions of time, with time events): the FMI 2 archive, published before, stays as it is.
+    pub fmi3_model_exchange: bool,
 }
 
 /// The instants a co-simulation FMU acts at by itself, for FMI 3's description.
@@ -353,6 +356,7 @@ impl Capabilities {
             provides_directional_derivative: false,
             model_exchange: false,
             internal_instants: None,
+            fmi3_model_exchange: false,
         }
     }
 }
@@ -501,6 +505,11 @@ impl ModelDescription {
     /// FMI 3's independent variable `time` takes the value reference after the table's variables.
     pub fn time_value_reference(&self) -> u32 {
         self.variables.len() as u32
+    }
+
+    /// Whether the FMI 3 archive offers Model Exchange.
+    pub fn fmi3_model_exchange(&self) -> bool {
+        self.info.capabilities.model_exchange || self.info.capabilities.fmi3_model_exchange
     }
 
     /// The spacing of the FMU's own instants (`fixedInternalStepSize`), if it has any.

@@ -42,7 +42,7 @@ pub(crate) fn write(d: &ModelDescription, token: &str) -> String {
         ("providesDirectionalDerivatives", derivatives),
         ("providesAdjointDerivatives", derivatives),
     ];
-    if caps.model_exchange {
+    if d.fmi3_model_exchange() {
         let mut attributes = common.to_vec();
         attributes.push(("needsCompletedIntegratorStep", "false"));
         empty(&mut w, element("ModelExchange", &attributes));
