@@ -27,6 +27,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
                        fmi2CallbackLoggerTYPE)
+from fmpy.fmi3 import FMU3Slave
 from fmpy.ssp.ssd import read_ssd, read_ssv
 
 from . import archive as untrusted
@@ -160,8 +161,14 @@ class Log:
         addLoggerProxy(ctypes.byref(self.callbacks))
 
     def _log(self, component, instance, status, category, message):
-        text = message.decode("utf-8", errors="replace")
-        name = instance.decode("utf-8", errors="replace")
+        self._record(instance.decode("utf-8", errors="replace"), status, message.decode("utf-8", errors="replace"))
+
+    def fmi3_logger(self, name):
+        """FMI 3's log callback for one instance (its messages carry no instance name)."""
+        return lambda environment, status, category, message: self._record(
+            name, status, message.decode("utf-8", errors="replace"))
+
+    def _record(self, name, status, text):
         if status == 1:
             print(f"warning: {name}: {text}", file=sys.stderr)
         elif status >= 3:
@@ -194,21 +201,60 @@ class Element:
         untrusted.unpack(fmu, folder, limits, component.source)
         self.directory = folder
         self.md = read_model_description(str(folder))
+        # FMI 3 archives (dist/fmi3) run through fmpy's FMU3Slave, FMI 2 ones through FMU2Slave.
+        self.fmi3 = self.md.fmiVersion.startswith("3")
         identifier = self.md.coSimulation.modelIdentifier
         if not untrusted.is_plain_name(identifier):
             raise untrusted.ArchiveError(f"{component.source}: modelIdentifier '{identifier}' is not a plain name")
         self.slave = None
         self.variables = {v.name: v for v in self.md.modelVariables}
         # The trace and the exchange are of Real signals: an FMU's other outputs are not read.
-        self.output_names = [u.variable.name for u in self.md.outputs if u.variable.type == "Real"]
+        self.output_names = [u.variable.name for u in self.md.outputs if u.variable.type in ("Real", "Float64")]
         self.output_refs = refs([self.variables[n].valueReference for n in self.output_names])
         self.outputs = (ctypes.c_double * len(self.output_names))()
         self.initialized = False
 
     def load(self, log):
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self.directory),
-                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
-        self.slave.instantiate(callbacks=log.callbacks)
+        if self.fmi3:
+            self.slave = FMU3Slave(guid=self.md.instantiationToken, unzipDirectory=str(self.directory),
+                                   modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+            self.slave.instantiate(logMessage=log.fmi3_logger(self.name))
+        else:
+            self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self.directory),
+                                   modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+            self.slave.instantiate(callbacks=log.callbacks)
+
+    def start(self, start, stop):
+        """Sets the experiment up and enters initialization (FMI 3 does both in one call)."""
+        if self.fmi3:
+            self.slave.enterInitializationMode(startTime=start, stopTime=stop)
+        else:
+            self.slave.setupExperiment(startTime=start, stopTime=stop)
+            self.slave.enterInitializationMode()
+
+    def get_outputs(self):
+        s, n = self.slave, len(self.output_names)
+        if self.fmi3:
+            _check(s.fmi3GetFloat64(s.component, self.output_refs, n, self.outputs, n), f"{self.name} fmi3GetFloat64")
+        else:
+            _check(s.fmi2GetReal(s.component, self.output_refs, n, self.outputs), f"{self.name} fmi2GetReal")
+
+    def set_reals(self, refs, values, n):
+        s = self.slave
+        if self.fmi3:
+            _check(s.fmi3SetFloat64(s.component, refs, n, values, n), f"{self.name} fmi3SetFloat64")
+        else:
+            _check(s.fmi2SetReal(s.component, refs, n, values), f"{self.name} fmi2SetReal")
+
+    def do_step(self, t, h):
+        s = self.slave
+        if self.fmi3:
+            flags = [ctypes.c_bool() for _ in range(3)]
+            last = ctypes.c_double()
+            _check(s.fmi3DoStep(s.component, t, h, True, *map(ctypes.byref, flags), ctypes.byref(last)),
+                   f"{self.name} fmi3DoStep")
+        else:
+            _check(s.fmi2DoStep(s.component, t, h, 1), f"{self.name} fmi2DoStep")
 
     def feeds_through(self, input_name):
         return any(input_name in [d.name for d in u.dependencies] for u in self.md.outputs)
@@ -217,8 +263,12 @@ class Element:
         v = self.variables.get(variable)
         if v is None:
             raise ValueError(f"{self.name} has no variable '{variable}'")
-        if v.type == "Real":
-            self.slave.setReal([v.valueReference], [float(text)])
+        if v.type in ("Real", "Float64"):
+            setter = self.slave.setFloat64 if self.fmi3 else self.slave.setReal
+            setter([v.valueReference], [float(text)])
+        elif self.fmi3 and v.type in ("Int32", "Enumeration"):
+            # FMI 3 sets enumerations through Int64.
+            (self.slave.setInt64 if v.type == "Enumeration" else self.slave.setInt32)([v.valueReference], [int(text)])
         elif v.type in ("Integer", "Enumeration"):
             self.slave.setInteger([v.valueReference], [int(text)])
         elif v.type == "Boolean":
@@ -254,7 +304,7 @@ def check_wiring(names, connections, elements):
                 raise ValueError(f"{what}: {element} has no variable '{connector}'")
             if v.causality != causality:
                 raise ValueError(f"{what}: {element}.{connector} is {v.causality}, not an {causality}")
-            if v.type != "Real":
+            if v.type not in ("Real", "Float64"):
                 raise ValueError(f"{what}: {element}.{connector} is {v.type}, and this runner passes Real signals")
         end = (c.endElement, c.endConnector)
         if end in driven:
@@ -312,7 +362,8 @@ class _Inputs:
         self.sources = [(source, index) for _, source, index in links]  # (source element, output index)
         self.refs = refs([vr for vr, _, _ in links])
         self.values = (ctypes.c_double * len(links))()
-        self.extrapolate = extrapolate and bool(element.md.coSimulation.canInterpolateInputs)
+        # FMI 3 has no input derivatives (fmi2SetRealInputDerivatives is gone).
+        self.extrapolate = extrapolate and not element.fmi3 and bool(element.md.coSimulation.canInterpolateInputs)
         self.orders = (ctypes.c_int * len(links))(*([1] * len(links)))
         self.slopes = (ctypes.c_double * len(links))()
         self.previous = None
@@ -322,8 +373,8 @@ class _Inputs:
             return
         for i, (source, index) in enumerate(self.sources):
             self.values[i] = source.outputs[index]
+        self.element.set_reals(self.refs, self.values, len(self.sources))
         s = self.element.slave
-        _check(s.fmi2SetReal(s.component, self.refs, len(self.sources), self.values), f"{self.element.name} fmi2SetReal")
         if self.extrapolate:
             # The slope through the last two communication points (zero at the first).
             if self.previous is not None and t > self.previous[0]:
@@ -404,8 +455,7 @@ def _simulate(scenario, ssp_path, ssd, experiment, step, stop, names, elements, 
         assignments.append((experiment.step_parameter, repr(step)))
 
     for n in names:
-        elements[n].slave.setupExperiment(startTime=experiment.start, stopTime=stop if scenario.announce_stop else None)
-        elements[n].slave.enterInitializationMode()
+        elements[n].start(experiment.start, stop if scenario.announce_stop else None)
     for name, text in assignments:
         element, variable = name.split(".", 1)
         if element not in elements:
@@ -444,8 +494,7 @@ def _simulate(scenario, ssp_path, ssd, experiment, step, stop, names, elements, 
         for el in ordered:
             if not scenario.jacobi:
                 earlier[el.name].set(t)
-            s = el.slave
-            _check(s.fmi2GetReal(s.component, el.output_refs, len(el.output_names), el.outputs), f"{el.name} fmi2GetReal")
+            el.get_outputs()
         rows[k, 0] = t
         column = 1
         for n in names:
@@ -458,7 +507,7 @@ def _simulate(scenario, ssp_path, ssd, experiment, step, stop, names, elements, 
             # The summing master's clamped last step is what is left to the stop time.
             h = stop - t if scenario.clock == "summed" and t + step > stop else step
             for el in ordered:
-                _check(el.slave.fmi2DoStep(el.slave.component, t, h, 1), f"{el.name} fmi2DoStep")
+                el.do_step(t, h)
         if not np.all(np.isfinite(rows[k])) or np.max(np.abs(rows[k])) > DIVERGED:
             rows = rows[: k + 1]
             diverged_at = t

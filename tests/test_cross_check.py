@@ -15,7 +15,10 @@ from fmpy import read_model_description
 from scipy.integrate import solve_ivp
 
 LAYOUT = ROOT / "dist" / "cross-check" / "fmus" / "2.0"
+LAYOUT3 = ROOT / "dist" / "cross-check" / "fmus" / "3.0"
 MODEL_DIRS = sorted(p.parent for p in LAYOUT.glob("*/*/*/*/*/*_ref.csv"))
+# FMI 3's, beside (the same references: the FMI 3 face gives the FMI 2 face's bits).
+MODEL_DIRS3 = sorted(p.parent for p in LAYOUT3.glob("*/*/*/*/*/*_ref.csv"))
 
 
 def test_the_layout_has_every_model_interface_and_platform():
@@ -29,7 +32,24 @@ def test_the_layout_has_every_model_interface_and_platform():
     assert found == expected, sorted(found ^ expected)
 
 
-@pytest.mark.parametrize("model_dir", MODEL_DIRS, ids=lambda p: "/".join(p.parts[-5:]) if isinstance(p, pathlib.Path) else str(p))
+def test_the_fmi3_layout_has_every_model_interface_and_platform():
+    assert MODEL_DIRS3, f"{LAYOUT3} is empty: cargo run --release -p packaging --bin cross-check (tests/run_all.sh does)"
+    found = {(p.parts[-5], p.parts[-4], p.name) for p in MODEL_DIRS3}
+    interfaces = []
+    for model in catalog():
+        description = read_model_description(str(DIST / "fmi3" / f"{model}.fmu"))
+        interfaces += [("cs", model)] + ([("me", model)] if description.modelExchange else [])
+    platforms = ("x86_64-linux", "x86_64-windows", "aarch64-linux")
+    expected = {(interface, platform, model) for platform in platforms for interface, model in interfaces}
+    assert found == expected, sorted(found ^ expected)
+    for model_dir in MODEL_DIRS3:
+        assert read_model_description(str(model_dir / f"{model_dir.name}.fmu")).fmiVersion == "3.0"
+        twin = LAYOUT / model_dir.parts[-5] / "linux64" / model_dir.parts[-3] / model_dir.parts[-2] / model_dir.name
+        if twin.exists():
+            assert (twin / f"{twin.name}_ref.csv").read_bytes() == (model_dir / f"{model_dir.name}_ref.csv").read_bytes()
+
+
+@pytest.mark.parametrize("model_dir", MODEL_DIRS + MODEL_DIRS3, ids=lambda p: "/".join(p.parts[-6:]) if isinstance(p, pathlib.Path) else str(p))
 def test_fmpy_finds_no_problem(model_dir):
     assert validate_test_fmu(str(model_dir)) == []
     names = {p.name for p in model_dir.iterdir()}
@@ -52,7 +72,7 @@ def resimulate(model_dir):
     return options, reference, result
 
 
-@pytest.mark.parametrize("model_dir", [p for p in MODEL_DIRS if p.parts[-4] == "linux64"], ids=lambda p: "/".join(p.parts[-5:]) if isinstance(p, pathlib.Path) else str(p))
+@pytest.mark.parametrize("model_dir", [p for p in MODEL_DIRS + MODEL_DIRS3 if p.parts[-4] in ("linux64", "x86_64-linux")], ids=lambda p: "/".join(p.parts[-6:]) if isinstance(p, pathlib.Path) else str(p))
 def test_fmpy_reproduces_the_reference(model_dir):
     options, reference, result = resimulate(model_dir)
     np.testing.assert_allclose(result["time"], reference["time"], rtol=0, atol=1e-12)
@@ -99,4 +119,5 @@ def test_the_layout_validates_as_a_vendor_repository():
     """fmpy's check of a whole vendor repository (`python -m fmpy.cross_check.validate_vendor_repo`)."""
     from fmpy.cross_check.validate_vendor_repo import validate_repo
     fmu_count, _, problems = validate_repo(str(ROOT / "dist" / "cross-check"))
-    assert (fmu_count, problems) == (8, [])
+    # FMI 2: 4 cases x 2 platforms; FMI 3: 5 (the excitation's Model Exchange too) x 3 platforms.
+    assert (fmu_count, problems) == (8 + 15, [])

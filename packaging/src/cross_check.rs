@@ -30,6 +30,7 @@ impl Interface {
 }
 
 /// One experiment of the cross-check: an FMU, an interface, a time grid and the inputs at each point.
+#[derive(Clone)]
 pub struct Case {
     pub model: &'static str,
     pub interface: Interface,
@@ -42,6 +43,8 @@ pub struct Case {
     pub input_rows: Vec<Vec<f64>>,
     pub outputs: Vec<&'static str>,
     pub about: String,
+    /// An interface only the FMI 3 archive offers.
+    pub fmi3_only: bool,
 }
 
 impl Case {
@@ -125,6 +128,7 @@ pub fn cases(ssp: &Path) -> Result<Vec<Case>, String> {
             "The plant (eqs. 1-10) from x = y = 0.5 at rest, under u = [0.5 sin 2t, 0.3 cos 3t], E = [0.1 sin t, 0] \
                 and Omega_z = 0.1, nondimensional time."
                 .into(),
+        fmi3_only: false,
     };
     let (controller_stop, controller_step) = (0.1, 1e-4);
     let options = Options { stop: Some(controller_stop), step: Some(controller_step), ..Options::new(Backend::Fmi) }
@@ -149,6 +153,7 @@ pub fn cases(ssp: &Path) -> Result<Vec<Case>, String> {
         about: "The FOSMC+STC law (eqs. 11-23) with the paper's gains, fed the plant's outputs of the closed loop \
                 `cosim-master --parameter-set fosmc_stc` (the step is the law's sample period, 1e-4)."
             .into(),
+        fmi3_only: false,
     };
     let excitation = Case {
         model: "GyroscopeExcitation",
@@ -160,11 +165,12 @@ pub fn cases(ssp: &Path) -> Result<Vec<Case>, String> {
         input_rows: vec![],
         outputs: vec!["Omega_z", "E_x", "E_y"],
         about: "The excitation at its defaults: Omega_z = 0.1 (the paper's), E = 0.".into(),
+        fmi3_only: false,
     };
     Ok(vec![plant(Interface::CoSimulation), plant(Interface::ModelExchange), controller, excitation])
 }
 
-fn readme(case: &Case, tool: &str, version: &str) -> String {
+fn readme(case: &Case, tool: &str, version: &str, fmi3: bool) -> String {
     let mut text =
         format!("# {} ({}, exported by {tool} {version})\n\n{}\n\n", case.model, case.interface.folder(), case.about);
     let _ = writeln!(
@@ -190,6 +196,12 @@ fn readme(case: &Case, tool: &str, version: &str) -> String {
             ""
         }
     );
+    if fmi3 {
+        text.push_str(
+            "\nThis is the FMI 3.0 archive of the same binary: its FMI 3 face gives the FMI 2 face's numbers bit for \
+             bit (the project's FMI 3 conformance suite checks it), so the reference is the same.\n",
+        );
+    }
     if case.inputs.is_empty() {
         text.push_str("\nThe FMU has no inputs.\n");
     }
@@ -197,18 +209,32 @@ fn readme(case: &Case, tool: &str, version: &str) -> String {
     text
 }
 
-/// Writes the layout under `out` for every case and platform, from the archives in `dist`; returns the
-/// model folders written.
+/// Writes the layout under `out` for every case and platform, from the archives in `dist` (FMI 2's) and
+/// `dist/fmi3` (FMI 3's, under `fmus/3.0/` with FMI 3's platform tuples); returns the model folders
+/// written. The FMI 3 references are the FMI 2 face's: the same binary, whose FMI 3 face gives the same
+/// bits (fmi2-conformance's FMI 3 suite checks it for every FMU); FMI 3 adds the excitation's Model
+/// Exchange, whose outputs are the same functions of time.
 pub fn write(dist: &Path, out: &Path, tool: &str, version: &str) -> Result<Vec<PathBuf>, String> {
     let mut written = Vec::new();
-    for case in cases(&dist.join("GyroscopeLoop.ssp"))? {
+    let mut all = cases(&dist.join("GyroscopeLoop.ssp"))?;
+    let excitation_me = all.iter().find(|c| c.model == "GyroscopeExcitation").map(|c| Case {
+        interface: Interface::ModelExchange,
+        about: format!("{} Model Exchange: no continuous states, the outputs are functions of time.", c.about),
+        fmi3_only: true,
+        ..c.clone()
+    });
+    all.extend(excitation_me);
+    for case in all {
         let archive = dist.join(format!("{}.fmu", case.model));
         let size = std::fs::metadata(&archive).map_err(|e| format!("{}: {e}", archive.display()))?.len();
         if size > MAX_FMU_BYTES {
             return Err(format!("{} is {size} bytes, more than the rules' {MAX_FMU_BYTES}", archive.display()));
         }
         let fmu = Fmu::open(&archive)?;
-        let rows = reference(&fmu, &case)?;
+        // An interface of the FMI 3 archive only is referenced by the co-simulation of the same outputs.
+        let simulated =
+            if case.fmi3_only { Case { interface: Interface::CoSimulation, ..case.clone() } } else { case.clone() };
+        let rows = reference(&fmu, &simulated)?;
         let mut names = vec!["time"];
         names.extend(&case.outputs);
         let reference_csv = csv(&names, rows);
@@ -225,11 +251,18 @@ pub fn write(dist: &Path, out: &Path, tool: &str, version: &str) -> Result<Vec<P
         });
         let options =
             format!("StartTime, 0\nStopTime, {}\nStepSize, {}\nRelTol, {}\n", case.stop, case.step, case.tolerance);
-        for platform in Platform::ALL.into_iter().filter(|p| p.in_fmi2()) {
+        let fmi3_archive = dist.join("fmi3").join(format!("{}.fmu", case.model));
+        let layouts: Vec<(&str, &str, &Path)> = Platform::ALL
+            .into_iter()
+            .filter(|p| p.in_fmi2() && !case.fmi3_only)
+            .map(|p| ("fmus/2.0", p.folder(), archive.as_path()))
+            .chain(Platform::ALL.into_iter().map(|p| ("fmus/3.0", p.fmi3_folder(), fmi3_archive.as_path())))
+            .collect();
+        for (standard, platform, archive) in layouts {
             let folder = out
-                .join("fmus/2.0")
+                .join(standard)
                 .join(case.interface.folder())
-                .join(platform.folder())
+                .join(platform)
                 .join(tool)
                 .join(version)
                 .join(case.model);
@@ -239,7 +272,7 @@ pub fn write(dist: &Path, out: &Path, tool: &str, version: &str) -> Result<Vec<P
             if let Some(inputs) = &inputs_csv {
                 files.push((file("_in.csv"), inputs.clone()));
             }
-            files.push((folder.join("ReadMe.md"), readme(&case, tool, version)));
+            files.push((folder.join("ReadMe.md"), readme(&case, tool, version, standard == "fmus/3.0")));
             for (path, text) in files {
                 if path.extension().is_some_and(|e| e == "csv") && text.len() > MAX_CSV_BYTES {
                     return Err(format!(
