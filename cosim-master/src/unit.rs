@@ -155,6 +155,34 @@ fn description_of<R: std::io::Read + std::io::Seek>(
     Ok(description)
 }
 
+/// Unpacks an untrusted archive of the given FMI version into a fresh private folder (see [`archive`]);
+/// returns the folder, the description and the path of this platform's binary, a plain file of the
+/// archive (what unpack wrote, never a link to elsewhere).
+fn unpack_for_this_platform<R: std::io::Read + std::io::Seek>(
+    reader: R,
+    label: &str,
+    limits: &Limits,
+    fmi_version: u8,
+) -> Result<(TemporaryFolder, ParsedDescription, std::path::PathBuf), String> {
+    let mut zip = archive::open(reader, label, limits)?;
+    let description = description_of(&mut zip, label, limits)?;
+    if description.fmi_version != fmi_version {
+        return Err(format!("{label}: an FMI {}.0 archive, not FMI {fmi_version}.0", description.fmi_version));
+    }
+    let folder = TemporaryFolder::new("fmu")?;
+    archive::unpack(&mut zip, folder.path(), label, limits)?;
+    let platform = fmi2_host::Platform::native();
+    let inside = match fmi_version {
+        3 => platform.binary_in_fmi3_archive(&description.model_identifier),
+        _ => platform.binary_in_archive(&description.model_identifier),
+    };
+    let library = folder.path().join(&inside);
+    match std::fs::symlink_metadata(&library) {
+        Ok(m) if m.file_type().is_file() => Ok((folder, description, library)),
+        _ => Err(format!("{label}: no binary {inside} for this platform")),
+    }
+}
+
 /// An unpacked `.fmu` archive with its binary loaded, as any simulator loads it.
 pub struct Fmu {
     pub folder: TemporaryFolder,
@@ -179,22 +207,7 @@ impl Fmu {
         label: &str,
         limits: &Limits,
     ) -> Result<Fmu, String> {
-        let mut zip = archive::open(reader, label, limits)?;
-        let description = description_of(&mut zip, label, limits)?;
-        let folder = TemporaryFolder::new("fmu")?;
-        archive::unpack(&mut zip, folder.path(), label, limits)?;
-        let library =
-            folder.path().join(fmi2_host::Platform::native().binary_in_archive(&description.model_identifier));
-        // A plain file of the archive: what unpack wrote, never a link to elsewhere.
-        match std::fs::symlink_metadata(&library) {
-            Ok(m) if m.file_type().is_file() => {}
-            _ => {
-                return Err(format!(
-                    "{label}: no binary {} for this platform",
-                    fmi2_host::Platform::native().binary_in_archive(&description.model_identifier)
-                ));
-            }
-        }
+        let (folder, description, library) = unpack_for_this_platform(reader, label, limits, 2)?;
         let binary = Binary::load(&library)?;
         Ok(Fmu { folder, description, binary })
     }
@@ -298,19 +311,7 @@ impl Fmu3 {
         label: &str,
         limits: &Limits,
     ) -> Result<Fmu3, String> {
-        let mut zip = archive::open(reader, label, limits)?;
-        let description = description_of(&mut zip, label, limits)?;
-        if description.fmi_version != 3 {
-            return Err(format!("{label}: an FMI {}.0 archive, not FMI 3.0", description.fmi_version));
-        }
-        let folder = TemporaryFolder::new("fmu")?;
-        archive::unpack(&mut zip, folder.path(), label, limits)?;
-        let inside = fmi2_host::Platform::native().binary_in_fmi3_archive(&description.model_identifier);
-        let library = folder.path().join(&inside);
-        match std::fs::symlink_metadata(&library) {
-            Ok(m) if m.file_type().is_file() => {}
-            _ => return Err(format!("{label}: no binary {inside} for this platform")),
-        }
+        let (folder, description, library) = unpack_for_this_platform(reader, label, limits, 3)?;
         let binary = Binary3::load(&library)?;
         Ok(Fmu3 { folder, description, binary })
     }

@@ -694,34 +694,19 @@ fn check_derivative_counts(
     Ok(())
 }
 
-/// # Safety
-/// Each array must be NULL or hold the announced number of elements.
-#[allow(clippy::too_many_arguments)]
-pub unsafe fn get_directional_derivative<M: Model>(
-    c: fmi3Instance,
-    unknowns: *const fmi3ValueReference,
-    n_unknowns: size_t,
-    knowns: *const fmi3ValueReference,
-    n_knowns: size_t,
-    seed: *const fmi3Float64,
-    n_seed: size_t,
-    sensitivity: *mut fmi3Float64,
-    n_sensitivity: size_t,
-) -> fmi3Status {
-    call::<M>(c, "fmi3GetDirectionalDerivative", state::DIRECTIONAL_DERIVATIVE, |inst| {
-        check_derivative_counts(n_seed, n_knowns, n_sensitivity, n_unknowns)?;
-        let unknowns = unsafe { slice(unknowns, n_unknowns, "unknowns")? };
-        let knowns = unsafe { slice(knowns, n_knowns, "knowns")? };
-        let seeds = unsafe { slice(seed, n_knowns, "seed")? };
-        let out = unsafe { slice_mut(sensitivity, n_unknowns, "sensitivity")? };
-        inst.directional_derivative(unknowns, knowns, seeds, out)
-    })
+/// Which product of the Jacobian J a derivative call asks for: J seed (seeds per known) or J^T seed
+/// (seeds per unknown).
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum Product {
+    Directional,
+    Adjoint,
 }
 
 /// # Safety
 /// Each array must be NULL or hold the announced number of elements.
 #[allow(clippy::too_many_arguments)]
-pub unsafe fn get_adjoint_derivative<M: Model>(
+pub unsafe fn derivative_product<M: Model>(
+    product: Product,
     c: fmi3Instance,
     unknowns: *const fmi3ValueReference,
     n_unknowns: size_t,
@@ -732,13 +717,20 @@ pub unsafe fn get_adjoint_derivative<M: Model>(
     sensitivity: *mut fmi3Float64,
     n_sensitivity: size_t,
 ) -> fmi3Status {
-    call::<M>(c, "fmi3GetAdjointDerivative", state::DIRECTIONAL_DERIVATIVE, |inst| {
-        check_derivative_counts(n_seed, n_unknowns, n_sensitivity, n_knowns)?;
+    let (function, seeded, answered) = match product {
+        Product::Directional => ("fmi3GetDirectionalDerivative", n_knowns, n_unknowns),
+        Product::Adjoint => ("fmi3GetAdjointDerivative", n_unknowns, n_knowns),
+    };
+    call::<M>(c, function, state::DIRECTIONAL_DERIVATIVE, |inst| {
+        check_derivative_counts(n_seed, seeded, n_sensitivity, answered)?;
         let unknowns = unsafe { slice(unknowns, n_unknowns, "unknowns")? };
         let knowns = unsafe { slice(knowns, n_knowns, "knowns")? };
-        let seeds = unsafe { slice(seed, n_unknowns, "seed")? };
-        let out = unsafe { slice_mut(sensitivity, n_knowns, "sensitivity")? };
-        inst.adjoint_derivative(unknowns, knowns, seeds, out)
+        let seeds = unsafe { slice(seed, seeded, "seed")? };
+        let out = unsafe { slice_mut(sensitivity, answered, "sensitivity")? };
+        match product {
+            Product::Directional => inst.directional_derivative(unknowns, knowns, seeds, out),
+            Product::Adjoint => inst.adjoint_derivative(unknowns, knowns, seeds, out),
+        }
     })
 }
 

@@ -721,8 +721,17 @@ macro_rules! export_fmi3 {
                 n_sensitivity: size_t,
             ) -> fmi3Status {
                 unsafe {
-                    ffi3::get_directional_derivative::<M>(
-                        c, unknowns, n_unknowns, knowns, n_knowns, seed, n_seed, sensitivity, n_sensitivity,
+                    ffi3::derivative_product::<M>(
+                        ffi3::Product::Directional,
+                        c,
+                        unknowns,
+                        n_unknowns,
+                        knowns,
+                        n_knowns,
+                        seed,
+                        n_seed,
+                        sensitivity,
+                        n_sensitivity,
                     )
                 }
             }
@@ -739,8 +748,17 @@ macro_rules! export_fmi3 {
                 n_sensitivity: size_t,
             ) -> fmi3Status {
                 unsafe {
-                    ffi3::get_adjoint_derivative::<M>(
-                        c, unknowns, n_unknowns, knowns, n_knowns, seed, n_seed, sensitivity, n_sensitivity,
+                    ffi3::derivative_product::<M>(
+                        ffi3::Product::Adjoint,
+                        c,
+                        unknowns,
+                        n_unknowns,
+                        knowns,
+                        n_knowns,
+                        seed,
+                        n_seed,
+                        sensitivity,
+                        n_sensitivity,
                     )
                 }
             }

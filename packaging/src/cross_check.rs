@@ -283,7 +283,7 @@ pub fn write(dist: &Path, out: &Path, tool: &str, version: &str) -> Result<Vec<P
                 }
                 std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
             }
-            std::fs::copy(&archive, file(".fmu")).map_err(|e| format!("{}: {e}", archive.display()))?;
+            std::fs::copy(archive, file(".fmu")).map_err(|e| format!("{}: {e}", archive.display()))?;
             written.push(folder);
         }
     }
