@@ -326,7 +326,12 @@ fn fmi3_takes_its_samples_in_event_mode() {
         let next = s.update_discrete_states().unwrap().expect("a next instant");
         assert!((next - (reached + h)).abs() < 1e-15, "{next} after {reached}");
         s.enter_step_mode().unwrap();
-        assert!(s.do_step(reached, h).is_ok(), "{}", s.last_message());
+        let on = s.do_step(reached, h).unwrap();
+        assert!(on.event_handling_needed && !on.early_return, "a step of one period ends on the next instant: {on:?}");
+        let off = s.do_step(reached + h, h / 2.0).unwrap();
+        assert!(!off.event_handling_needed && !off.early_return, "half a period ends between instants: {off:?}");
+        let next = s.do_step(reached + 1.5 * h, h / 2.0).unwrap();
+        assert!(next.event_handling_needed, "and the other half on the next: {next:?}");
     }
     let s = subject.instance3(CoSimulationOptions { event_mode_used: true, ..Default::default() });
     s.enter_initialization_mode(0.0, None).unwrap();
