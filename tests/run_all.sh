@@ -4,6 +4,7 @@
 # master tests, the fmpy tests and the examples, the win64 binaries under Wine and the aarch64-linux ones
 # under qemu-user (conformance suites of both FMI faces, and the closed loops identical to x86_64-linux's),
 # then valgrind memcheck over 1,000 lives and 100 loads of each FMU.
+# Before the tests, the instruction counts of the hot paths against the recorded ones (benchmarks/INSTRUCTIONS.md).
 # The long checks (fuzzing, the mutation sample) are tests/run_long.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,6 +15,8 @@ cargo clippy --workspace --all-targets --release -q -- -D warnings
 cargo build --release --workspace
 cargo run --release -q -p packaging -- --out dist
 cargo run --release -q -p packaging --bin cross-check -- --dist dist --out dist/cross-check
+# Instruction counts of the hot paths (callgrind): a count more than 10 % over benchmarks/instructions.json fails.
+target/release/instructions --check
 cargo test --release --workspace
 .venv/bin/python -m pytest tests -q
 bash tests/wine/run_tests.sh

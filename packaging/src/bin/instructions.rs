@@ -41,11 +41,23 @@ const ALLOWED_GROWTH: f64 = 0.10;
 /// The regions: name, what one operation is, the N of the smaller run.
 const REGIONS: [(&str, &str, usize); 6] = [
     ("loop_step", "one step of the closed loop through the C ABI (cosim-master, FOSMC+STC, SoeGl)", 400),
-    ("plant_call_pattern", "the plant's calls in a step: fmi2SetReal of 5 inputs, fmi2DoStep, fmi2GetReal of 4 outputs", 2000),
-    ("controller_sample", "one controller sample: fmi2SetReal of 4 inputs, fmi2DoStep by sample_period, fmi2GetReal of u", 400),
+    (
+        "plant_call_pattern",
+        "the plant's calls in a step: fmi2SetReal of 5 inputs, fmi2DoStep, fmi2GetReal of 4 outputs",
+        2000,
+    ),
+    (
+        "controller_sample",
+        "one controller sample: fmi2SetReal of 4 inputs, fmi2DoStep by sample_period, fmi2GetReal of u",
+        400,
+    ),
     ("soegl_step", "one SoeGl step of an order-1.5 operator (K modes as the controller designs them)", 4000),
     ("get_real_one", "fmi2GetReal of one variable of the plant", 4000),
-    ("run_fixed_cost", "Simulation::new of the loop from its SSP (unpack, load, instantiate, initialize) to its first row", 1),
+    (
+        "run_fixed_cost",
+        "Simulation::new of the loop from its SSP (unpack, load, instantiate, initialize) to its first row",
+        1,
+    ),
 ];
 
 fn ssp() -> Ssp {
@@ -63,10 +75,11 @@ fn fmu(name: &str) -> Fmu {
     Fmu::unpack(std::io::Cursor::new(bytes), name).expect("the FMU")
 }
 
-/// The function callgrind counts in: `work` runs `n` operations. Kept out of line under this name.
+/// The function callgrind counts in: `work` runs `n` operations. Kept out of line under this unmangled
+/// name, which `--toggle-collect` matches.
 #[inline(never)]
 #[unsafe(no_mangle)]
-pub extern "C" fn instructions_region(work: &mut dyn FnMut(usize), n: usize) {
+pub fn instructions_region(work: &mut dyn FnMut(usize), n: usize) {
     work(n);
 }
 
@@ -96,7 +109,9 @@ fn run_region(name: &str, n: usize) -> Result<(), String> {
             let plant = fmu("GyroscopePlant");
             let s = plant.instantiate("instructions")?;
             s.initialize(0.0, None, &[])?;
-            let vr = |names: &[&str]| names.iter().map(|n| plant.description.value_reference(n)).collect::<Result<Vec<u32>, _>>();
+            let vr = |names: &[&str]| {
+                names.iter().map(|n| plant.description.value_reference(n)).collect::<Result<Vec<u32>, _>>()
+            };
             let inputs = vr(&["u_x", "u_y", "E_x", "E_y", "Omega_z"])?;
             let outputs = vr(&["x", "y", "v_x", "v_y"])?;
             let (h, mut out, mut one) = (1e-4, [0.0; 4], [0.0]);
@@ -143,7 +158,8 @@ fn run_region(name: &str, n: usize) -> Result<(), String> {
             Ok(())
         }
         "soegl_step" => {
-            let factory = MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001 })?;
+            let factory =
+                MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001 })?;
             let mut op = Operator::new(1.5, &factory, 0)?;
             let h = 1e-4;
             for k in 0..1000 {
@@ -212,7 +228,11 @@ fn totals(text: &str) -> Option<u64> {
 fn cpu() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|c| c.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|c| {
+            c.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_else(|| "unknown CPU".into())
 }
 
@@ -273,15 +293,19 @@ fn main() {
         let mut grown = Vec::new();
         for (name, _, per) in &measured {
             match recorded.iter().find(|(n, _)| n == name) {
-                Some((_, before)) if *per > before * (1.0 + ALLOWED_GROWTH) => {
-                    grown.push(format!("{name}: {per:.0} instructions, recorded {before:.0} (+{:.0} %)", (per / before - 1.0) * 100.0))
-                }
+                Some((_, before)) if *per > before * (1.0 + ALLOWED_GROWTH) => grown.push(format!(
+                    "{name}: {per:.0} instructions, recorded {before:.0} (+{:.0} %)",
+                    (per / before - 1.0) * 100.0
+                )),
                 Some(_) => {}
                 None => grown.push(format!("{name}: no recorded count in {}", json_path.display())),
             }
         }
         if !grown.is_empty() {
-            eprintln!("instruction counts grew more than {:.0} % over benchmarks/instructions.json:", ALLOWED_GROWTH * 100.0);
+            eprintln!(
+                "instruction counts grew more than {:.0} % over benchmarks/instructions.json:",
+                ALLOWED_GROWTH * 100.0
+            );
             for g in &grown {
                 eprintln!("  {g}");
             }

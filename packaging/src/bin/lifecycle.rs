@@ -3,13 +3,16 @@
 //! reset, initialize again, step, terminate and free (and, for an FMU with Model Exchange, a Model
 //! Exchange life: initialize, event and continuous-time mode, set states, read derivatives and the
 //! Jacobian, FMU states, terminate, free); then `--loads` times load the binary, instantiate, initialize,
-//! step, free and unload it.
+//! step, free and unload it. The FMI 3 archive of each FMU (`dist/fmi3/`) lives its FMI 3 life as many
+//! times: co-simulation with early return and Event Mode, FMU states serialized and restored, reset, and
+//! Model Exchange where it has it.
 //!
 //!     valgrind --leak-check=full --errors-for-leak-kinds=definite --error-exitcode=1 \
 //!         target/release/lifecycle          # every FMU of the catalog, from dist/
 
 use clap::Parser;
-use cosim_master::unit::Fmu;
+use cosim_master::unit::{Fmu, Fmu3};
+use fmi2_host::fmi3::{CoSimulationOptions, Instance3};
 use fmi2_host::{Binary, Slave};
 use fmi2_types::{FMI2_MODEL_EXCHANGE, fmi2EventInfo, fmi2FMUstate, fmi2Status};
 use std::path::PathBuf;
@@ -105,6 +108,45 @@ fn model_exchange_life(
     Ok(())
 }
 
+/// An FMI 3 life: co-simulation with early return and Event Mode, FMU states, reset; Model Exchange.
+fn fmi3_life(fmu: &Fmu3, model_exchange: bool) -> Result<(), String> {
+    let token = &fmu.description.guid;
+    let options = CoSimulationOptions { early_return_allowed: true, event_mode_used: true, logging_on: true };
+    let s = Instance3::co_simulation(&fmu.binary, "lifecycle3", token, None, options)?;
+    s.enter_initialization_mode(0.0, Some(1.0))?;
+    s.exit_initialization_mode()?;
+    s.update_discrete_states()?;
+    s.enter_step_mode()?;
+    let mut t = 0.0;
+    for _ in 0..3 {
+        let step = s.do_step(t, 10.0 * STEP)?;
+        t = step.last_successful_time;
+        if step.event_handling_needed {
+            s.enter_event_mode()?;
+            s.update_discrete_states()?;
+            s.enter_step_mode()?;
+        }
+    }
+    let bytes = s.serialized_state()?;
+    s.do_step(t, STEP)?;
+    s.restore_serialized(&bytes)?;
+    unsafe { (fmu.binary.functions.reset)(s.instance) };
+    s.enter_initialization_mode(0.0, None)?;
+    s.exit_initialization_mode()?;
+    s.terminate()?;
+    drop(s);
+    if model_exchange {
+        let m = Instance3::model_exchange(&fmu.binary, "lifecycle3-me", token, true)?;
+        m.enter_initialization_mode(0.0, Some(1.0))?;
+        m.exit_initialization_mode()?;
+        m.update_discrete_states()?;
+        let bytes = m.serialized_state()?;
+        m.restore_serialized(&bytes)?;
+        m.terminate()?;
+    }
+    Ok(())
+}
+
 fn main() -> Result<(), String> {
     let arguments = Arguments::parse();
     let archives: Vec<PathBuf> = if arguments.fmus.is_empty() {
@@ -133,6 +175,19 @@ fn main() -> Result<(), String> {
         }
         println!("{}: {} lives, {} loads", description.model_identifier, arguments.cycles, arguments.loads);
         drop(folder);
+        let fmi3 = archive
+            .parent()
+            .unwrap_or(std::path::Path::new("."))
+            .join("fmi3")
+            .join(archive.file_name().unwrap_or_default());
+        if fmi3.is_file() {
+            let fmu = Fmu3::open(&fmi3)?;
+            let model_exchange = fmu.description.model_exchange_identifier.is_some();
+            for _ in 0..arguments.cycles {
+                fmi3_life(&fmu, model_exchange)?;
+            }
+            println!("{} (FMI 3): {} lives", fmu.description.model_identifier, arguments.cycles);
+        }
     }
     Ok(())
 }
