@@ -150,6 +150,8 @@ pub struct Instance<M: Model> {
     /// return before its end (earlyReturnAllowed).
     pub(crate) event_mode_used: bool,
     pub(crate) early_return_allowed: bool,
+    /// Some Real input carries a non-zero slope for the coming step: only then does a step look at them.
+    pub(crate) slopes_pending: bool,
 }
 
 /// How an FMI 3 step ended.
@@ -197,6 +199,7 @@ impl<M: Model> Instance<M> {
             face: Face::Fmi2,
             event_mode_used: false,
             early_return_allowed: false,
+            slopes_pending: false,
         }
     }
 
@@ -208,6 +211,11 @@ impl<M: Model> Instance<M> {
     /// the model's event instants (see `do_step_until_event`).
     pub fn allow_early_return(&mut self, allowed: bool) {
         self.early_return_allowed = allowed;
+    }
+
+    /// FMI 3 co-simulation with `eventModeUsed`: the master handles events in Event Mode.
+    pub fn use_event_mode(&mut self, used: bool) {
+        self.event_mode_used = used;
     }
 
     pub fn state(&self) -> State {
@@ -274,6 +282,7 @@ impl<M: Model> Instance<M> {
         self.values.parameter_generation = generation;
         self.model = M::new(&self.values);
         self.core = Core::new(self.core.interface);
+        self.slopes_pending = false;
         Ok(())
     }
 
@@ -486,7 +495,8 @@ impl<M: Model> Instance<M> {
             )));
         }
         self.refresh()?;
-        let outcome = self.check_interpolated_inputs(step).and_then(|()| {
+        let checked = if self.slopes_pending { self.check_interpolated_inputs(step) } else { Ok(()) };
+        let outcome = checked.and_then(|()| {
             let mut ctx = Context {
                 values: &mut self.values,
                 time: current,
@@ -508,9 +518,11 @@ impl<M: Model> Instance<M> {
             // Done, or done with a warning for the master: committed alike, the warning then returned.
             done => {
                 // An input followed its slope over the step; it holds the value reached until set again.
-                for (i, _) in crate::model::real_inputs(M::description()) {
-                    let slope = std::mem::take(&mut self.values.input_slopes[i]);
-                    self.values.reals[i] += slope * step;
+                if std::mem::take(&mut self.slopes_pending) {
+                    for (i, _) in crate::model::real_inputs(M::description()) {
+                        let slope = std::mem::take(&mut self.values.input_slopes[i]);
+                        self.values.reals[i] += slope * step;
+                    }
                 }
                 self.core.time = current + step;
                 self.core.last_successful_time = self.core.time;
@@ -636,6 +648,7 @@ impl<M: Model> Instance<M> {
         let generation = self.values.parameter_generation + 1;
         self.values = snapshot.values.clone();
         self.values.parameter_generation = generation;
+        self.slopes_pending = self.values.input_slopes.iter().any(|&slope| slope != 0.0);
         self.model = snapshot.model.clone();
         Ok(())
     }

@@ -17,6 +17,8 @@ pub struct Logger {
     instance_name: CString,
     /// Each debug category and whether it is on; errors and warnings always reach the master.
     categories: Vec<(&'static str, bool)>,
+    /// Whether `logAll` is on, asked before every call: kept apart from the list.
+    trace: bool,
 }
 
 pub const CATEGORY_ERROR: &str = "logStatusError";
@@ -47,12 +49,15 @@ impl Logger {
         logging_on: bool,
         categories: &[LogCategory],
     ) -> Self {
-        Logger {
+        let mut logger = Logger {
             sink,
             environment,
             instance_name: c_text(instance_name),
             categories: categories.iter().map(|c| (c.name, logging_on)).collect(),
-        }
+            trace: false,
+        };
+        logger.trace = logger.enabled(CATEGORY_ALL);
+        logger
     }
 
     /// Applies `fmi2SetDebugLogging`. With no category named, every category takes `on`. Switching on a
@@ -72,6 +77,7 @@ impl Logger {
                 *enabled = false;
             }
         }
+        self.trace = self.enabled(CATEGORY_ALL);
         Ok(())
     }
 
@@ -120,7 +126,7 @@ impl Logger {
     }
 
     pub fn wants_trace(&self) -> bool {
-        self.enabled(CATEGORY_ALL)
+        self.trace
     }
 }
 

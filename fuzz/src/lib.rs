@@ -61,13 +61,17 @@ pub fn fuzz_state<M: Model>(data: &[u8], step: f64) {
     let d = M::description();
     let sealed = seal(d.info.model_identifier, d.guid(), &payload);
     let Ok(snapshot) = Instance::<M>::deserialize(&sealed) else { return };
-    // An accepted state is restored into an instance of its interface (the other refuses it), which must
-    // then answer every call without crashing or hanging.
-    let Some(mut inst) = [Interface::CoSimulation, Interface::ModelExchange].into_iter().find_map(|interface| {
+    // An accepted state is restored into an instance of its interface (the other refuses it; a state in
+    // co-simulation's Event Mode needs an FMI 3 instance with eventModeUsed), which must then answer every
+    // call without crashing or hanging.
+    let candidates =
+        [(Interface::CoSimulation, false), (Interface::CoSimulation, true), (Interface::ModelExchange, false)];
+    let Some(mut inst) = candidates.into_iter().find_map(|(interface, event_mode)| {
         let mut inst = instance::<M>(interface);
+        inst.use_event_mode(event_mode);
         inst.restore(&snapshot).is_ok().then_some(inst)
     }) else {
-        panic!("an accepted state restores into neither interface");
+        panic!("an accepted state restores into no instance");
     };
     let mut reals = vec![0.0; d.variables.len()];
     let vrs: Vec<u32> = d
@@ -78,7 +82,9 @@ pub fn fuzz_state<M: Model>(data: &[u8], step: f64) {
         .collect();
     let _ =
         inst.get(fmi2_framework::model_description::BaseType::Real, &vrs, &mut reals[..vrs.len()], |v, i| v.reals[i]);
-    if matches!(inst.state(), State::EventMode | State::ContinuousTimeMode) {
+    if inst.interface() == Interface::ModelExchange
+        && matches!(inst.state(), State::EventMode | State::ContinuousTimeMode)
+    {
         let n = d.continuous_states().len();
         let mut x = vec![0.0; n];
         let _ = inst.derivatives(&mut x);

@@ -138,6 +138,7 @@ impl<M: Model> Instance<M> {
         for (&vr, &slope) in vrs.iter().zip(slopes) {
             self.values.input_slopes[vr as usize] = slope;
         }
+        self.slopes_pending = self.values.input_slopes.iter().any(|&slope| slope != 0.0);
         Ok(())
     }
 
