@@ -8,7 +8,6 @@ use crate::instance::Instance;
 use crate::logger::{Logger, Sink, fmi3_status};
 use crate::model::{Failure, Model};
 use crate::state::{self, Face, Interface, State, States};
-use crate::types::fmi2Status;
 use fmi3_types::*;
 use model_description::{BaseType, Causality, Kind};
 use std::any::TypeId;
@@ -16,17 +15,13 @@ use std::ffi::{CStr, CString};
 
 const FACE: Face = Face::Fmi3;
 
-fn status(s: fmi2Status) -> fmi3Status {
-    fmi3_status(s)
-}
-
 fn call<M: Model>(
     c: fmi3Instance,
     function: &'static str,
     allowed: States,
     body: impl FnOnce(&mut Instance<M>) -> Result<(), Failure>,
 ) -> fmi3Status {
-    status(call_in::<M>(FACE, c, function, allowed, body))
+    fmi3_status(call_in::<M>(FACE, c, function, allowed, body))
 }
 
 fn call_for<M: Model>(
@@ -36,7 +31,7 @@ fn call_for<M: Model>(
     allowed: States,
     body: impl FnOnce(&mut Instance<M>) -> Result<(), Failure>,
 ) -> fmi3Status {
-    status(call_for_in::<M>(FACE, c, function, interface, allowed, body))
+    fmi3_status(call_for_in::<M>(FACE, c, function, interface, allowed, body))
 }
 
 fn flag(b: bool) -> fmi3Boolean {
@@ -245,7 +240,7 @@ pub unsafe fn set_debug_logging<M: Model>(
     n: size_t,
     categories: *const fmi3String,
 ) -> fmi3Status {
-    status(unsafe {
+    fmi3_status(unsafe {
         ffi::set_debug_logging_in::<M>(FACE, "fmi3SetDebugLogging", c, logging_on != FMI3_FALSE, n, categories)
     })
 }
@@ -578,14 +573,14 @@ pub unsafe fn get_number_of_variable_dependencies<M: Model>(
     vr: fmi3ValueReference,
     n: *mut size_t,
 ) -> fmi3Status {
-    call::<M>(c, "fmi3GetNumberOfVariableDependencies", States::ALL, |inst| {
-        let count = dependencies_of::<M>(inst, vr)?.len();
+    call::<M>(c, "fmi3GetNumberOfVariableDependencies", States::ALL, |_| {
+        let count = dependencies_of::<M>(vr)?.len();
         unsafe { put(n, count, "nDependencies") }
     })
 }
 
 /// The direct dependencies of an output or state derivative, as the model structure lists them.
-fn dependencies_of<M: Model>(_inst: &Instance<M>, vr: fmi3ValueReference) -> Result<&'static [u32], Failure> {
+fn dependencies_of<M: Model>(vr: fmi3ValueReference) -> Result<&'static [u32], Failure> {
     let description = M::description();
     let v = description.variable(vr).ok_or_else(|| Failure::error(format!("unknown value reference {vr}")))?;
     if v.causality != Causality::Output && v.derivative_of.is_none() {
@@ -608,8 +603,8 @@ pub unsafe fn get_variable_dependencies<M: Model>(
     dependency_kinds: *mut fmi3DependencyKind,
     n: size_t,
 ) -> fmi3Status {
-    call::<M>(c, "fmi3GetVariableDependencies", States::ALL, |inst| {
-        let dependencies = dependencies_of::<M>(inst, dependent)?;
+    call::<M>(c, "fmi3GetVariableDependencies", States::ALL, |_| {
+        let dependencies = dependencies_of::<M>(dependent)?;
         if n != dependencies.len() {
             return Err(Failure::error(format!(
                 "{n} dependencies asked for, value reference {dependent} has {} (fmi3GetNumberOfVariableDependencies)",
@@ -635,17 +630,17 @@ pub unsafe fn get_variable_dependencies<M: Model>(
 /// # Safety
 /// `state` must be NULL or point to an `fmi3FMUState`.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
-    status(unsafe { ffi::get_fmu_state_in::<M>(FACE, "fmi3GetFMUState", c, state) })
+    fmi3_status(unsafe { ffi::get_fmu_state_in::<M>(FACE, "fmi3GetFMUState", c, state) })
 }
 
 pub fn set_fmu_state<M: Model>(c: fmi3Instance, state: fmi3FMUState) -> fmi3Status {
-    status(ffi::set_fmu_state_in::<M>(FACE, "fmi3SetFMUState", c, state))
+    fmi3_status(ffi::set_fmu_state_in::<M>(FACE, "fmi3SetFMUState", c, state))
 }
 
 /// # Safety
 /// `state` must be NULL or point to an `fmi3FMUState`.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
-    status(unsafe { ffi::free_fmu_state_in::<M>(FACE, "fmi3FreeFMUState", c, state) })
+    fmi3_status(unsafe { ffi::free_fmu_state_in::<M>(FACE, "fmi3FreeFMUState", c, state) })
 }
 
 /// # Safety
@@ -655,7 +650,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     state: fmi3FMUState,
     size: *mut size_t,
 ) -> fmi3Status {
-    status(unsafe { ffi::serialized_fmu_state_size_in::<M>(FACE, "fmi3SerializedFMUStateSize", c, state, size) })
+    fmi3_status(unsafe { ffi::serialized_fmu_state_size_in::<M>(FACE, "fmi3SerializedFMUStateSize", c, state, size) })
 }
 
 /// # Safety
@@ -666,7 +661,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     bytes: *mut fmi3Byte,
     size: size_t,
 ) -> fmi3Status {
-    status(unsafe { ffi::serialize_fmu_state_in::<M>(FACE, "fmi3SerializeFMUState", c, state, bytes, size) })
+    fmi3_status(unsafe { ffi::serialize_fmu_state_in::<M>(FACE, "fmi3SerializeFMUState", c, state, bytes, size) })
 }
 
 /// # Safety
@@ -677,7 +672,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     size: size_t,
     state: *mut fmi3FMUState,
 ) -> fmi3Status {
-    status(unsafe { ffi::deserialize_fmu_state_in::<M>(FACE, "fmi3DeserializeFMUState", c, bytes, size, state) })
+    fmi3_status(unsafe { ffi::deserialize_fmu_state_in::<M>(FACE, "fmi3DeserializeFMUState", c, bytes, size, state) })
 }
 
 fn check_derivative_counts(
@@ -763,7 +758,7 @@ pub unsafe fn update_discrete_states<M: Model>(
 // Model Exchange.
 
 pub fn enter_continuous_time_mode<M: Model>(c: fmi3Instance) -> fmi3Status {
-    status(ffi::enter_continuous_time_mode_in::<M>(FACE, "fmi3EnterContinuousTimeMode", c))
+    fmi3_status(ffi::enter_continuous_time_mode_in::<M>(FACE, "fmi3EnterContinuousTimeMode", c))
 }
 
 /// # Safety
@@ -778,21 +773,23 @@ pub unsafe fn completed_integrator_step<M: Model>(
         if enter_event_mode.is_null() || terminate_simulation.is_null() {
             return Err(Failure::error("enterEventMode or terminateSimulation is NULL"));
         }
+        // SAFETY: both checked for NULL above, together, so that a refused call writes neither.
         unsafe {
-            put(enter_event_mode, FMI3_FALSE, "enterEventMode")?;
-            put(terminate_simulation, FMI3_FALSE, "terminateSimulation")
+            enter_event_mode.write(FMI3_FALSE);
+            terminate_simulation.write(FMI3_FALSE);
         }
+        Ok(())
     })
 }
 
 pub fn set_time<M: Model>(c: fmi3Instance, time: fmi3Float64) -> fmi3Status {
-    status(ffi::set_time_in::<M>(FACE, "fmi3SetTime", c, time))
+    fmi3_status(ffi::set_time_in::<M>(FACE, "fmi3SetTime", c, time))
 }
 
 /// # Safety
 /// `x` must be NULL or hold `nx` elements.
 pub unsafe fn set_continuous_states<M: Model>(c: fmi3Instance, x: *const fmi3Float64, nx: size_t) -> fmi3Status {
-    status(unsafe { ffi::set_continuous_states_in::<M>(FACE, "fmi3SetContinuousStates", c, x, nx) })
+    fmi3_status(unsafe { ffi::set_continuous_states_in::<M>(FACE, "fmi3SetContinuousStates", c, x, nx) })
 }
 
 /// # Safety
@@ -802,19 +799,19 @@ pub unsafe fn get_continuous_state_derivatives<M: Model>(
     derivatives: *mut fmi3Float64,
     nx: size_t,
 ) -> fmi3Status {
-    status(unsafe { ffi::get_derivatives_in::<M>(FACE, "fmi3GetContinuousStateDerivatives", c, derivatives, nx) })
+    fmi3_status(unsafe { ffi::get_derivatives_in::<M>(FACE, "fmi3GetContinuousStateDerivatives", c, derivatives, nx) })
 }
 
 /// # Safety
 /// `indicators` must be NULL or hold `ni` elements.
 pub unsafe fn get_event_indicators<M: Model>(c: fmi3Instance, indicators: *mut fmi3Float64, ni: size_t) -> fmi3Status {
-    status(unsafe { ffi::get_event_indicators_in::<M>(FACE, "fmi3GetEventIndicators", c, indicators, ni) })
+    fmi3_status(unsafe { ffi::get_event_indicators_in::<M>(FACE, "fmi3GetEventIndicators", c, indicators, ni) })
 }
 
 /// # Safety
 /// `x` must be NULL or hold `nx` elements.
 pub unsafe fn get_continuous_states<M: Model>(c: fmi3Instance, x: *mut fmi3Float64, nx: size_t) -> fmi3Status {
-    status(unsafe { ffi::get_continuous_states_in::<M>(FACE, "fmi3GetContinuousStates", c, x, nx) })
+    fmi3_status(unsafe { ffi::get_continuous_states_in::<M>(FACE, "fmi3GetContinuousStates", c, x, nx) })
 }
 
 /// # Safety
@@ -824,7 +821,7 @@ pub unsafe fn get_nominals_of_continuous_states<M: Model>(
     nominals: *mut fmi3Float64,
     nx: size_t,
 ) -> fmi3Status {
-    status(unsafe {
+    fmi3_status(unsafe {
         ffi::get_nominals_of_continuous_states_in::<M>(FACE, "fmi3GetNominalsOfContinuousStates", c, nominals, nx)
     })
 }
@@ -896,11 +893,12 @@ pub unsafe fn do_step<M: Model>(
         let (end, outcome) = inst.do_step_until_event(current, step);
         // Written before any warning or discard returns: the master reads them with either status.
         if let Some(end) = end {
+            // SAFETY: all four checked for NULL above.
             unsafe {
-                put(event_handling_needed, flag(end.event_handling_needed), "eventHandlingNeeded")?;
-                put(terminate_simulation, FMI3_FALSE, "terminateSimulation")?;
-                put(early_return, flag(end.early_return), "earlyReturn")?;
-                put(last_successful_time, end.time, "lastSuccessfulTime")?;
+                event_handling_needed.write(flag(end.event_handling_needed));
+                terminate_simulation.write(FMI3_FALSE);
+                early_return.write(flag(end.early_return));
+                last_successful_time.write(end.time);
             }
         }
         outcome

@@ -1,8 +1,9 @@
 //! An FMI 3.0 host through the C ABI, as a simulator loads an FMU: the functions the project's masters
 //! and checks call, resolved once, and the names of all 75 that a binary must export.
 
+use crate::lossy;
 use fmi3_types::*;
-use std::ffi::{CStr, CString, c_char, c_void};
+use std::ffi::{CString, c_void};
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
@@ -182,15 +183,6 @@ pub struct LogMessage3 {
 
 type Log3 = Mutex<Vec<LogMessage3>>;
 
-fn lossy(p: *const c_char) -> String {
-    if p.is_null() {
-        String::from("(NULL)")
-    } else {
-        // SAFETY: non-NULL and NUL-terminated, from the FMU.
-        unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
-    }
-}
-
 unsafe extern "C" fn record(
     environment: fmi3InstanceEnvironment,
     status: fmi3Status,
@@ -237,12 +229,17 @@ pub struct CoSimulationOptions {
     pub logging_on: bool,
 }
 
+/// Everything the FMU logged, for the message of a failed call.
+fn logged(log: &Log3) -> String {
+    let messages: Vec<String> = log.lock().unwrap_or_else(|p| p.into_inner()).iter().map(|m| m.text.clone()).collect();
+    messages.join(" | ")
+}
+
 fn check(status: fmi3Status, what: &str, log: &Log3) -> Result<(), String> {
     if matches!(status, fmi3Status::OK | fmi3Status::Warning) {
         return Ok(());
     }
-    let messages: Vec<String> = log.lock().unwrap_or_else(|p| p.into_inner()).iter().map(|m| m.text.clone()).collect();
-    Err(format!("{what} returned {}: {}", status.name(), messages.join(" | ")))
+    Err(format!("{what} returned {}: {}", status.name(), logged(log)))
 }
 
 impl Instance3 {
@@ -305,9 +302,7 @@ impl Instance3 {
 
     fn made(binary: &Arc<Binary3>, instance: fmi3Instance, log: Box<Log3>, name: &str) -> Result<Instance3, String> {
         if instance.is_null() {
-            let messages: Vec<String> =
-                log.lock().unwrap_or_else(|p| p.into_inner()).iter().map(|m| m.text.clone()).collect();
-            return Err(format!("{}: instantiating '{name}' failed: {}", binary.path.display(), messages.join(" | ")));
+            return Err(format!("{}: instantiating '{name}' failed: {}", binary.path.display(), logged(&log)));
         }
         Ok(Instance3 { binary: binary.clone(), instance, log })
     }

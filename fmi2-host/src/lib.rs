@@ -275,11 +275,12 @@ unsafe extern "C" {
     );
 }
 
-fn lossy(p: *const c_char) -> String {
+/// A C string the FMU passed, NULL shown as such (for both faces' log callbacks).
+pub(crate) fn lossy(p: *const c_char) -> String {
     if p.is_null() {
         String::from("(NULL)")
     } else {
-        // SAFETY: non-NULL and NUL-terminated, from the C logger.
+        // SAFETY: non-NULL and NUL-terminated, from the FMU's logger call.
         unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
     }
 }

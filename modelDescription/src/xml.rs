@@ -203,11 +203,17 @@ pub(crate) fn write_categories_and_experiment(w: &mut XmlWriter, info: &crate::M
 
 fn write_unknown(w: &mut XmlWriter, v: &Variable, dependencies: &[u32]) {
     let index = (v.value_reference + 1).to_string();
-    let mut sorted: Vec<u32> = dependencies.iter().map(|vr| vr + 1).collect();
+    let deps = dependency_list(dependencies.iter().map(|vr| vr + 1));
+    empty(w, element("Unknown", &[("index", &index), ("dependencies", &deps)]));
+}
+
+/// A `dependencies` attribute: the numbers in ascending order, each once (FMI 2: indices, FMI 3: value
+/// references).
+pub(crate) fn dependency_list(numbers: impl Iterator<Item = u32>) -> String {
+    let mut sorted: Vec<u32> = numbers.collect();
     sorted.sort_unstable();
     sorted.dedup();
-    let deps = sorted.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ");
-    empty(w, element("Unknown", &[("index", &index), ("dependencies", &deps)]));
+    sorted.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(" ")
 }
 
 fn write_variable(w: &mut XmlWriter, v: &Variable) {

@@ -3,7 +3,8 @@
 //! variable `time`, the model structure by value reference).
 
 use crate::xml::{
-    XmlWriter, bool_text, close, element, empty, initial_unknowns, open, write_categories_and_experiment, write_units,
+    XmlWriter, bool_text, close, dependency_list, element, empty, initial_unknowns, open,
+    write_categories_and_experiment, write_units,
 };
 use crate::{Kind, ModelDescription, Start, Variable, format_real};
 use quick_xml::Writer;
@@ -85,23 +86,18 @@ pub(crate) fn write(d: &ModelDescription, token: &str) -> String {
 
     open(&mut w, element("ModelVariables", &[]));
     let time = d.time_value_reference().to_string();
-    empty(
-        &mut w,
-        element(
-            "Float64",
-            &[
-                ("name", "time"),
-                ("valueReference", &time),
-                ("description", "Simulation time"),
-                ("causality", "independent"),
-                ("variability", "continuous"),
-                ("unit", "s"),
-            ]
-            .into_iter()
-            .filter(|&(key, _)| key != "unit" || info.units.iter().any(|u| u.name == "s"))
-            .collect::<Vec<_>>(),
-        ),
-    );
+    let mut independent = vec![
+        ("name", "time"),
+        ("valueReference", time.as_str()),
+        ("description", "Simulation time"),
+        ("causality", "independent"),
+        ("variability", "continuous"),
+    ];
+    // A unit attribute must name a declared unit: seconds only where the FMU declares them.
+    if info.units.iter().any(|u| u.name == "s") {
+        independent.push(("unit", "s"));
+    }
+    empty(&mut w, element("Float64", &independent));
     for v in &d.variables {
         write_variable(&mut w, v);
     }
@@ -128,10 +124,7 @@ pub(crate) fn write(d: &ModelDescription, token: &str) -> String {
 /// FMI 3 lists dependencies by value reference.
 fn write_unknown(w: &mut XmlWriter, name: &str, v: &Variable, dependencies: &[u32]) {
     let vr = v.value_reference.to_string();
-    let mut sorted = dependencies.to_vec();
-    sorted.sort_unstable();
-    sorted.dedup();
-    let deps = sorted.iter().map(|r| r.to_string()).collect::<Vec<_>>().join(" ");
+    let deps = dependency_list(dependencies.iter().copied());
     empty(w, element(name, &[("valueReference", &vr), ("dependencies", &deps)]));
 }
 
