@@ -269,26 +269,73 @@ def _files(payload):
     return _FILES[payload.digest]
 
 
-def run_native(master, ssp, case, stop):
-    """The native master over the SSP's FMUs (their C ABI), its trace read back exactly."""
-    command = [str(master), "--ssp", str(ssp), "--backend", "fmi", "--stop", repr(stop), "--format", "binary",
-               "--parameter-set", case.mode]
+def _case_arguments(case, stop):
+    arguments = ["--stop", repr(stop), "--parameter-set", case.mode]
     for name in case.sets:
-        command += ["--parameter-set", name]
+        arguments += ["--parameter-set", name]
     for name, text in case.overrides.items():
-        command += ["--set", f"{name}={text}"]
-    done = subprocess.run(command, capture_output=True)
-    if done.returncode != 0:
-        said = done.stderr.decode(errors="replace").strip().splitlines()
-        how = f"killed by signal {-done.returncode}" if done.returncode < 0 else f"exit status {done.returncode}"
-        raise RuntimeError(said[-1] if said else f"the native master ended with {how} and said nothing")
-    header, diverged, data = done.stdout.split(b"\n", 2)
+        arguments += ["--set", f"{name}={text}"]
+    return arguments
+
+
+def _trace(data):
+    """A binary trace as the native master writes it: the CSV header, the diverged_at line, the rows."""
+    header, diverged, data = data.split(b"\n", 2)
     columns = header.decode().split(",")
     text = diverged.decode().split(" ", 1)[1]
     rows = np.frombuffer(data, dtype="<f8").reshape(-1, len(columns))
     result = {c: rows[:, i].copy() for i, c in enumerate(columns)}
     result["diverged_at"] = None if text == "-" else float(text)
     return result
+
+
+_SERVERS = {}
+
+
+def _close(server):
+    try:
+        server.stdin.close()
+    except BrokenPipeError:
+        pass
+
+
+@atexit.register
+def _stop_servers():
+    """Ends this process's native masters: each ends when its input does."""
+    for server in _SERVERS.values():
+        _close(server)
+        server.wait()
+    _SERVERS.clear()
+
+
+def run_native(master, ssp, case, stop):
+    """The native master over the SSP's FMUs (their C ABI), its trace read back exactly. One master
+    process per worker serves all its runs (`cosim-master --serve`): it unpacks the archives once, and
+    the controller's library keeps its memory designs from run to run."""
+    key = (str(master), str(ssp))
+    server = _SERVERS.get(key)
+    if server is None or server.poll() is not None:
+        server = subprocess.Popen([str(master), "--serve", "--ssp", str(ssp), "--backend", "fmi", "--format", "binary"],
+                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        _SERVERS[key] = server
+    try:
+        server.stdin.write(("\t".join(_case_arguments(case, stop)) + "\n").encode())
+        server.stdin.flush()
+        answer = server.stdout.readline().decode(errors="replace").rstrip("\n")
+    except BrokenPipeError:
+        answer = ""
+    if not answer:
+        # The process ended (a crash in an FMU, a signal): this run fails, the next one starts a new one.
+        del _SERVERS[key]
+        _close(server)
+        said = server.stderr.read().decode(errors="replace").strip().splitlines()
+        code = server.wait()
+        how = f"killed by signal {-code}" if code < 0 else f"exit status {code}"
+        raise RuntimeError(said[-1] if said else f"the native master ended with {how} and said nothing")
+    kind, _, rest = answer.partition(" ")
+    if kind != "ok":
+        raise RuntimeError(rest)
+    return _trace(server.stdout.read(int(rest)))
 
 
 def run_fmpy(ssp, case, stop):

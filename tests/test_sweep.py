@@ -490,8 +490,9 @@ def stand_in_payload(folder, script):
 
 def test_a_native_run_that_ends_early_without_diverging_is_an_error(tmp_path):
     case = sweep.robustness_cases(1, seed=0)[0]
-    early = stand_in_payload(tmp_path / "early", f"#!{sys.executable}\nimport struct, sys\n"
-                             "sys.stdout.buffer.write(b'time,x\\ndiverged_at -\\n' + struct.pack('<6d', 0.0, 1.0, 0.25, 2.0, 0.5, 3.0))\n")
+    early = stand_in_payload(tmp_path / "early", f"#!{sys.executable}\nimport struct, sys\nsys.stdin.readline()\n"
+                             "trace = b'time,x\\ndiverged_at -\\n' + struct.pack('<6d', 0.0, 1.0, 0.25, 2.0, 0.5, 3.0)\n"
+                             "sys.stdout.buffer.write(b'ok %d\\n' % len(trace) + trace)\n")
     record = sweep.run_case(case, early, 1.0)
     assert record["status"] == "error" and record["error"] == "RuntimeError: the run ended at t = 0.5, before the stop time 1.0"
     said = stand_in_payload(tmp_path / "said", "#!/bin/sh\necho 'first line' >&2\necho 'error: no such parameter set' >&2\nexit 3\n")
@@ -502,14 +503,40 @@ def test_a_native_run_that_ends_early_without_diverging_is_an_error(tmp_path):
 
 def test_a_native_run_passes_the_cases_sets_and_overrides(tmp_path):
     echo = tmp_path / "cosim-master"
-    echo.write_text(f"#!{sys.executable}\nimport sys\nsys.stderr.write(' '.join(sys.argv[1:]))\nsys.exit(1)\n")
+    echo.write_text(f"#!{sys.executable}\nimport sys\n"
+                    "sys.stderr.write(' '.join(sys.argv[1:]) + ' | ' + sys.stdin.readline().rstrip('\\n').replace('\\t', ' '))\n"
+                    "sys.exit(1)\n")
     echo.chmod(0o755)
     case = sweep.Case(0, "fosmc", "one", {}, {"plant.k_xx": "1.5", "controller.k_2": "2"}, sets=("alternative_gains", "disturbance"))
     with pytest.raises(RuntimeError) as said:
         sweep.run_native(echo, "loop.ssp", case, 0.25)
-    assert str(said.value) == ("--ssp loop.ssp --backend fmi --stop 0.25 --format binary --parameter-set fosmc "
+    assert str(said.value) == ("--serve --ssp loop.ssp --backend fmi --format binary | --stop 0.25 --parameter-set fosmc "
                                "--parameter-set alternative_gains --parameter-set disturbance "
                                "--set plant.k_xx=1.5 --set controller.k_2=2")
+
+
+def test_one_native_master_serves_a_workers_runs_as_separate_runs_would(tmp_path):
+    """The served runs are the very traces of one-shot runs of the same cases, one process serves them
+    all, and a case it refuses is that run's error, not the end of the process."""
+    master = ROOT / "target" / "release" / "cosim-master"
+    cases = [sweep.robustness_cases(1, seed=4)[0], sweep.Case(1, "fosmc", "nominal", {}, {"plant.k_xx": "1.05"})]
+    sweep._stop_servers()
+    served = [sweep.run_native(master, closed_loop.SSP, case, SHORT) for case in cases]
+    [server] = sweep._SERVERS.values()
+    with pytest.raises(RuntimeError, match="no resources/nonexistent.ssv in the SSP"):
+        sweep.run_native(master, closed_loop.SSP, sweep.Case(2, "fosmc", "bad", {}, {}, sets=("nonexistent",)), SHORT)
+    again = sweep.run_native(master, closed_loop.SSP, cases[0], SHORT)
+    assert list(sweep._SERVERS.values()) == [server] and server.poll() is None
+    for case, result in zip(cases + [cases[0]], served + [again]):
+        once = subprocess.run([str(master), "--ssp", str(closed_loop.SSP), "--backend", "fmi", "--format", "binary",
+                               *sweep._case_arguments(case, SHORT)], capture_output=True, check=True)
+        alone = sweep._trace(once.stdout)
+        assert alone.keys() == result.keys() and alone["diverged_at"] == result["diverged_at"]
+        for column in alone:
+            if column != "diverged_at":
+                assert np.array_equal(alone[column], result[column]), column
+    sweep._stop_servers()
+    assert server.returncode == 0
 
 
 def test_the_fmpy_backend_runs_the_same_case_with_its_sets():

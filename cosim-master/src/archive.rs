@@ -212,18 +212,22 @@ pub fn read_entry<R: Read + Seek>(
     Ok(bytes)
 }
 
-/// Unpacks a checked archive into `folder`: plain files and folders only, each at most the entry limit
-/// and all together at most the total, counted as they are written.
+/// Unpacks the entries of a checked archive that `wanted` names into `folder`: plain files and folders
+/// only, each at most the entry limit and all together at most the total, counted as they are written.
 pub fn unpack<R: Read + Seek>(
     zip: &mut zip::ZipArchive<R>,
     folder: &Path,
     label: &str,
     limits: &Limits,
+    wanted: impl Fn(&str) -> bool,
 ) -> Result<(), String> {
     let mut written: u64 = 0;
     for i in 0..zip.len() {
         let mut entry = zip.by_index(i).map_err(|e| format!("{label}: entry {i}: {e}"))?;
         let name = entry.name().to_string();
+        if !wanted(&name) {
+            continue;
+        }
         // check_entries refused every other kind of path; enclosed_name is the zip crate's own guard.
         let relative =
             entry.enclosed_name().ok_or_else(|| format!("{label}: the entry '{name}' would leave the folder"))?;

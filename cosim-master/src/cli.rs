@@ -67,6 +67,10 @@ struct Arguments {
     out: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "csv")]
     format: Format,
+    /// Run the cases read from standard input, one per line, answering each on standard output (see
+    /// `serve`): one process for many runs, which unpacks the archives once.
+    #[arg(long, conflicts_with_all = ["out", "list"])]
+    serve: bool,
 }
 
 fn number(text: &str) -> Result<f64, String> {
@@ -93,57 +97,11 @@ fn parse_pair(text: &str) -> Result<(String, String), String> {
 pub fn main(catalog: Catalog) {
     let a = Arguments::parse();
     crate::archive::remove_folders_at_signals();
-    let limits = a.max_unpacked_mib.map_or(Limits::DEFAULT, Limits::with_total_mib);
-    let run = || -> Result<(), String> {
-        // The output is checked (made) before the run, not found out after it.
-        let mut out = match &a.out {
-            Some(path) => {
-                Some(std::fs::File::create(path).map_err(|e| format!("cannot write {}: {e}", path.display()))?)
-            }
-            None => None,
-        };
-        let mut ssp = Ssp::open_within(&a.ssp, limits)?;
-        if a.list {
-            for name in ssp.parameter_set_names() {
-                println!("{name}");
-            }
-            return Ok(());
-        }
-        let backend = match a.backend {
-            BackendArg::Fmi => Backend::Fmi,
-            BackendArg::Direct => Backend::Direct(catalog),
-        };
-        let mut options = Options::new(backend);
-        options.coupling = if a.jacobi { Coupling::Jacobi } else { Coupling::GaussSeidel };
-        options.early_return = a.early_return;
-        options.parameter_sets = a.parameter_sets.clone();
-        options.overrides = a.sets.clone();
-        options.step = a.step;
-        options.stop = a.stop;
-        options.limits = limits;
-        if let Some(mib) = a.max_trace_mib {
-            options.max_trace_bytes = mib << 20;
-        }
-        let started = std::time::Instant::now();
-        let mut simulation = Simulation::new(&mut ssp, &options)?;
-        let n = simulation.steps();
-        let trace = simulation.run()?;
-        let seconds = started.elapsed().as_secs_f64();
-        eprintln!("{n} co-simulation steps in {seconds:.3} s ({:.0} ns per step)", seconds * 1e9 / n.max(1) as f64);
-        if let Some(t) = trace.diverged_at {
-            eprintln!("stopped at t = {t}: a value left the finite numbers or exceeded 1e12");
-        }
-        let bytes = match a.format {
-            Format::Csv => trace.csv().into_bytes(),
-            Format::Binary => trace.binary(),
-        };
-        match &mut out {
-            Some(file) => file.write_all(&bytes).map_err(|e| format!("cannot write the trace: {e}"))?,
-            None => std::io::stdout().write_all(&bytes).map_err(|e| format!("cannot write the trace: {e}"))?,
-        }
-        Ok(())
-    };
-    if let Err(message) = run() {
+    let outcome = if a.serve { serve(&a, catalog) } else { run_once(&a, catalog) };
+    // Unpacked archives are kept for further runs in a process; `exit` need not run the thread's
+    // destructors, which remove their folders.
+    crate::unit::forget_unpacked();
+    if let Err(message) = outcome {
         // A failed run leaves no partial trace behind.
         if let Some(path) = &a.out {
             let _ = std::fs::remove_file(path);
@@ -151,4 +109,89 @@ pub fn main(catalog: Catalog) {
         eprintln!("error: {message}");
         std::process::exit(1);
     }
+}
+
+fn run_once(a: &Arguments, catalog: Catalog) -> Result<(), String> {
+    // The output is checked (made) before the run, not found out after it.
+    let mut out = match &a.out {
+        Some(path) => Some(std::fs::File::create(path).map_err(|e| format!("cannot write {}: {e}", path.display()))?),
+        None => None,
+    };
+    let limits = a.max_unpacked_mib.map_or(Limits::DEFAULT, Limits::with_total_mib);
+    let mut ssp = Ssp::open_within(&a.ssp, limits)?;
+    if a.list {
+        for name in ssp.parameter_set_names() {
+            println!("{name}");
+        }
+        return Ok(());
+    }
+    let started = std::time::Instant::now();
+    let (n, bytes) = simulate(a, catalog, &mut ssp)?;
+    let seconds = started.elapsed().as_secs_f64();
+    eprintln!("{n} co-simulation steps in {seconds:.3} s ({:.0} ns per step)", seconds * 1e9 / n.max(1) as f64);
+    match &mut out {
+        Some(file) => file.write_all(&bytes).map_err(|e| format!("cannot write the trace: {e}")),
+        None => std::io::stdout().write_all(&bytes).map_err(|e| format!("cannot write the trace: {e}")),
+    }
+}
+
+/// One run as the arguments say: its number of steps and its trace in their format.
+fn simulate(a: &Arguments, catalog: Catalog, ssp: &mut Ssp) -> Result<(usize, Vec<u8>), String> {
+    let backend = match a.backend {
+        BackendArg::Fmi => Backend::Fmi,
+        BackendArg::Direct => Backend::Direct(catalog),
+    };
+    let mut options = Options::new(backend);
+    options.coupling = if a.jacobi { Coupling::Jacobi } else { Coupling::GaussSeidel };
+    options.early_return = a.early_return;
+    options.parameter_sets = a.parameter_sets.clone();
+    options.overrides = a.sets.clone();
+    options.step = a.step;
+    options.stop = a.stop;
+    options.limits = a.max_unpacked_mib.map_or(Limits::DEFAULT, Limits::with_total_mib);
+    if let Some(mib) = a.max_trace_mib {
+        options.max_trace_bytes = mib << 20;
+    }
+    let mut simulation = Simulation::new(ssp, &options)?;
+    let n = simulation.steps();
+    let trace = simulation.run()?;
+    if let Some(t) = trace.diverged_at
+        && !a.serve
+    {
+        eprintln!("stopped at t = {t}: a value left the finite numbers or exceeded 1e12");
+    }
+    let bytes = match a.format {
+        Format::Csv => trace.csv().into_bytes(),
+        Format::Binary => trace.binary(),
+    };
+    Ok((n, bytes))
+}
+
+/// Runs one case per line of standard input, each line the arguments of one run separated by tabs
+/// (those given on the command line apply first; the SSP is the command line's), and answers each on
+/// standard output with `ok <length>` and that many bytes of its trace, or `error <message>`, one line.
+/// The archives are unpacked and loaded once, and the FMUs' libraries keep what they computed (the
+/// memory designs) for the runs after: a sweep's worker keeps one such process for all its runs.
+fn serve(a: &Arguments, catalog: Catalog) -> Result<(), String> {
+    let base: Vec<String> = std::env::args().skip(1).collect();
+    let mut stdout = std::io::stdout().lock();
+    for line in std::io::stdin().lines() {
+        let line = line.map_err(|e| format!("cannot read a case: {e}"))?;
+        let args = base.iter().map(String::as_str).chain(line.split('\t').filter(|s| !s.is_empty()));
+        let answer = Arguments::try_parse_from(std::iter::once("cosim-master").chain(args))
+            .map_err(|e| e.to_string())
+            .and_then(|case| {
+                if case.ssp != a.ssp || case.out.is_some() || case.list {
+                    return Err("a served case names no other SSP, output or listing".into());
+                }
+                let limits = case.max_unpacked_mib.map_or(Limits::DEFAULT, Limits::with_total_mib);
+                simulate(&case, catalog, &mut Ssp::open_within(&case.ssp, limits)?)
+            });
+        let written = match answer {
+            Ok((_, bytes)) => writeln!(stdout, "ok {}", bytes.len()).and_then(|()| stdout.write_all(&bytes)),
+            Err(message) => writeln!(stdout, "error {}", message.replace('\n', " ").trim()),
+        };
+        written.and_then(|()| stdout.flush()).map_err(|e| format!("cannot answer: {e}"))?;
+    }
+    Ok(())
 }

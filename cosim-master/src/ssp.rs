@@ -285,8 +285,11 @@ pub fn write(
     let options = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
         .unix_permissions(0o644);
+    // The .fmu archives are stored as they are: they are compressed already, and deflating them again
+    // saves nearly nothing while every run that opens the SSP would pay to inflate them.
+    let stored = options.compression_method(zip::CompressionMethod::Stored);
     let mut entry = |name: &str, bytes: &[u8]| -> Result<(), String> {
-        zip.start_file(name, options).map_err(io)?;
+        zip.start_file(name, if name.ends_with(".fmu") { stored } else { options }).map_err(io)?;
         zip.write_all(bytes).map_err(io)
     };
     entry("SystemStructure.ssd", ssd(system, &tables)?.as_bytes())?;

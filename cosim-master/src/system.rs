@@ -8,9 +8,8 @@
 use crate::archive::Limits;
 use crate::catalog::Catalog;
 use crate::ssp::{Ssp, System};
-use crate::unit::{Fmi3Options, Fmu, Fmu3, Loaded, Loaded3, Unit, archive_description};
+use crate::unit::{Fmi3Options, Fmu, Fmu3, Loaded, Loaded3, UNPACKED, UNPACKED3, Unit, archive_description};
 use fmi2_framework::model_description::ParsedDescription;
-use std::rc::Rc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
@@ -99,11 +98,22 @@ struct Element {
     unit: Box<dyn Unit>,
     output_vrs: Vec<u32>,
     outputs: Vec<f64>,
-    /// (value reference, element, output index) of every connected input.
-    inputs: Vec<(u32, usize, usize)>,
-    /// Scratch for the inputs set in one call.
-    input_vrs: Vec<u32>,
-    input_values: Vec<f64>,
+}
+
+/// Inputs set in one call: their value references, the (element, output index) each comes from, and
+/// the values to pass.
+struct InputGroup {
+    vrs: Vec<u32>,
+    sources: Vec<(usize, usize)>,
+    values: Vec<f64>,
+}
+
+impl InputGroup {
+    fn of<'a>(inputs: impl Iterator<Item = &'a (u32, usize, usize)>) -> InputGroup {
+        let (vrs, sources): (Vec<u32>, Vec<(usize, usize)>) =
+            inputs.map(|&(vr, from, slot)| (vr, (from, slot))).unzip();
+        InputGroup { values: vec![0.0; vrs.len()], vrs, sources }
+    }
 }
 
 /// A recorded run: one row per communication point.
@@ -151,8 +161,9 @@ pub struct Simulation {
     elements: Vec<Element>,
     /// The Gauss-Seidel visiting order.
     order: Vec<usize>,
-    /// earlier[i][j]: element j is visited before element i.
-    earlier: Vec<Vec<bool>>,
+    /// By element, its connected inputs whose sources are visited earlier at a point, later, and all of
+    /// them (indexed by [`Sources`]): split once, so that a step only copies values.
+    input_groups: Vec<[InputGroup; 3]>,
     coupling: Coupling,
     columns: Vec<String>,
     start: f64,
@@ -186,9 +197,9 @@ fn value_of(description: &ParsedDescription, element: &str, variable: &str, text
 
 #[derive(Clone, Copy)]
 enum Sources {
-    Earlier,
-    Later,
-    All,
+    Earlier = 0,
+    Later = 1,
+    All = 2,
 }
 
 enum Typed {
@@ -335,12 +346,16 @@ impl Simulation {
             let unit: Box<dyn Unit> = match options.backend {
                 Backend::Fmi if fmi3.is_some() => {
                     let label = component.source();
-                    let fmu = Fmu3::unpack_within(std::io::Cursor::new(bytes), &label, &options.limits)?;
-                    Box::new(Loaded3::new(Rc::new(fmu), &component.name, fmi3.unwrap_or_default())?)
+                    let fmu = crate::unit::unpacked(&UNPACKED3, bytes, |b| {
+                        Fmu3::unpack_within(std::io::Cursor::new(b), &label, &options.limits)
+                    })?;
+                    Box::new(Loaded3::new(fmu, &component.name, fmi3.unwrap_or_default())?)
                 }
                 Backend::Fmi => {
-                    let fmu = Fmu::unpack_within(std::io::Cursor::new(bytes), &component.source(), &options.limits)?;
-                    Box::new(Loaded::new(Rc::new(fmu), &component.name)?)
+                    let fmu = crate::unit::unpacked(&UNPACKED, bytes, |b| {
+                        Fmu::unpack_within(std::io::Cursor::new(b), &component.source(), &options.limits)
+                    })?;
+                    Box::new(Loaded::new(fmu, &component.name)?)
                 }
                 Backend::Direct(catalog) => {
                     // Only the archive's GUID (FMI 3: token) is needed: its binary is neither unpacked nor loaded.
@@ -373,6 +388,8 @@ impl Simulation {
         }
 
         let mut elements = Vec::new();
+        // Each element's connected inputs: (value reference, source element, output index).
+        let mut connected: Vec<Vec<(u32, usize, usize)>> = Vec::new();
         for (i, unit) in units.into_iter().enumerate() {
             let d = unit.description();
             // The trace and the exchange are of Real signals; an FMU's other outputs are not read.
@@ -396,16 +413,13 @@ impl Simulation {
                 }
                 inputs.push((input.value_reference, from, slot));
             }
-            let n_inputs = inputs.len();
             elements.push(Element {
                 name: system.components[i].name.clone(),
                 outputs: vec![0.0; output_vrs.len()],
                 output_vrs,
-                inputs,
-                input_vrs: Vec::with_capacity(n_inputs),
-                input_values: Vec::with_capacity(n_inputs),
                 unit,
             });
+            connected.push(inputs);
         }
 
         let e = &system.experiment;
@@ -424,12 +438,22 @@ impl Simulation {
         }
 
         let position = |i: usize| order.iter().position(|&o| o == i).expect("every element is ordered");
-        let earlier =
-            (0..elements.len()).map(|i| (0..elements.len()).map(|j| position(j) < position(i)).collect()).collect();
+        let input_groups = connected
+            .iter()
+            .enumerate()
+            .map(|(i, inputs)| {
+                let earlier = |&&(_, from, _): &&(u32, usize, usize)| position(from) < position(i);
+                [
+                    InputGroup::of(inputs.iter().filter(earlier)),
+                    InputGroup::of(inputs.iter().filter(|input| !earlier(input))),
+                    InputGroup::of(inputs.iter()),
+                ]
+            })
+            .collect();
         let mut simulation = Simulation {
             elements,
+            input_groups,
             order,
-            earlier,
             coupling: options.coupling,
             columns,
             start: e.start_time,
@@ -485,28 +509,11 @@ impl Simulation {
 
     /// Sets the inputs of element i whose sources are visited earlier (or later) at a point, or all.
     fn set_inputs(&mut self, i: usize, which: Sources) -> Result<(), String> {
-        let (mut vrs, mut values) = {
-            let el = &mut self.elements[i];
-            (std::mem::take(&mut el.input_vrs), std::mem::take(&mut el.input_values))
-        };
-        vrs.clear();
-        values.clear();
-        for &(vr, from, slot) in &self.elements[i].inputs {
-            let take = match which {
-                Sources::Earlier => self.earlier[i][from],
-                Sources::Later => !self.earlier[i][from],
-                Sources::All => true,
-            };
-            if take {
-                vrs.push(vr);
-                values.push(self.elements[from].outputs[slot]);
-            }
+        let group = &mut self.input_groups[i][which as usize];
+        for (value, &(from, slot)) in group.values.iter_mut().zip(&group.sources) {
+            *value = self.elements[from].outputs[slot];
         }
-        let el = &mut self.elements[i];
-        let outcome = if vrs.is_empty() { Ok(()) } else { el.unit.set_reals(&vrs, &values) };
-        el.input_vrs = vrs;
-        el.input_values = values;
-        outcome
+        if group.vrs.is_empty() { Ok(()) } else { self.elements[i].unit.set_reals(&group.vrs, &group.values) }
     }
 
     /// Exchanges the values at the current communication point and writes its row; then, unless it is

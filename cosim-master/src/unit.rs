@@ -169,18 +169,82 @@ fn unpack_for_this_platform<R: std::io::Read + std::io::Seek>(
     if description.fmi_version != fmi_version {
         return Err(format!("{label}: an FMI {}.0 archive, not FMI {fmi_version}.0", description.fmi_version));
     }
-    let folder = TemporaryFolder::new("fmu")?;
-    archive::unpack(&mut zip, folder.path(), label, limits)?;
     let platform = fmi2_host::Platform::native();
-    let inside = match fmi_version {
-        3 => platform.binary_in_fmi3_archive(&description.model_identifier),
-        _ => platform.binary_in_archive(&description.model_identifier),
+    let (inside, binaries) = match fmi_version {
+        3 => (platform.binary_in_fmi3_archive(&description.model_identifier), platform.fmi3_folder()),
+        _ => (platform.binary_in_archive(&description.model_identifier), platform.folder()),
     };
+    // The other platforms' binaries are most of an archive's bytes (the Windows DLLs with their runtime)
+    // and nothing here loads them: only this platform's folder is written.
+    let this_platform = format!("binaries/{binaries}/");
+    let wanted = |name: &str| !name.starts_with("binaries/") || name == "binaries/" || name.starts_with(&this_platform);
+    let folder = TemporaryFolder::new("fmu")?;
+    archive::unpack(&mut zip, folder.path(), label, limits, wanted)?;
     let library = folder.path().join(&inside);
     match std::fs::symlink_metadata(&library) {
         Ok(m) if m.file_type().is_file() => Ok((folder, description, library)),
         _ => Err(format!("{label}: no binary {inside} for this platform")),
     }
+}
+
+/// The archives a thread has unpacked and loaded, with their bytes, newest last.
+pub(crate) type Unpacked<F> = std::cell::RefCell<Vec<(Vec<u8>, std::rc::Rc<F>)>>;
+
+thread_local! {
+    /// A process that runs loops one after another (a sweep's worker, a benchmark) unpacks and loads each
+    /// archive once, as FMI tools load an FMU once for its instances; its library then keeps what it
+    /// computed once (the controller's memory designs) for the next run. Freed when the thread ends.
+    pub(crate) static UNPACKED: Unpacked<Fmu> = const { std::cell::RefCell::new(Vec::new()) };
+    pub(crate) static UNPACKED3: Unpacked<Fmu3> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// How many archives a thread keeps loaded.
+const KEPT_ARCHIVES: usize = 8;
+
+/// An unpacked archive, as far as the cache needs to know.
+pub(crate) trait Unpackable {
+    fn description(&self) -> &ParsedDescription;
+}
+
+impl Unpackable for Fmu {
+    fn description(&self) -> &ParsedDescription {
+        &self.description
+    }
+}
+
+impl Unpackable for Fmu3 {
+    fn description(&self) -> &ParsedDescription {
+        &self.description
+    }
+}
+
+/// The archive of these bytes as this thread unpacked it before, or unpacked now by `unpack` (and kept,
+/// unless it may be instantiated only once per process: such an FMU gets a fresh copy, and with it a
+/// library of its own, every time).
+pub(crate) fn unpacked<F: Unpackable>(
+    cache: &'static std::thread::LocalKey<Unpacked<F>>,
+    bytes: Vec<u8>,
+    unpack: impl FnOnce(&[u8]) -> Result<F, String>,
+) -> Result<std::rc::Rc<F>, String> {
+    if let Some(found) = cache.with_borrow(|kept| kept.iter().find(|(b, _)| *b == bytes).map(|(_, f)| f.clone())) {
+        return Ok(found);
+    }
+    let fmu = std::rc::Rc::new(unpack(&bytes)?);
+    if !fmu.description().once_per_process {
+        cache.with_borrow_mut(|kept| {
+            if kept.len() == KEPT_ARCHIVES {
+                kept.remove(0);
+            }
+            kept.push((bytes, fmu.clone()));
+        });
+    }
+    Ok(fmu)
+}
+
+/// Forgets the archives this thread keeps: their folders go once no instance holds them.
+pub fn forget_unpacked() {
+    UNPACKED.with_borrow_mut(Vec::clear);
+    UNPACKED3.with_borrow_mut(Vec::clear);
 }
 
 /// An unpacked `.fmu` archive with its binary loaded, as any simulator loads it.

@@ -6,7 +6,7 @@ use crate::model::{Context, Failure, Model, Phase, StateContext, Values};
 use crate::snapshot::{self, StateReader, StateWriter};
 use crate::state::{Face, Interface, State};
 use crate::types::{fmi2Status, number};
-use model_description::{BaseType, Causality, Kind, Variability, Variable};
+use model_description::{BaseType, Causality, Kind, ModelDescription, Variability, Variable};
 use std::collections::HashSet;
 use std::ffi::CString;
 
@@ -152,6 +152,50 @@ pub struct Instance<M: Model> {
     pub(crate) early_return_allowed: bool,
     /// Some Real input carries a non-zero slope for the coming step: only then does a step look at them.
     pub(crate) slopes_pending: bool,
+    /// The description's facts the hot calls check, by value reference.
+    access: Access,
+}
+
+/// What a get or set of Reals checks, as flat arrays by value reference, so that the calls a master
+/// makes at every step find their answer in one look-up; anything else takes the full checks, which
+/// say what is wrong.
+struct Access {
+    base: Box<[BaseType]>,
+    /// [min, max] of a Real input (settable in every state), within the finite numbers; an empty range
+    /// (NaN) for every other variable.
+    input_range: Box<[(f64, f64)]>,
+}
+
+impl Access {
+    fn of(description: &ModelDescription) -> Access {
+        let variables = &description.variables;
+        Access {
+            base: variables.iter().map(|v| v.kind.base_type()).collect(),
+            input_range: variables
+                .iter()
+                .map(|v| match (v.kind.base_type(), v.causality) {
+                    (BaseType::Real, Causality::Input) => {
+                        (v.min.unwrap_or(f64::MIN).max(f64::MIN), v.max.unwrap_or(f64::MAX).min(f64::MAX))
+                    }
+                    _ => (f64::NAN, f64::NAN),
+                })
+                .collect(),
+        }
+    }
+
+    /// Every value reference is of this type.
+    #[inline]
+    fn all_of(&self, base: BaseType, vrs: &[u32]) -> bool {
+        vrs.iter().all(|&vr| self.base.get(vr as usize) == Some(&base))
+    }
+
+    /// Every value reference is a Real input and its value finite and within its range.
+    #[inline]
+    fn settable_inputs(&self, vrs: &[u32], xs: &[f64]) -> bool {
+        vrs.iter()
+            .zip(xs)
+            .all(|(&vr, &x)| self.input_range.get(vr as usize).is_some_and(|&(lo, hi)| x >= lo && x <= hi))
+    }
 }
 
 /// How an FMI 3 step ended.
@@ -200,6 +244,7 @@ impl<M: Model> Instance<M> {
             event_mode_used: false,
             early_return_allowed: false,
             slopes_pending: false,
+            access: Access::of(M::description()),
         }
     }
 
@@ -336,8 +381,10 @@ impl<M: Model> Instance<M> {
         out: &mut [T],
         pick: impl Fn(&Values, usize) -> T,
     ) -> Result<(), Failure> {
-        for &vr in vrs {
-            self.variable(vr, base)?;
+        if !self.access.all_of(base, vrs) {
+            for &vr in vrs {
+                self.variable(vr, base)?;
+            }
         }
         self.refresh()?;
         for (slot, &vr) in out.iter_mut().zip(vrs) {
@@ -411,6 +458,13 @@ impl<M: Model> Instance<M> {
 
     /// Checks every value before any is taken, so that a refused call changes nothing.
     pub fn set_reals(&mut self, vrs: &[u32], xs: &[f64]) -> Result<(), Failure> {
+        if self.access.settable_inputs(vrs, xs) {
+            for (&vr, &x) in vrs.iter().zip(xs) {
+                self.values.reals[vr as usize] = x;
+            }
+            self.core.stale = true;
+            return Ok(());
+        }
         for (&vr, &x) in vrs.iter().zip(xs) {
             let v = self.variable(vr, BaseType::Real)?;
             self.check_settable(v)?;
@@ -494,7 +548,9 @@ impl<M: Model> Instance<M> {
                 number(stop)
             )));
         }
-        self.refresh()?;
+        if M::STEP_READS_CALCULATED {
+            self.refresh()?;
+        }
         let checked = if self.slopes_pending { self.check_interpolated_inputs(step) } else { Ok(()) };
         let outcome = checked.and_then(|()| {
             let mut ctx = Context {
@@ -523,6 +579,8 @@ impl<M: Model> Instance<M> {
                         let slope = std::mem::take(&mut self.values.input_slopes[i]);
                         self.values.reals[i] += slope * step;
                     }
+                } else if M::STEP_LEAVES_CALCULATED {
+                    self.core.stale = false;
                 }
                 self.core.time = current + step;
                 self.core.last_successful_time = self.core.time;

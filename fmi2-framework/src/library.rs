@@ -10,7 +10,7 @@ use std::any::TypeId;
 use std::cell::{Cell, UnsafeCell};
 use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, PanicHookInfo, catch_unwind};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Mutex, OnceLock};
 
 trait Releasable: Sync {
@@ -81,15 +81,42 @@ pub(crate) fn register(component: usize, model: TypeId) {
     instances().insert(component, model);
 }
 
+/// Counts the instances forgotten so far: a thread's remembered check (below) holds only while no
+/// instance has been freed since it was made.
+static FORGOTTEN: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    /// The component this thread last found registered, its model and `FORGOTTEN` then: a master calls
+    /// one instance many times in a row, and this answers those calls without the registry's lock.
+    static LAST_REGISTERED: Cell<(usize, Option<TypeId>, u64)> = const { Cell::new((0, None, 0)) };
+}
+
 /// Whether `component` was handed out for `model` and not freed since.
+#[inline]
 pub(crate) fn is_registered(component: usize, model: TypeId) -> bool {
-    instances().get(&component) == Some(&model)
+    let forgotten = FORGOTTEN.load(Ordering::Acquire);
+    LAST_REGISTERED.get() == (component, Some(model), forgotten) || look_up(component, model, forgotten)
+}
+
+/// `is_registered` from the registry itself, remembered for the thread's next call.
+#[cold]
+fn look_up(component: usize, model: TypeId, forgotten: u64) -> bool {
+    let registered = instances().get(&component) == Some(&model);
+    if registered {
+        LAST_REGISTERED.set((component, Some(model), forgotten));
+    }
+    registered
 }
 
 /// Forgets `component` if it is an instance of `model`; true if it was.
 pub(crate) fn unregister(component: usize, model: TypeId) -> bool {
     let mut instances = instances();
-    instances.get(&component) == Some(&model) && instances.remove(&component).is_some()
+    let forgotten = instances.get(&component) == Some(&model) && instances.remove(&component).is_some();
+    if forgotten {
+        // Under the lock, before the instance is freed: every thread's remembered check is void from now.
+        FORGOTTEN.fetch_add(1, Ordering::Release);
+    }
+    forgotten
 }
 
 /// Counts the instances alive, so that the library keeps its statics while any of them may use them.
@@ -115,6 +142,7 @@ pub unsafe fn release_at_unload() {
         return;
     }
     drop(std::mem::take(&mut *instances()));
+    FORGOTTEN.fetch_add(1, Ordering::Release);
     restore_panic_hook();
     let registered = std::mem::take(&mut *REGISTERED.lock().unwrap_or_else(|p| p.into_inner()));
     for value in registered {
@@ -141,7 +169,16 @@ static PREVIOUS_HOOK: Mutex<Option<Hook>> = Mutex::new(None);
 
 /// A panic inside an FMU call reaches the master through its logger, never the host's stderr; a panic
 /// elsewhere in the process (when the model is linked into a Rust host) goes to the hook there was.
+#[inline(always)]
 fn install_panic_hook() {
+    // A plain load, inline, at every call; the swap (a locked instruction) and the rest only before the first.
+    if !HOOK_INSTALLED.load(Ordering::Acquire) {
+        install_panic_hook_now();
+    }
+}
+
+#[cold]
+fn install_panic_hook_now() {
     if HOOK_INSTALLED.swap(true, Ordering::SeqCst) {
         return;
     }

@@ -199,6 +199,16 @@ pub trait Model: Clone + 'static {
     /// `values.input_slopes` if the model interpolates inputs (`can_interpolate_inputs`).
     fn do_step(&mut self, ctx: &mut Context, step: f64) -> Result<(), Failure>;
 
+    /// Whether `do_step` reads what `calculate` computes. A model whose step reads only inputs,
+    /// parameters and states says false, and the framework then skips the calculation a step would
+    /// otherwise begin with after an input changed.
+    const STEP_READS_CALCULATED: bool = true;
+
+    /// Whether a step leaves every variable `calculate` computes in `Phase::Simulation` as it would
+    /// compute it at the step's end, when no input followed a slope: the framework then does not
+    /// calculate again before the next read.
+    const STEP_LEAVES_CALCULATED: bool = false;
+
     /// The exact partial derivative of `unknown` (an output or a state derivative) with respect to
     /// `known` (an input or a continuous state) at the current values, for fmi2GetDirectionalDerivative.
     /// Called only if the description says `provides_directional_derivative`.

@@ -196,14 +196,15 @@ fn force_and_slope(v: &Values) -> (Vector2<f64>, Vector2<f64>) {
 
 /// The acceleration of eq. (10) at state z under a force, refused (as a discarded step or call) where it
 /// leaves the finite numbers: a state that large is one the model cannot continue from.
-fn acceleration_at(v: &Values, z: &Vector4<f64>, force: &Vector2<f64>) -> Result<Vector2<f64>, Failure> {
+fn acceleration_at(
+    v: &Values,
+    c: &Coefficients,
+    z: &Vector4<f64>,
+    force: &Vector2<f64>,
+) -> Result<Vector2<f64>, Failure> {
     let omega_z = v.real(Var::OmegaZ);
-    let acceleration = coefficients(v).acceleration(
-        omega_z,
-        z.fixed_rows::<2>(0).into_owned(),
-        z.fixed_rows::<2>(2).into_owned(),
-        *force,
-    );
+    let acceleration =
+        c.acceleration(omega_z, z.fixed_rows::<2>(0).into_owned(), z.fixed_rows::<2>(2).into_owned(), *force);
     if !acceleration.iter().all(|a| a.is_finite()) {
         return Err(Failure::discard(format!(
             "the acceleration is not finite at x = {}, y = {}, v_x = {}, v_y = {} (Omega_z = {})",
@@ -221,11 +222,15 @@ fn acceleration_at(v: &Values, z: &Vector4<f64>, force: &Vector2<f64>) -> Result
 fn set_derivatives(v: &mut Values) -> Result<(), Failure> {
     let z = state_vector(v);
     let (force, _) = force_and_slope(v);
-    let acceleration = acceleration_at(v, &z, &force)?;
+    let acceleration = acceleration_at(v, &coefficients(v), &z, &force)?;
+    write_derivatives(v, &z, &acceleration);
+    Ok(())
+}
+
+fn write_derivatives(v: &mut Values, z: &Vector4<f64>, acceleration: &Vector2<f64>) {
     for (var, x) in DERIVATIVES.into_iter().zip([z[2], z[3], acceleration[0], acceleration[1]]) {
         v.set_real(var, x);
     }
-    Ok(())
 }
 
 fn var_of(vr: u32) -> Option<Var> {
@@ -275,30 +280,27 @@ impl Model for GyroscopePlant {
         set_derivatives(v).map_err(|f| Failure::error(f.message))
     }
 
+    // A step reads inputs, parameters and the state, and writes the state and its derivatives: all that
+    // `calculate` computes in simulation.
+    const STEP_READS_CALCULATED: bool = false;
+    const STEP_LEAVES_CALCULATED: bool = true;
+
     fn do_step(&mut self, ctx: &mut Context, step: f64) -> Result<(), Failure> {
         let v = &mut *ctx.values;
         let c = coefficients(v);
         let omega_z = v.real(Var::OmegaZ);
-        let current = self.discretization.filter(|d| d.fits(&c, omega_z, step));
-        let d = match current {
-            Some(d) => d,
-            None => {
-                // A step the exact map cannot take leaves the state as it was: the master may retry shorter.
-                let d = Discretization::new(c, omega_z, step).map_err(Failure::discard)?;
-                self.discretization = Some(d);
-                d
-            }
+        // The maps are kept in place and borrowed, not copied: a step reuses them while nothing changed.
+        let d = match &mut self.discretization {
+            Some(d) if d.fits(&c, omega_z, step) => d,
+            // A step the exact map cannot take leaves the state as it was: the master may retry shorter.
+            kept => kept.insert(Discretization::new(c, omega_z, step).map_err(Failure::discard)?),
         };
         let (force, slope) = force_and_slope(v);
         let mut z = d.advance(&state_vector(v), &force);
         if slope != Vector2::zeros() {
-            let ramp = match self.ramp.filter(|r| r.fits(&c, omega_z, step)) {
-                Some(r) => r,
-                None => {
-                    let r = RampResponse::new(c, omega_z, step).map_err(Failure::discard)?;
-                    self.ramp = Some(r);
-                    r
-                }
+            let ramp = match &mut self.ramp {
+                Some(r) if r.fits(&c, omega_z, step) => r,
+                kept => kept.insert(RampResponse::new(c, omega_z, step).map_err(Failure::discard)?),
             };
             z += ramp.gain * slope;
         }
@@ -309,10 +311,13 @@ impl Model for GyroscopePlant {
             )));
         }
         // The state derivatives at the end of the step must exist too, with the inputs where they end.
-        acceleration_at(v, &z, &(force + slope * step))?;
-        for (var, x) in [Var::X, Var::Y, Var::Vx, Var::Vy].into_iter().zip(z.iter()) {
+        let held = slope == Vector2::zeros();
+        let acceleration = acceleration_at(v, &c, &z, &if held { force } else { force + slope * step })?;
+        for (var, x) in STATES.into_iter().zip(z.iter()) {
             v.set_real(var, *x);
         }
+        // Held inputs end where they began, so these are what `calculate` would write now (STEP_LEAVES_CALCULATED).
+        write_derivatives(v, &z, &acceleration);
         Ok(())
     }
 

@@ -10,6 +10,8 @@ pub struct Operator {
     previous: [f64; 3],
     seen: usize,
     kernel: GlMemory,
+    /// The last step size and its h^-alpha: a master steps by one h, and pow is dear at every step.
+    scale: (f64, f64),
 }
 
 impl Operator {
@@ -19,7 +21,14 @@ impl Operator {
         if m > 3 || (alpha - m as f64 - factory.order).abs() > 1e-12 {
             return Err(format!("order {alpha} does not split as m + {} with m <= 3", factory.order));
         }
-        Ok(Operator { alpha, m, previous: [0.0; 3], seen: 0, kernel: factory.empty(capacity) })
+        Ok(Operator {
+            alpha,
+            m,
+            previous: [0.0; 3],
+            seen: 0,
+            kernel: factory.empty(capacity),
+            scale: (f64::NAN, f64::NAN),
+        })
     }
 
     /// The m-th backward difference of x with the samples held.
@@ -39,7 +48,10 @@ impl Operator {
     /// D^alpha at the new sample x, which then joins the memory.
     pub fn step(&mut self, x: f64, h: f64) -> f64 {
         let input = self.difference(x);
-        let d = self.kernel.derivative(input, h, self.alpha);
+        if self.scale.0.to_bits() != h.to_bits() {
+            self.scale = (h, libm::pow(h, -self.alpha));
+        }
+        let d = self.kernel.scaled_sum(input, self.scale.1);
         self.kernel.push(input);
         self.previous = [x, self.previous[0], self.previous[1]];
         self.seen += 1;

@@ -207,7 +207,109 @@ impl Lanes {
     }
 }
 
+/// The hot loops have two forms: the portable one, and where the CPU has AVX (every x86_64 CPU since
+/// 2011) one on four-wide registers, which the compiler does not find by itself. Both multiply and add
+/// lane by lane in the same order, with no fused multiply-add, so both give the same bits: the choice,
+/// made at run time, is only about speed.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU was just found to have AVX.
+        return unsafe { wide::dot(a, b) };
+    }
+    dot_portable(a, b)
+}
+
+fn decayed_sum(modes: &[f64], lanes: &Lanes, leaving: f64) -> [f64; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: as in `dot`.
+        return unsafe { wide::decayed_sum(modes, lanes, leaving) };
+    }
+    decayed_sum_portable(modes, lanes, leaving)
+}
+
+fn decay(modes: &mut [f64], lanes: &Lanes, leaving: f64) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: as in `dot`.
+        return unsafe { wide::decay(modes, lanes, leaving) };
+    }
+    decay_portable(modes, lanes, leaving)
+}
+
+/// The AVX forms of the portable loops below, operation for operation.
+#[cfg(target_arch = "x86_64")]
+mod wide {
+    use super::{LANES, Lanes};
+    use std::arch::x86_64::{__m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd};
+
+    /// Four lanes from `x[4 c ..]`; the callers keep 4 c + 4 within the slice.
+    #[target_feature(enable = "avx")]
+    unsafe fn load(x: &[f64], c: usize) -> __m256d {
+        debug_assert!(LANES * c + LANES <= x.len());
+        // SAFETY: by the caller, the four numbers lie within x.
+        unsafe { _mm256_loadu_pd(x.as_ptr().add(LANES * c)) }
+    }
+
+    #[target_feature(enable = "avx")]
+    fn lanes_of(v: __m256d) -> [f64; LANES] {
+        let mut out = [0.0; LANES];
+        // SAFETY: out holds four numbers.
+        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
+        out
+    }
+
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn dot(a: &[f64], b: &[f64]) -> f64 {
+        let mut sum = _mm256_set1_pd(0.0);
+        for c in 0..a.len().min(b.len()) / LANES {
+            // SAFETY: c < len / 4 for both slices.
+            sum = _mm256_add_pd(sum, unsafe { _mm256_mul_pd(load(a, c), load(b, c)) });
+        }
+        let acc = lanes_of(sum);
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
+    }
+
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn decayed_sum(modes: &[f64], l: &Lanes, leaving: f64) -> [f64; LANES] {
+        let chunks = modes.len().min(l.weight.len()).min(l.lambda.len()).min(l.far.len()) / LANES;
+        let leaving = _mm256_set1_pd(leaving);
+        let mut sum = _mm256_set1_pd(0.0);
+        for c in 0..chunks {
+            // SAFETY: c < len / 4 for every slice.
+            let (z, w, lambda, far) =
+                unsafe { (load(modes, c), load(&l.weight, c), load(&l.lambda, c), load(&l.far, c)) };
+            sum = _mm256_add_pd(
+                sum,
+                _mm256_mul_pd(w, _mm256_add_pd(_mm256_mul_pd(lambda, z), _mm256_mul_pd(far, leaving))),
+            );
+        }
+        lanes_of(sum)
+    }
+
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn decay(modes: &mut [f64], l: &Lanes, leaving: f64) {
+        let n = modes.len().min(l.lambda.len()).min(l.far.len());
+        let wide_leaving = _mm256_set1_pd(leaving);
+        for c in 0..n / LANES {
+            // SAFETY: c < n / 4 for every slice, and the store writes the four numbers loaded.
+            unsafe {
+                let next = _mm256_add_pd(
+                    _mm256_mul_pd(load(&l.lambda, c), load(modes, c)),
+                    _mm256_mul_pd(load(&l.far, c), wide_leaving),
+                );
+                _mm256_storeu_pd(modes.as_mut_ptr().add(LANES * c), next);
+            }
+        }
+        for k in n / LANES * LANES..n {
+            modes[k] = l.lambda[k] * modes[k] + l.far[k] * leaving;
+        }
+    }
+}
+
+#[inline(always)]
+fn dot_portable(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0; LANES];
     for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
         for lane in 0..LANES {
@@ -215,6 +317,30 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
         }
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// sum_k w_k (lambda_k z_k + far_k leaving), the modes' part of the lagged sum one sample later, by lane.
+#[inline(always)]
+fn decayed_sum_portable(modes: &[f64], l: &Lanes, leaving: f64) -> [f64; LANES] {
+    let mut acc = [0.0; LANES];
+    let chunks = modes
+        .chunks_exact(LANES)
+        .zip(l.weight.chunks_exact(LANES))
+        .zip(l.lambda.chunks_exact(LANES).zip(l.far.chunks_exact(LANES)));
+    for ((z, w), (lambda, far)) in chunks {
+        for lane in 0..LANES {
+            acc[lane] += w[lane] * (lambda[lane] * z[lane] + far[lane] * leaving);
+        }
+    }
+    acc
+}
+
+/// z_k <- lambda_k z_k + far_k leaving: the modes one sample later.
+#[inline(always)]
+fn decay_portable(modes: &mut [f64], l: &Lanes, leaving: f64) {
+    for ((z, lambda), far) in modes.iter_mut().zip(&l.lambda).zip(&l.far) {
+        *z = lambda * *z + far * leaving;
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -283,27 +409,13 @@ impl Memory for SoeGl {
         let exact = g[1] * newest + dot(&self.lanes.shifted, lags);
         // The sample at lag WINDOW leaves the window into the modes (zero while the window fills).
         let leaving = lags[WINDOW - 1];
-        let l = &*self.lanes;
-        let mut acc = [0.0; LANES];
-        let chunks = self
-            .modes
-            .chunks_exact(LANES)
-            .zip(l.weight.chunks_exact(LANES))
-            .zip(l.lambda.chunks_exact(LANES).zip(l.far.chunks_exact(LANES)));
-        for ((z, w), (lambda, far)) in chunks {
-            for lane in 0..LANES {
-                acc[lane] += w[lane] * (lambda[lane] * z[lane] + far[lane] * leaving);
-            }
-        }
+        let acc = decayed_sum(&self.modes, &self.lanes, leaving);
         exact + (acc[0] + acc[1]) + (acc[2] + acc[3])
     }
 
     fn push(&mut self, x: f64) {
         let leaving = self.lags()[WINDOW - 1];
-        let l = &*self.lanes;
-        for ((z, lambda), far) in self.modes.iter_mut().zip(&l.lambda).zip(&l.far) {
-            *z = lambda * *z + far * leaving;
-        }
+        decay(&mut self.modes, &self.lanes, leaving);
         self.head = (self.head + WINDOW - 1) % WINDOW;
         self.window[self.head] = x;
         self.window[self.head + WINDOW] = x;
@@ -317,7 +429,45 @@ impl Memory for SoeGl {
 
 #[cfg(test)]
 mod tests {
-    use super::nodes;
+    use super::{Lanes, decay, decay_portable, decayed_sum, decayed_sum_portable, dot, dot_portable, nodes};
+
+    /// The dispatched loops (AVX on a CPU that has it, as every CI machine has) give the very bits of
+    /// the portable ones, on numbers of every magnitude and sign, subnormals included.
+    #[test]
+    fn the_wide_loops_give_the_portable_bits() {
+        #[cfg(target_arch = "x86_64")]
+        if !std::arch::is_x86_feature_detected!("avx") {
+            eprintln!("this CPU has no AVX: both paths are the portable one, nothing to compare");
+        }
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut number = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let mantissa = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            mantissa * libm::exp2(((seed % 600) as f64) - 300.0)
+        };
+        for k in [4, 8, 64, 256] {
+            for _ in 0..50 {
+                let mut column = || (0..k).map(|_| number()).collect::<Vec<f64>>();
+                let lanes = Lanes { lambda: column(), weight: column(), far: column(), shifted: [0.0; 16] };
+                let mut modes = column();
+                modes[0] = 1e-310;
+                let leaving = number();
+                assert_eq!(dot(&lanes.weight, &modes).to_bits(), dot_portable(&lanes.weight, &modes).to_bits());
+                let (wide, narrow) =
+                    (decayed_sum(&modes, &lanes, leaving), decayed_sum_portable(&modes, &lanes, leaving));
+                assert_eq!(wide.map(f64::to_bits), narrow.map(f64::to_bits));
+                let mut narrow_modes = modes.clone();
+                decay(&mut modes, &lanes, leaving);
+                decay_portable(&mut narrow_modes, &lanes, leaving);
+                assert_eq!(
+                    modes.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                    narrow_modes.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+                );
+            }
+        }
+    }
 
     /// The quadrature nodes u_k = u_min + k du (s_k = e^(u_k), lambda_k = e^(-s_k)) are the fewest of that
     /// spacing that reach u_max: the last is at or past it, the one before is short of it. With one node

@@ -297,6 +297,8 @@ pub struct ParsedDescription {
     pub variables: Vec<ParsedVariable>,
     /// FMI 3 co-simulation: a step may end before the time asked (`mightReturnEarlyFromDoStep`).
     pub might_return_early: bool,
+    /// The co-simulation interface's `canBeInstantiatedOnlyOncePerProcess`.
+    pub once_per_process: bool,
 }
 
 impl ParsedDescription {
@@ -362,6 +364,7 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
     let mut reader = Reader::from_str(xml);
     let mut fmi_version = 2u8;
     let mut might_return_early = false;
+    let mut once_per_process = false;
     let mut in_variables = false;
     let mut in_structure = false;
     let mut outputs3: Vec<(u32, Vec<u32>)> = Vec::new();
@@ -445,6 +448,7 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
                     "CoSimulation" => {
                         model_identifier = attr(&e, "modelIdentifier")?;
                         might_return_early = attr(&e, "mightReturnEarlyFromDoStep")?.as_deref() == Some("true");
+                        once_per_process = attr(&e, "canBeInstantiatedOnlyOncePerProcess")?.as_deref() == Some("true");
                     }
                     "ModelExchange" => model_exchange_identifier = attr(&e, "modelIdentifier")?,
                     "Outputs" => in_outputs = true,
@@ -550,5 +554,6 @@ pub fn parse_description(xml: &str) -> Result<ParsedDescription, String> {
         model_exchange_identifier,
         variables,
         might_return_early,
+        once_per_process,
     })
 }

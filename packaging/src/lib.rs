@@ -11,6 +11,7 @@ use fmi2_framework::model_description::{ModelDescription, documentation_html};
 pub mod cross_check;
 pub mod docs;
 pub mod gyroscope_loop;
+pub mod hot_paths;
 
 pub use gyroscope_loop::gyroscope_loop;
 

@@ -6,9 +6,12 @@ use clap::Parser;
 use cosim_master::ssp::Ssp;
 use cosim_master::{Backend, Fmu, Options, Simulation};
 use fractional::{GlMemory, MemoryChoice, MemoryFactory, Operator};
+use packaging::hot_paths::{Spread, thread_cpu_seconds};
 use std::fmt::Write as _;
 use std::path::PathBuf;
-use std::time::Instant;
+
+/// Windows timed of each operator and runs of each loop: their median and spread are reported.
+const WINDOWS: usize = 5;
 
 #[derive(Parser)]
 struct Arguments {
@@ -27,7 +30,7 @@ struct OperatorRow {
     method: &'static str,
     alpha: f64,
     n: usize,
-    ns_per_step: f64,
+    ns_per_step: Spread,
     steps_timed: usize,
     state_bytes: usize,
 }
@@ -54,29 +57,29 @@ fn time_operator(method: &'static str, choice: MemoryChoice, alpha: f64, n: usiz
         // Full memory: stepping to n would cost O(n^2); the history is filled directly.
         MemoryChoice::Full => fill_full(alpha, &factory, n, window, h),
         _ => {
-            let mut op = Operator::new(alpha, &factory, n + 3 * window + 1).expect("operator");
+            let mut op = Operator::new(alpha, &factory, n + WINDOWS * window + 1).expect("operator");
             for k in 0..n {
                 sink += op.step(signal(k, h), h);
             }
             op
         }
     };
-    // Best of three windows in a row: noise on a shared machine only adds time.
-    let mut best = f64::MAX;
-    for repeat in 0..3 {
+    // Five windows in a row, thread CPU time: their median and spread.
+    let mut windows = Vec::new();
+    for repeat in 0..WINDOWS {
         let first = n + repeat * window;
-        let started = Instant::now();
+        let started = thread_cpu_seconds();
         for k in first..first + window {
             sink += op.step(signal(k, h), h);
         }
-        best = best.min(started.elapsed().as_secs_f64());
+        windows.push((thread_cpu_seconds() - started) * 1e9 / window as f64);
     }
     std::hint::black_box(sink);
     OperatorRow {
         method,
         alpha,
         n,
-        ns_per_step: best * 1e9 / window as f64,
+        ns_per_step: Spread::of(windows),
         steps_timed: window,
         state_bytes: state_bytes(&op),
     }
@@ -85,7 +88,7 @@ fn time_operator(method: &'static str, choice: MemoryChoice, alpha: f64, n: usiz
 /// A full-memory operator holding n samples, made without evaluating the O(n) sums on the way.
 fn fill_full(alpha: f64, factory: &MemoryFactory, n: usize, window: usize, h: f64) -> Operator {
     let mut op = Operator::new(alpha, factory, 0).expect("operator");
-    let window = 3 * window;
+    let window = WINDOWS * window;
     // The same differences the operator would push.
     let m = alpha.floor() as usize;
     let mut history = Vec::with_capacity(n + window + 1);
@@ -111,7 +114,7 @@ fn fill_full(alpha: f64, factory: &MemoryFactory, n: usize, window: usize, h: f6
 struct LoopRow {
     memory: &'static str,
     n: usize,
-    ns_per_step: Option<f64>,
+    ns_per_step: Option<Spread>,
     note: String,
 }
 
@@ -123,12 +126,12 @@ fn time_loop(ssp: &mut Ssp, memory: i32, n: usize) -> Result<f64, String> {
     options.overrides.push(("controller.memory".into(), memory.to_string()));
     let mut lp = Simulation::new(ssp, &options)?;
     let mut row = vec![0.0; lp.columns().len()];
-    let started = Instant::now();
+    let started = thread_cpu_seconds();
     for _ in 0..=n {
         lp.advance(&mut row)?;
         std::hint::black_box(&row);
     }
-    Ok(started.elapsed().as_secs_f64() * 1e9 / n as f64)
+    Ok((thread_cpu_seconds() - started) * 1e9 / n as f64)
 }
 
 /// The plant alone through its C ABI: a new u every step, as in the loop.
@@ -136,7 +139,7 @@ fn time_plant_step(plant: &Fmu, step: f64, n: usize) -> Result<f64, String> {
     let slave = plant.instantiate("plant-bench")?;
     slave.initialize(0.0, None, &[])?;
     let u = [plant.description.value_reference("u_x")?, plant.description.value_reference("u_y")?];
-    let started = Instant::now();
+    let started = thread_cpu_seconds();
     for k in 0..n {
         let t = k as f64 * step;
         slave.set_real(&u, &[(3.0 * t).sin(), (2.0 * t).cos()]);
@@ -144,7 +147,7 @@ fn time_plant_step(plant: &Fmu, step: f64, n: usize) -> Result<f64, String> {
             return Err(slave.last_message());
         }
     }
-    Ok(started.elapsed().as_secs_f64() * 1e9 / n as f64)
+    Ok((thread_cpu_seconds() - started) * 1e9 / n as f64)
 }
 
 fn fmpy_timing(python: &PathBuf, n: usize) -> Result<f64, String> {
@@ -165,14 +168,7 @@ fn fmpy_timing(python: &PathBuf, n: usize) -> Result<f64, String> {
 
 fn main() {
     let a = Arguments::parse();
-    let machine = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|c| {
-            c.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
+    let machine = packaging::hot_paths::cpu();
 
     let mut operators = Vec::new();
     for alpha in [0.5, 1.5, 2.5] {
@@ -196,16 +192,21 @@ fn main() {
     let plant = Fmu::unpack(std::io::Cursor::new(plant_bytes), "GyroscopePlant.fmu").expect("the plant FMU");
     let mut loops = Vec::new();
     for n in [100_000usize, 1_000_000] {
-        // Best of three: a shared virtual machine adds noise only upward.
-        let soe = (0..3).map(|_| time_loop(&mut ssp, 2, n).expect("SoeGl loop")).fold(f64::MAX, f64::min);
-        loops.push(LoopRow { memory: "SoeGl", n, ns_per_step: Some(soe), note: "run".into() });
+        let runs = if n <= 100_000 { WINDOWS } else { 3 };
+        let soe = Spread::of((0..runs).map(|_| time_loop(&mut ssp, 2, n).expect("SoeGl loop")).collect());
+        loops.push(LoopRow { memory: "SoeGl", n, ns_per_step: Some(soe.clone()), note: format!("{runs} runs") });
         if n <= 100_000 {
             let full = time_loop(&mut ssp, 1, n).expect("FullGl loop");
-            loops.push(LoopRow { memory: "FullGl", n, ns_per_step: Some(full), note: "run".into() });
+            loops.push(LoopRow {
+                memory: "FullGl",
+                n,
+                ns_per_step: Some(Spread::of(vec![full])),
+                note: "1 run".into(),
+            });
         } else {
             // Six order-0.5 sums whose length grows to n: their mean cost is that at n / 2.
-            let half = time_operator("FullGl", MemoryChoice::Full, 0.5, n / 2, 200).ns_per_step;
-            let estimate = soe + 6.0 * half;
+            let half = time_operator("FullGl", MemoryChoice::Full, 0.5, n / 2, 200).ns_per_step.median;
+            let estimate = soe.median + 6.0 * half;
             loops.push(LoopRow {
                 memory: "FullGl",
                 n,
@@ -219,7 +220,7 @@ fn main() {
         }
     }
     let plant_step =
-        (0..3).map(|_| time_plant_step(&plant, 1e-4, 1_000_000).expect("plant steps")).fold(f64::MAX, f64::min);
+        Spread::of((0..WINDOWS).map(|_| time_plant_step(&plant, 1e-4, 1_000_000).expect("plant steps")).collect());
     let fmpy: Vec<(usize, Result<f64, String>)> =
         [10_000usize, 100_000].into_iter().map(|n| (n, fmpy_timing(&a.python, n))).collect();
 
@@ -228,7 +229,8 @@ fn main() {
     let _ = writeln!(md, "Written by `cargo run --release -p packaging --bin bench` (one run, {machine}).");
     let _ = writeln!(
         md,
-        "Wall-clock figures of one run on a shared 2-core machine: compare within the table, not across machines.\n"
+        "Thread CPU time of one run on a shared 2-core machine: compare within the table, not across machines; \
+         benchmarks/SPEED.md compares with another commit and with C anchors in alternating windows.\n"
     );
     let _ = writeln!(md, "## Fractional operators (split form, order-0.5 kernel), ns per step at n past samples\n");
     let _ = writeln!(
@@ -243,7 +245,7 @@ fn main() {
             let _ = writeln!(
                 md,
                 "| {method} | {alpha} | {} | {} | {} |",
-                rows.iter().map(|r| format!("{:.1}", r.ns_per_step)).collect::<Vec<_>>().join(" | "),
+                rows.iter().map(|r| r.ns_per_step.cell()).collect::<Vec<_>>().join(" | "),
                 last.state_bytes,
                 last.steps_timed
             );
@@ -253,12 +255,13 @@ fn main() {
     let flatness = soe_rows
         .chunks(4)
         .map(|c| {
-            let (lo, hi) =
-                c.iter().fold((f64::MAX, 0.0f64), |(lo, hi), r| (lo.min(r.ns_per_step), hi.max(r.ns_per_step)));
+            let (lo, hi) = c
+                .iter()
+                .fold((f64::MAX, 0.0f64), |(lo, hi), r| (lo.min(r.ns_per_step.median), hi.max(r.ns_per_step.median)));
             hi / lo - 1.0
         })
         .fold(0.0f64, f64::max);
-    let slowest_soe = soe_rows.iter().map(|r| r.ns_per_step).fold(0.0f64, f64::max);
+    let slowest_soe = soe_rows.iter().map(|r| r.ns_per_step.median).fold(0.0f64, f64::max);
     let _ = writeln!(
         md,
         "\nSoeGl from n = 1e3 to 1e6: cost per step varies by at most {:.0} % (target: flat within 20 %); slowest {slowest_soe:.1} ns, i.e. {:.2e} operator steps per second (target: at least 1e7).",
@@ -267,18 +270,19 @@ fn main() {
     );
     let _ = writeln!(
         md,
-        "Each figure is the best of three windows of steps in a row. FullGl at n >= 1e5 is timed at checkpoints: the history is filled without evaluating, then windows of 200 steps are timed.\n"
+        "Each figure is the median (least - largest) of {WINDOWS} windows of steps in a row, in thread CPU time. FullGl at n >= 1e5 is timed at checkpoints: the history is filled without evaluating, then windows of 200 steps are timed.\n"
     );
     let _ = writeln!(md, "## The plant alone\n");
     let _ = writeln!(
         md,
-        "GyroscopePlant through its C ABI, fmi2SetReal of u then fmi2DoStep, h = 1e-4, 1e6 steps, best of three: {plant_step:.0} ns per step.\n"
+        "GyroscopePlant through its C ABI, fmi2SetReal of u then fmi2DoStep, h = 1e-4, 1e6 steps, median (least - largest) of {WINDOWS} runs: {} ns per step.\n",
+        plant_step.cell()
     );
     let _ = writeln!(
         md,
         "## Closed loop through the native master (dist/GyroscopeLoop.ssp: its three FMUs through the C ABI), FOSMC+STC, T = 10\n"
     );
-    let _ = writeln!(md, "SoeGl rows: best of three runs; FullGl at N = 1e5: one run.\n");
+    let _ = writeln!(md, "Thread CPU time, median (least - largest) of the runs the last column gives.\n");
     let _ = writeln!(md, "| memory | N steps (h = 10/N) | ns per co-simulation step | |");
     let _ = writeln!(md, "|---|---|---|---|");
     for r in &loops {
@@ -287,7 +291,7 @@ fn main() {
             "| {} | {} | {} | {} |",
             r.memory,
             r.n,
-            r.ns_per_step.map_or("-".into(), |x| format!("{x:.0}")),
+            r.ns_per_step.as_ref().map_or("-".into(), Spread::cell),
             r.note
         );
     }
@@ -302,7 +306,11 @@ fn main() {
         let _ = writeln!(md, "| {n} | {cell} |");
     }
     if let (Some(native), Some((_, Ok(py)))) = (
-        loops.iter().find(|r| r.memory == "SoeGl" && r.n == 100_000).and_then(|r| r.ns_per_step),
+        loops
+            .iter()
+            .find(|r| r.memory == "SoeGl" && r.n == 100_000)
+            .and_then(|r| r.ns_per_step.as_ref())
+            .map(|s| s.median),
         fmpy.iter().find(|(n, _)| *n == 100_000),
     ) {
         let _ = writeln!(
@@ -320,19 +328,19 @@ fn main() {
             r.method,
             r.alpha,
             r.n,
-            r.ns_per_step,
+            r.ns_per_step.median,
             r.state_bytes,
             if i + 1 < operators.len() { "," } else { "" }
         );
     }
-    let _ = write!(json, "  ],\n  \"plant_step_ns\": {plant_step:.1},\n  \"closed_loop\": [\n");
+    let _ = write!(json, "  ],\n  \"plant_step_ns\": {},\n  \"closed_loop\": [\n", plant_step.json());
     for (i, r) in loops.iter().enumerate() {
         let _ = writeln!(
             json,
             "    {{\"memory\": \"{}\", \"n\": {}, \"ns_per_step\": {}}}{}",
             r.memory,
             r.n,
-            r.ns_per_step.map_or("null".into(), |x| format!("{x:.1}")),
+            r.ns_per_step.as_ref().map_or("null".into(), Spread::json),
             if i + 1 < loops.len() { "," } else { "" }
         );
     }

@@ -10,9 +10,8 @@
 //! Run from the workspace root after `package-fmus` (the loop reads `dist/GyroscopeLoop.ssp`).
 
 use clap::Parser;
-use cosim_master::ssp::Ssp;
-use cosim_master::{Backend, Fmu, Options, Simulation};
 use fractional::{MemoryChoice, MemoryFactory, Operator};
+use packaging::hot_paths::{self, CallPattern};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -39,11 +38,16 @@ struct Arguments {
 const ALLOWED_GROWTH: f64 = 0.10;
 
 /// The regions: name, what one operation is, the N of the smaller run.
-const REGIONS: [(&str, &str, usize); 6] = [
+const REGIONS: [(&str, &str, usize); 8] = [
     ("loop_step", "one step of the closed loop through the C ABI (cosim-master, FOSMC+STC, SoeGl)", 400),
     (
         "plant_call_pattern",
         "the plant's calls in a step: fmi2SetReal of 5 inputs, fmi2DoStep, fmi2GetReal of 4 outputs",
+        2000,
+    ),
+    (
+        "feedthrough_call_pattern",
+        "the same calls to the C Reference FMU Feedthrough (5 Real inputs set, 4 Real outputs got, by its 2 of each)",
         2000,
     ),
     (
@@ -54,26 +58,21 @@ const REGIONS: [(&str, &str, usize); 6] = [
     ("soegl_step", "one SoeGl step of an order-1.5 operator (K modes as the controller designs them)", 4000),
     ("get_real_one", "fmi2GetReal of one variable of the plant", 4000),
     (
+        "first_run_fixed_cost",
+        "the first Simulation::new of the loop in a process, from its SSP to its first row: unpack, load, design the \
+         memory, instantiate, initialize",
+        1,
+    ),
+    (
         "run_fixed_cost",
-        "Simulation::new of the loop from its SSP (unpack, load, instantiate, initialize) to its first row",
+        "a later Simulation::new of the loop in the same process to its first row: the archives unpacked and the \
+         design made by the first are reused",
         1,
     ),
 ];
 
-fn ssp() -> Ssp {
-    Ssp::open(Path::new("dist/GyroscopeLoop.ssp")).expect("dist/GyroscopeLoop.ssp (run package-fmus first)")
-}
-
-fn loop_options() -> Options {
-    let mut options = Options::new(Backend::Fmi).with_sets(&["fosmc_stc"]);
-    options.stop = Some(10.0);
-    options
-}
-
-fn fmu(name: &str) -> Fmu {
-    let bytes = ssp().entry(&format!("resources/{name}.fmu")).expect("the FMU in the SSP");
-    Fmu::unpack(std::io::Cursor::new(bytes), name).expect("the FMU")
-}
+/// The loop's SSP, as `package-fmus` writes it.
+const SSP: &str = "dist/GyroscopeLoop.ssp";
 
 /// The function callgrind counts in: `work` runs `n` operations. Kept out of line under this unmangled
 /// name, which `--toggle-collect` matches.
@@ -84,9 +83,10 @@ pub fn instructions_region(work: &mut dyn FnMut(usize), n: usize) {
 }
 
 fn run_region(name: &str, n: usize) -> Result<(), String> {
+    let ssp = Path::new(SSP);
     match name {
         "loop_step" => {
-            let mut lp = Simulation::new(&mut ssp(), &loop_options())?;
+            let mut lp = hot_paths::closed_loop(ssp)?;
             let mut row = vec![0.0; lp.columns().len()];
             for _ in 0..10 {
                 lp.advance(&mut row)?;
@@ -105,56 +105,21 @@ fn run_region(name: &str, n: usize) -> Result<(), String> {
             );
             failed.map_or(Ok(()), Err)
         }
-        "plant_call_pattern" | "get_real_one" => {
-            let plant = fmu("GyroscopePlant");
-            let s = plant.instantiate("instructions")?;
-            s.initialize(0.0, None, &[])?;
-            let vr = |names: &[&str]| {
-                names.iter().map(|n| plant.description.value_reference(n)).collect::<Result<Vec<u32>, _>>()
+        "plant_call_pattern" | "get_real_one" | "feedthrough_call_pattern" | "controller_sample" => {
+            let mut pattern = match name {
+                "feedthrough_call_pattern" => CallPattern::feedthrough()?,
+                "controller_sample" => CallPattern::controller(hot_paths::fmu_in(ssp, "FosmcStcController")?)?,
+                _ => CallPattern::plant(hot_paths::fmu_in(ssp, "GyroscopePlant")?)?,
             };
-            let inputs = vr(&["u_x", "u_y", "E_x", "E_y", "Omega_z"])?;
-            let outputs = vr(&["x", "y", "v_x", "v_y"])?;
-            let (h, mut out, mut one) = (1e-4, [0.0; 4], [0.0]);
-            let pattern = name == "plant_call_pattern";
+            let one = name == "get_real_one";
             instructions_region(
                 &mut |n| {
-                    for k in 0..n {
-                        if pattern {
-                            let x = k as f64 * 1e-6;
-                            s.set_real(&inputs, &[x, -x, 0.0, 0.0, 0.1]);
-                            s.do_step(k as f64 * h, h);
-                            s.get_real(&outputs, &mut out);
-                        } else {
-                            s.get_real(&outputs[..1], &mut one);
-                        }
+                    for _ in 0..n {
+                        if one { pattern.get_one() } else { pattern.call() }
                     }
                 },
                 n,
             );
-            std::hint::black_box((out, one));
-            Ok(())
-        }
-        "controller_sample" => {
-            let controller = fmu("FosmcStcController");
-            let s = controller.instantiate("instructions")?;
-            s.initialize(0.0, Some(10.0), &[])?;
-            let vr = |names: &[&str]| {
-                names.iter().map(|n| controller.description.value_reference(n)).collect::<Result<Vec<u32>, _>>()
-            };
-            let (inputs, u) = (vr(&["x", "y", "v_x", "v_y"])?, vr(&["u_x", "u_y"])?);
-            let (h, mut out) = (1e-4, [0.0; 2]);
-            instructions_region(
-                &mut |n| {
-                    for k in 0..n {
-                        let x = 0.5 + k as f64 * 1e-6;
-                        s.set_real(&inputs, &[x, x, 0.0, 0.0]);
-                        s.do_step(k as f64 * h, h);
-                        s.get_real(&u, &mut out);
-                    }
-                },
-                n,
-            );
-            std::hint::black_box(out);
             Ok(())
         }
         "soegl_step" => {
@@ -177,12 +142,12 @@ fn run_region(name: &str, n: usize) -> Result<(), String> {
             std::hint::black_box(sink);
             Ok(())
         }
-        "run_fixed_cost" => {
+        "run_fixed_cost" | "first_run_fixed_cost" => {
             let mut failed = None;
             instructions_region(
                 &mut |n| {
                     for _ in 0..n {
-                        let started = Simulation::new(&mut ssp(), &loop_options()).and_then(|mut lp| {
+                        let started = hot_paths::closed_loop(ssp).and_then(|mut lp| {
                             let mut row = vec![0.0; lp.columns().len()];
                             lp.advance(&mut row)
                         });
@@ -225,27 +190,6 @@ fn totals(text: &str) -> Option<u64> {
         .and_then(|ir| ir.parse().ok())
 }
 
-fn cpu() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|c| {
-            c.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into())
-}
-
-fn commit() -> String {
-    Command::new("git")
-        .args(["rev-parse", "--short", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
-}
-
 /// The recorded counts: `"name": count` pairs of benchmarks/instructions.json.
 fn recorded(path: &Path) -> Result<Vec<(String, f64)>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e} (record with --record)", path.display()))?;
@@ -273,13 +217,17 @@ fn main() {
     let folder = tempfile::tempdir().expect("a temporary folder");
     let mut measured = Vec::new();
     for (name, what, n) in REGIONS {
-        let (small, large) = match (count(name, n, folder.path()), count(name, 2 * n, folder.path())) {
-            (Ok(s), Ok(l)) => (s, l),
-            (Err(e), _) | (_, Err(e)) => {
-                eprintln!("error: {e}");
-                std::process::exit(2);
-            }
+        // The first run's cost is the region's whole count: a process has one first run.
+        let first_only = name == "first_run_fixed_cost";
+        let counted = if first_only {
+            count(name, 1, folder.path()).map(|one| (0, one))
+        } else {
+            count(name, n, folder.path()).and_then(|small| Ok((small, count(name, 2 * n, folder.path())?)))
         };
+        let (small, large) = counted.unwrap_or_else(|e| {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        });
         let per = (large as f64 - small as f64) / n as f64;
         println!("{name}: {per:.0} instructions ({what})");
         measured.push((name, what, per));
@@ -315,7 +263,7 @@ fn main() {
         println!("every count within {:.0} % of the recorded one", ALLOWED_GROWTH * 100.0);
     }
     if a.record {
-        let (cpu, commit) = (cpu(), commit());
+        let (cpu, commit) = (hot_paths::cpu(), hot_paths::commit());
         let mut json = format!("{{\n  \"cpu\": \"{cpu}\",\n  \"commit\": \"{commit}\",\n  \"counts\": {{\n");
         let body: Vec<String> = measured.iter().map(|(name, _, per)| format!("    \"{name}\": {per:.0}")).collect();
         let _ = write!(json, "{}\n  }}\n}}\n", body.join(",\n"));
@@ -324,8 +272,10 @@ fn main() {
             md,
             "Written by `cargo run --release -p packaging --bin instructions -- --record` at commit {commit} on {cpu}, \
              counted by valgrind's callgrind (instructions executed, Ir: the same on any CPU of the kind, unlike wall \
-             clock). Each is the difference between runs of 2N and N operations, over N. The test command runs \
-             `instructions --check`, which fails when a count grows more than {:.0} % over this record.\n",
+             clock). Each is the difference between runs of 2N and N operations, over N, but the first run's fixed \
+             cost, which is the whole count of one. The exponential-sum memory takes its AVX loops on a CPU with AVX \
+             (every x86_64 CPU of this kind; the bits are the same either way): the counts are for those. The test \
+             command runs `instructions --check`, which fails when a count grows more than {:.0} % over this record.\n",
             ALLOWED_GROWTH * 100.0
         );
         md.push_str("| region | instructions | one operation |\n|---|---|---|\n");

@@ -1,0 +1,361 @@
+//! CPU time of the hot paths, as medians with their spread, each next to what it is compared with in the
+//! same run: the closed loop, the plant's and the controller's calls and the fixed cost of a run, with the
+//! FMUs of another commit (`--baseline`, its `dist/GyroscopeLoop.ssp`) driven by the same master; the
+//! plant's calls next to the C Reference FMU Feedthrough's; the memory next to the C floor
+//! `../shared/bench-anchors/soe_floor.c`; and the plant next to Feedthrough through fmpy. Writes
+//! `benchmarks/SPEED.md` and `benchmarks/speed.json`.
+//!
+//! ```sh
+//! cargo run --release -p packaging --bin speed -- --baseline ../old/dist/GyroscopeLoop.ssp --baseline-name 42c0ea0
+//! ```
+//!
+//! Thread CPU time, not wall clock: a shared machine's other work then shows only as cache and frequency
+//! effects. The windows of the things compared alternate, so a slower spell of the machine falls on both.
+
+use clap::Parser;
+use fractional::{Memory, MemoryChoice, MemoryFactory};
+use packaging::hot_paths::{self, CallPattern, Spread, thread_cpu_seconds};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+#[derive(Parser)]
+struct Arguments {
+    #[arg(long, default_value = "dist/GyroscopeLoop.ssp")]
+    ssp: PathBuf,
+    /// The loop's SSP as another commit's `package-fmus` wrote it: its FMUs are timed beside these.
+    #[arg(long)]
+    baseline: Option<PathBuf>,
+    /// What to call the baseline in the tables (its commit).
+    #[arg(long, default_value = "baseline")]
+    baseline_name: String,
+    #[arg(long, default_value = "benchmarks")]
+    out: PathBuf,
+    /// Python with fmpy, for the fmpy ratio (left out, with a note, when it cannot run).
+    #[arg(long, default_value = ".venv/bin/python")]
+    python: PathBuf,
+    /// Windows timed of each thing.
+    #[arg(long, default_value_t = 9)]
+    repetitions: usize,
+}
+
+/// Times `operations` windows of `per_window` calls each, the operations taking turns window by window:
+/// ns per call of each.
+fn alternating(repetitions: usize, per_window: usize, operations: &mut [Box<dyn FnMut() + '_>]) -> Vec<Spread> {
+    let mut samples = vec![Vec::new(); operations.len()];
+    for _ in 0..repetitions {
+        for (operation, times) in operations.iter_mut().zip(&mut samples) {
+            let started = thread_cpu_seconds();
+            for _ in 0..per_window {
+                operation();
+            }
+            times.push((thread_cpu_seconds() - started) * 1e9 / per_window as f64);
+        }
+    }
+    samples.into_iter().map(Spread::of).collect()
+}
+
+/// One operation per pattern: its communication step.
+fn calls<'a>(patterns: impl Iterator<Item = &'a mut CallPattern>) -> Vec<Box<dyn FnMut() + 'a>> {
+    patterns.map(|p| Box::new(move || p.call()) as Box<dyn FnMut() + 'a>).collect()
+}
+
+struct Row {
+    what: String,
+    per_window: usize,
+    columns: Vec<(String, Spread)>,
+    /// The first column over the last (see `row`).
+    ratio: Option<f64>,
+    note: String,
+}
+
+/// The first column over the last: the median of the ratios of windows timed in turn (the machine's
+/// speed changes from minute to minute, and a pair of windows shares its moment), or of the medians where
+/// the windows were not timed in turn (`paired` false).
+fn row(what: &str, per_window: usize, names: &[String], spreads: Vec<Spread>, paired: bool, note: &str) -> Row {
+    let ratio = (spreads.len() > 1).then(|| {
+        let (first, last) = (&spreads[0], &spreads[spreads.len() - 1]);
+        if paired {
+            Spread::of(first.samples.iter().zip(&last.samples).map(|(a, b)| a / b).collect()).median
+        } else {
+            first.median / last.median
+        }
+    });
+    Row {
+        what: what.into(),
+        per_window,
+        columns: names.iter().cloned().zip(spreads).collect(),
+        ratio,
+        note: note.into(),
+    }
+}
+
+/// ns per step of the C floor's two-pass SoeGl step at K modes, one figure per repetition it prints.
+fn soe_floor(modes: usize) -> Result<Vec<f64>, String> {
+    let binary = Path::new("target/soe_floor");
+    let built = Command::new("gcc")
+        .args(["-O3", "-mavx2", "-ffp-contract=off", "-o"])
+        .arg(binary)
+        .arg("../shared/bench-anchors/soe_floor.c")
+        .status()
+        .map_err(|e| format!("cannot run gcc: {e}"))?;
+    if !built.success() {
+        return Err("gcc could not build ../shared/bench-anchors/soe_floor.c".into());
+    }
+    let done = Command::new(binary).arg(modes.to_string()).output().map_err(|e| format!("{e}"))?;
+    let text = String::from_utf8_lossy(&done.stdout);
+    let figures: Vec<f64> =
+        text.lines().filter_map(|l| l.split("two-pass ").nth(1)?.split(" ns").next()?.trim().parse().ok()).collect();
+    if figures.is_empty() { Err(format!("soe_floor printed no two-pass figure: {text}")) } else { Ok(figures) }
+}
+
+/// The plant's call pattern from Python through fmpy's `FMU2Slave`, and Feedthrough's with the same
+/// calls, in alternating windows of 2e4 steps: ns per step of each (process CPU time).
+fn fmpy_patterns(python: &Path, plant: &Path, repetitions: usize) -> Result<(Spread, Spread), String> {
+    let script = format!(
+        "import time\n\
+         from fmpy import read_model_description, extract\n\
+         from fmpy.fmi2 import FMU2Slave\n\
+         def slave(path):\n\
+         \x20   md = read_model_description(path)\n\
+         \x20   s = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier, instanceName='bench')\n\
+         \x20   s.instantiate(); s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()\n\
+         \x20   return s, {{v.name: v.valueReference for v in md.modelVariables}}\n\
+         plant, vr = slave({plant:?})\n\
+         feedthrough, _ = slave({:?})\n\
+         runs = {{'plant': [plant, [vr[n] for n in ('u_x', 'u_y', 'E_x', 'E_y', 'Omega_z')], [vr[n] for n in ('x', 'y', 'v_x', 'v_y')], 0],\n\
+         \x20       'feedthrough': [feedthrough, [7, 9, 7, 9, 7], [8, 10, 8, 10], 0]}}\n\
+         times = {{k: [] for k in runs}}\n\
+         for _ in range({repetitions}):\n\
+         \x20   for name, run in runs.items():\n\
+         \x20       s, inputs, outputs, k0 = run\n\
+         \x20       values = [0.0, 0.0, 0.0, 0.0, 0.1]\n\
+         \x20       started = time.process_time()\n\
+         \x20       for k in range(k0, k0 + 20000):\n\
+         \x20           values[0] = k * 1e-6; values[1] = -k * 1e-6\n\
+         \x20           s.setReal(inputs, values); s.doStep(k * 1e-4, 1e-4); s.getReal(outputs)\n\
+         \x20       times[name].append((time.process_time() - started) * 1e9 / 20000)\n\
+         \x20       run[3] = k0 + 20000\n\
+         for k in runs: print(k, *times[k])\n",
+        hot_paths::FEEDTHROUGH
+    );
+    let output =
+        Command::new(python).args(["-c", &script]).output().map_err(|e| format!("{}: {e}", python.display()))?;
+    if !output.status.success() {
+        return Err(String::from_utf8_lossy(&output.stderr).lines().last().unwrap_or("").to_string());
+    }
+    let text = String::from_utf8_lossy(&output.stdout);
+    let spread = |name: &str| -> Result<Spread, String> {
+        let line = text.lines().find(|l| l.starts_with(name)).ok_or(format!("no {name} timings"))?;
+        let samples = line.split_whitespace().skip(1).map(|x| x.parse::<f64>());
+        Ok(Spread::of(samples.collect::<Result<_, _>>().map_err(|e| format!("{e}"))?))
+    };
+    Ok((spread("plant")?, spread("feedthrough")?))
+}
+
+fn main() {
+    let a = Arguments::parse();
+    if let Err(e) = run(&a) {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run(a: &Arguments) -> Result<(), String> {
+    let reps = a.repetitions.max(1);
+    let today = format!("today ({})", hot_paths::commit());
+    let mut ssps = vec![(today.clone(), a.ssp.clone())];
+    if let Some(baseline) = &a.baseline {
+        ssps.push((a.baseline_name.clone(), baseline.clone()));
+    }
+    let names: Vec<String> = ssps.iter().map(|(n, _)| n.clone()).collect();
+    let mut rows = Vec::new();
+
+    // The loop: 10 steps in first, then windows of 1e4 steps (the run has 1e5).
+    let mut loops = ssps.iter().map(|(_, ssp)| hot_paths::closed_loop(ssp)).collect::<Result<Vec<_>, _>>()?;
+    let failed = std::cell::RefCell::new(None);
+    {
+        let failed = &failed;
+        let mut steppers: Vec<Box<dyn FnMut()>> = loops
+            .iter_mut()
+            .map(|lp| {
+                let mut row = vec![0.0; lp.columns().len()];
+                Box::new(move || {
+                    if let Err(e) = lp.advance(&mut row) {
+                        *failed.borrow_mut() = Some(e);
+                    }
+                }) as Box<dyn FnMut()>
+            })
+            .collect();
+        for step in steppers.iter_mut() {
+            (0..10).for_each(|_| step());
+        }
+        let per_window = (hot_paths::STOP / hot_paths::STEP) as usize / reps - 10;
+        let spreads = alternating(reps, per_window, &mut steppers);
+        rows.push(row(
+            "closed loop step (ns)",
+            per_window,
+            &names,
+            spreads,
+            true,
+            "FOSMC+STC, SoeGl, h = 1e-4, this master; ratio: today over the baseline",
+        ));
+    }
+    if let Some(e) = failed.into_inner() {
+        return Err(e);
+    }
+    drop(loops);
+
+    let mut plants = ssps
+        .iter()
+        .map(|(_, ssp)| CallPattern::plant(hot_paths::fmu_in(ssp, "GyroscopePlant")?))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut feedthrough = CallPattern::feedthrough()?;
+    let spreads = alternating(reps, 100_000, &mut calls(plants.iter_mut()));
+    rows.push(row(
+        "plant call pattern (ns)",
+        100_000,
+        &names,
+        spreads,
+        true,
+        "5 fmi2SetReal values, fmi2DoStep, 4 fmi2GetReal values",
+    ));
+    let spreads = alternating(reps, 100_000, &mut calls([&mut plants[0], &mut feedthrough].into_iter()));
+    let pair_names = [today.clone(), "C Feedthrough".to_string()];
+    rows.push(row(
+        "plant vs C Reference FMU, same calls (ns)",
+        100_000,
+        &pair_names,
+        spreads,
+        true,
+        "ratio: plant over Feedthrough",
+    ));
+    drop(plants);
+
+    let mut controllers = ssps
+        .iter()
+        .map(|(_, ssp)| CallPattern::controller(hot_paths::fmu_in(ssp, "FosmcStcController")?))
+        .collect::<Result<Vec<_>, _>>()?;
+    let per_window = (hot_paths::STOP / hot_paths::STEP) as usize / reps - 1;
+    let spreads = alternating(reps, per_window, &mut calls(controllers.iter_mut()));
+    rows.push(row(
+        "controller sample (ns)",
+        per_window,
+        &names,
+        spreads,
+        true,
+        "4 fmi2SetReal values, fmi2DoStep by h, 2 fmi2GetReal values",
+    ));
+    drop(controllers);
+
+    let mut fixed: Vec<Box<dyn FnMut()>> = ssps
+        .iter()
+        .map(|(_, ssp)| {
+            let ssp = ssp.clone();
+            Box::new(move || {
+                let started = hot_paths::closed_loop(&ssp).and_then(|mut lp| {
+                    let mut row = vec![0.0; lp.columns().len()];
+                    lp.advance(&mut row)
+                });
+                std::hint::black_box(started.is_ok());
+            }) as Box<dyn FnMut()>
+        })
+        .collect();
+    let spreads = alternating(reps.min(5), 1, &mut fixed);
+    let in_ms: Vec<Spread> = spreads.iter().map(|s| s.scaled(1e-6)).collect();
+    rows.push(row(
+        "fixed cost of a run (ms)",
+        1,
+        &names,
+        in_ms,
+        true,
+        "a later run in this process, to its first row: the archives were unpacked and loaded by the first (for the baseline's too: the master is this one), so what remains is reading the SSP, instantiating, initializing, and the controller's memory design unless its library kept it; a first run is `first_run_fixed_cost` in INSTRUCTIONS.md",
+    ));
+
+    // The memory as the controller calls it: the sum at the new sample, then the push.
+    let factory = MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001 })?;
+    let modes = factory.modes();
+    let mut memory = factory.empty(0);
+    let mut k = 0u64;
+    let mut sink = 0.0;
+    let mut step = || {
+        let x = 1e-3 * (k & 255) as f64;
+        sink += memory.scaled_sum(x, 3.0);
+        memory.push(x);
+        k += 1;
+    };
+    let ours = alternating(reps, 2_000_000, &mut [Box::new(&mut step) as Box<dyn FnMut()>]);
+    std::hint::black_box(sink);
+    let floor = (0..reps.div_ceil(3)).map(|_| soe_floor(modes)).collect::<Result<Vec<_>, _>>();
+    let memory_names = [today.clone(), "C floor (two-pass, gcc -O3 -mavx2 -ffp-contract=off)".to_string()];
+    match floor {
+        Ok(figures) => rows.push(row(
+            &format!("SoeGl step at K = {modes} (ns)"),
+            2_000_000,
+            &memory_names,
+            vec![ours[0].clone(), Spread::of(figures.concat())],
+            false,
+            "ratio: SoeGl over the C floor at the same K, of the medians (the floor runs in its own process)",
+        )),
+        Err(e) => rows.push(row(
+            &format!("SoeGl step at K = {modes} (ns)"),
+            2_000_000,
+            &memory_names[..1],
+            ours,
+            true,
+            &format!("C floor not measured: {e}"),
+        )),
+    }
+
+    let plant_file = tempfile::Builder::new().suffix(".fmu").tempfile().map_err(|e| e.to_string())?;
+    std::fs::write(plant_file.path(), cosim_master::ssp::Ssp::open(&a.ssp)?.entry("resources/GyroscopePlant.fmu")?)
+        .map_err(|e| e.to_string())?;
+    let fmpy_names = ["plant through fmpy".to_string(), "C Feedthrough through fmpy".to_string()];
+    match fmpy_patterns(&a.python, plant_file.path(), reps) {
+        Ok((plant, feedthrough)) => rows.push(row(
+            "the plant's call pattern from Python, fmpy's FMU2Slave (ns)",
+            20_000,
+            &fmpy_names,
+            vec![plant, feedthrough],
+            true,
+            "process CPU time; ratio: plant over Feedthrough",
+        )),
+        Err(e) => eprintln!("fmpy ratio not measured: {e}"),
+    }
+
+    let (cpu, commit) = (hot_paths::cpu(), hot_paths::commit());
+    let mut md = String::from("# Speed: CPU time, side by side\n\n");
+    let _ = writeln!(
+        md,
+        "Written by `cargo run --release -p packaging --bin speed` at commit {commit} on {cpu}. Each cell is the median \
+         of {reps} windows of thread CPU time (fewer where the row says), with the least and the largest; the things \
+         in a row are timed in alternating windows in one run, and the ratio is the median of the ratios of windows \
+         timed in turn (the machine's speed changes from minute to minute; a pair of windows shares its moment), \
+         of the medians where the row says so. Compare within a row, not across runs or machines.\n"
+    );
+    md.push_str("| what | compared | ratio | calls per window | note |\n|---|---|---|---|---|\n");
+    for r in &rows {
+        let cells: Vec<String> = r.columns.iter().map(|(n, s)| format!("{n}: {}", s.cell())).collect();
+        let ratio = r.ratio.map_or("-".into(), |x| format!("{x:.2}"));
+        let _ = writeln!(md, "| {} | {} | {ratio} | {} | {} |", r.what, cells.join("<br>"), r.per_window, r.note);
+    }
+    let mut json = format!("{{\n  \"cpu\": \"{cpu}\",\n  \"commit\": \"{commit}\",\n  \"rows\": [\n");
+    let body: Vec<String> = rows
+        .iter()
+        .map(|r| {
+            let columns: Vec<String> = r.columns.iter().map(|(n, s)| format!("\"{n}\": {}", s.json())).collect();
+            format!(
+                "    {{\"what\": \"{}\", \"ratio\": {}, \"columns\": {{{}}}}}",
+                r.what,
+                r.ratio.map_or("null".into(), |x| format!("{x:.4}")),
+                columns.join(", ")
+            )
+        })
+        .collect();
+    let _ = write!(json, "{}\n  ]\n}}\n", body.join(",\n"));
+    std::fs::create_dir_all(&a.out).map_err(|e| e.to_string())?;
+    std::fs::write(a.out.join("SPEED.md"), &md).map_err(|e| e.to_string())?;
+    std::fs::write(a.out.join("speed.json"), json).map_err(|e| e.to_string())?;
+    print!("{md}");
+    Ok(())
+}
