@@ -133,11 +133,20 @@ pub fn commit() -> String {
 }
 
 /// This thread's CPU time: a shared machine's other work then shows only as cache and frequency effects.
+#[cfg(unix)]
 pub fn thread_cpu_seconds() -> f64 {
     let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: t is a valid timespec to write.
     unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
     t.tv_sec as f64 + 1e-9 * t.tv_nsec as f64
+}
+
+/// Wall-clock seconds where no thread CPU clock is at hand (the benchmarks run on Linux; this keeps the
+/// crate building for the other targets its tests run on).
+#[cfg(not(unix))]
+pub fn thread_cpu_seconds() -> f64 {
+    static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    START.get_or_init(std::time::Instant::now).elapsed().as_secs_f64()
 }
 
 /// The median of some timings, with the least and the largest.
