@@ -284,24 +284,39 @@ fn run(a: &Arguments) -> Result<(), String> {
         memory.push(x);
         k += 1;
     };
-    let ours = alternating(reps, 2_000_000, &mut [Box::new(&mut step) as Box<dyn FnMut()>]);
+    // In rounds: three windows of ours, then one run of the floor, which times three of its own; window i
+    // of a round is paired with the floor's i-th.
+    let mut ours = Vec::new();
+    let mut floor = Ok(Vec::new());
+    for _ in 0..reps.div_ceil(3) {
+        ours.extend(alternating(3, 2_000_000, &mut [Box::new(&mut step) as Box<dyn FnMut()>])[0].samples.clone());
+        floor = floor.and_then(|mut figures: Vec<f64>| {
+            let run = soe_floor(modes)?;
+            if run.len() != 3 {
+                return Err(format!("soe_floor printed {} two-pass figures, not 3", run.len()));
+            }
+            figures.extend(run);
+            Ok(figures)
+        });
+    }
     std::hint::black_box(sink);
-    let floor = (0..reps.div_ceil(3)).map(|_| soe_floor(modes)).collect::<Result<Vec<_>, _>>();
     let memory_names = [today.clone(), "C floor (two-pass, gcc -O3 -mavx2 -ffp-contract=off)".to_string()];
+    let what = format!("SoeGl step at K = {modes} (ns)");
     match floor {
         Ok(figures) => rows.push(row(
-            &format!("SoeGl step at K = {modes} (ns)"),
+            &what,
             2_000_000,
             &memory_names,
-            vec![ours[0].clone(), Spread::of(figures.concat())],
-            false,
-            "ratio: SoeGl over the C floor at the same K, of the medians (the floor runs in its own process)",
+            vec![Spread::of(ours), Spread::of(figures)],
+            true,
+            "ratio: SoeGl over the C floor at the same K (2e6 steps a window; the floor's windows are its own runs' \
+             three, right after ours)",
         )),
         Err(e) => rows.push(row(
-            &format!("SoeGl step at K = {modes} (ns)"),
+            &what,
             2_000_000,
             &memory_names[..1],
-            ours,
+            vec![Spread::of(ours)],
             true,
             &format!("C floor not measured: {e}"),
         )),
