@@ -297,6 +297,7 @@ def _close(server):
         server.stdin.close()
     except BrokenPipeError:
         pass
+    server.said.close()
 
 
 @atexit.register
@@ -315,8 +316,12 @@ def run_native(master, ssp, case, stop):
     key = (str(master), str(ssp))
     server = _SERVERS.get(key)
     if server is None or server.poll() is not None:
+        # Its standard error (the FMUs' warnings, over all its runs) goes to a file: a pipe nobody reads
+        # while the runs go on would fill and stop the master.
+        said = tempfile.TemporaryFile()
         server = subprocess.Popen([str(master), "--serve", "--ssp", str(ssp), "--backend", "fmi", "--format", "binary"],
-                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=said)
+        server.said = said
         _SERVERS[key] = server
     try:
         server.stdin.write(("\t".join(_case_arguments(case, stop)) + "\n").encode())
@@ -327,9 +332,10 @@ def run_native(master, ssp, case, stop):
     if not answer:
         # The process ended (a crash in an FMU, a signal): this run fails, the next one starts a new one.
         del _SERVERS[key]
-        _close(server)
-        said = server.stderr.read().decode(errors="replace").strip().splitlines()
         code = server.wait()
+        server.said.seek(0)
+        said = server.said.read().decode(errors="replace").strip().splitlines()
+        _close(server)
         how = f"killed by signal {-code}" if code < 0 else f"exit status {code}"
         raise RuntimeError(said[-1] if said else f"the native master ended with {how} and said nothing")
     kind, _, rest = answer.partition(" ")

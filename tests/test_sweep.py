@@ -501,6 +501,31 @@ def test_a_native_run_that_ends_early_without_diverging_is_an_error(tmp_path):
     assert sweep.run_case(case, quiet_exit, 1.0)["error"] == "RuntimeError: the native master ended with exit status 4 and said nothing"
 
 
+def test_a_served_master_that_writes_much_to_standard_error_keeps_serving(tmp_path):
+    """The FMUs' warnings go to the master's standard error over all its runs: far more than a pipe holds
+    (64 KiB here) must not stop it, and the last of it is the message when it ends."""
+    case = sweep.robustness_cases(1, seed=0)[0]
+    chatty = tmp_path / "cosim-master"
+    chatty.write_text(f"#!{sys.executable}\nimport struct, sys\n"
+                      "trace = b'time,x\\ndiverged_at -\\n' + struct.pack('<4d', 0.0, 1.0, 1.0, 2.0)\n"
+                      "for n, line in enumerate(sys.stdin):\n"
+                      "    sys.stderr.write('warning: a step\\n' * 20000)\n"
+                      "    sys.stderr.flush()\n"
+                      "    if n == 2:\n"
+                      "        sys.stderr.write('error: gave up\\n')\n"
+                      "        sys.exit(5)\n"
+                      "    sys.stdout.buffer.write(b'ok %d\\n' % len(trace) + trace)\n"
+                      "    sys.stdout.flush()\n")
+    chatty.chmod(0o755)
+    sweep._stop_servers()
+    for _ in range(2):
+        trace = sweep.run_native(chatty, "loop.ssp", case, 1.0)
+        assert list(trace["time"]) == [0.0, 1.0] and trace["diverged_at"] is None
+    with pytest.raises(RuntimeError, match="^error: gave up$"):
+        sweep.run_native(chatty, "loop.ssp", case, 1.0)
+    assert sweep._SERVERS == {}
+
+
 def test_a_native_run_passes_the_cases_sets_and_overrides(tmp_path):
     echo = tmp_path / "cosim-master"
     echo.write_text(f"#!{sys.executable}\nimport sys\n"

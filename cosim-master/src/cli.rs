@@ -73,6 +73,12 @@ struct Arguments {
     serve: bool,
 }
 
+impl Arguments {
+    fn limits(&self) -> Limits {
+        self.max_unpacked_mib.map_or(Limits::DEFAULT, Limits::with_total_mib)
+    }
+}
+
 fn number(text: &str) -> Result<f64, String> {
     let x: f64 = text.trim().parse().map_err(|_| format!("'{text}' is not a number"))?;
     if x.is_finite() { Ok(x) } else { Err(format!("{text} is not finite")) }
@@ -117,8 +123,7 @@ fn run_once(a: &Arguments, catalog: Catalog) -> Result<(), String> {
         Some(path) => Some(std::fs::File::create(path).map_err(|e| format!("cannot write {}: {e}", path.display()))?),
         None => None,
     };
-    let limits = a.max_unpacked_mib.map_or(Limits::DEFAULT, Limits::with_total_mib);
-    let mut ssp = Ssp::open_within(&a.ssp, limits)?;
+    let mut ssp = Ssp::open_within(&a.ssp, a.limits())?;
     if a.list {
         for name in ssp.parameter_set_names() {
             println!("{name}");
@@ -148,7 +153,7 @@ fn simulate(a: &Arguments, catalog: Catalog, ssp: &mut Ssp) -> Result<(usize, Ve
     options.overrides = a.sets.clone();
     options.step = a.step;
     options.stop = a.stop;
-    options.limits = a.max_unpacked_mib.map_or(Limits::DEFAULT, Limits::with_total_mib);
+    options.limits = a.limits();
     if let Some(mib) = a.max_trace_mib {
         options.max_trace_bytes = mib << 20;
     }
@@ -184,8 +189,7 @@ fn serve(a: &Arguments, catalog: Catalog) -> Result<(), String> {
                 if case.ssp != a.ssp || case.out.is_some() || case.list {
                     return Err("a served case names no other SSP, output or listing".into());
                 }
-                let limits = case.max_unpacked_mib.map_or(Limits::DEFAULT, Limits::with_total_mib);
-                simulate(&case, catalog, &mut Ssp::open_within(&case.ssp, limits)?)
+                simulate(&case, catalog, &mut Ssp::open_within(&case.ssp, case.limits())?)
             });
         let written = match answer {
             Ok((_, bytes)) => writeln!(stdout, "ok {}", bytes.len()).and_then(|()| stdout.write_all(&bytes)),

@@ -458,25 +458,24 @@ impl<M: Model> Instance<M> {
 
     /// Checks every value before any is taken, so that a refused call changes nothing.
     pub fn set_reals(&mut self, vrs: &[u32], xs: &[f64]) -> Result<(), Failure> {
-        if self.access.settable_inputs(vrs, xs) {
+        // Real inputs within their ranges, what a master sets at every step, pass in one look-up each.
+        let inputs_only = self.access.settable_inputs(vrs, xs);
+        if !inputs_only {
             for (&vr, &x) in vrs.iter().zip(xs) {
-                self.values.reals[vr as usize] = x;
+                let v = self.variable(vr, BaseType::Real)?;
+                self.check_settable(v)?;
+                if !x.is_finite() {
+                    return Err(Failure::error(format!("'{}' cannot take the non-finite value {x}", v.name)));
+                }
+                Self::check_bounds(v, x)?;
             }
-            self.core.stale = true;
-            return Ok(());
-        }
-        for (&vr, &x) in vrs.iter().zip(xs) {
-            let v = self.variable(vr, BaseType::Real)?;
-            self.check_settable(v)?;
-            if !x.is_finite() {
-                return Err(Failure::error(format!("'{}' cannot take the non-finite value {x}", v.name)));
-            }
-            Self::check_bounds(v, x)?;
         }
         for (&vr, &x) in vrs.iter().zip(xs) {
             self.values.reals[vr as usize] = x;
         }
-        self.note_parameters(vrs);
+        if !inputs_only {
+            self.note_parameters(vrs);
+        }
         self.core.stale = true;
         Ok(())
     }

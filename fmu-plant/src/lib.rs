@@ -296,8 +296,9 @@ impl Model for GyroscopePlant {
             kept => kept.insert(Discretization::new(c, omega_z, step).map_err(Failure::discard)?),
         };
         let (force, slope) = force_and_slope(v);
+        let held = slope == Vector2::zeros();
         let mut z = d.advance(&state_vector(v), &force);
-        if slope != Vector2::zeros() {
+        if !held {
             let ramp = match &mut self.ramp {
                 Some(r) if r.fits(&c, omega_z, step) => r,
                 kept => kept.insert(RampResponse::new(c, omega_z, step).map_err(Failure::discard)?),
@@ -311,7 +312,6 @@ impl Model for GyroscopePlant {
             )));
         }
         // The state derivatives at the end of the step must exist too, with the inputs where they end.
-        let held = slope == Vector2::zeros();
         let acceleration = acceleration_at(v, &c, &z, &if held { force } else { force + slope * step })?;
         for (var, x) in STATES.into_iter().zip(z.iter()) {
             v.set_real(var, *x);
