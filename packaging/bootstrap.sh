@@ -18,7 +18,7 @@ command -v aarch64-linux-gnu-gcc >/dev/null 2>&1 || need_apt+=(gcc-aarch64-linux
 command -v qemu-aarch64 >/dev/null 2>&1 || need_apt+=(qemu-user)
 # The C fmusim of ../shared/tools (the FMI 3 tests) links Debian's SUNDIALS, minizip and libxml2.
 for lib in libminizip.so.1:libminizip1 libsundials_cvode.so.6:libsundials-cvode6 libxml2.so.2:libxml2; do
-    ldconfig -p | grep -q "${lib%%:*}" || need_apt+=("${lib##*:}")
+    grep -q "${lib%%:*}" <(ldconfig -p) || need_apt+=("${lib##*:}")
 done
 if ((${#need_apt[@]})); then
     echo "bootstrap: installing ${need_apt[*]}"
@@ -26,7 +26,7 @@ if ((${#need_apt[@]})); then
 fi
 
 for target in x86_64-pc-windows-gnu aarch64-unknown-linux-gnu; do
-    if ! rustup target list --installed | grep -qx "$target"; then
+    if ! grep -qx "$target" <(rustup target list --installed); then
         echo "bootstrap: adding the Rust target $target"
         rustup target add "$target"
     fi

@@ -13,10 +13,10 @@ target=aarch64-unknown-linux-gnu
 for tool in aarch64-linux-gnu-gcc qemu-aarch64; do
     command -v "$tool" >/dev/null || { echo "aarch64 tests: $tool is missing (packaging/bootstrap.sh installs it)" >&2; exit 1; }
 done
-rustup target list --installed | grep -qx "$target" ||
+grep -qx "$target" <(rustup target list --installed) ||
     { echo "aarch64 tests: the Rust target $target is missing (packaging/bootstrap.sh adds it)" >&2; exit 1; }
 for fmu in dist/fmi3/*.fmu; do
-    unzip -l "$fmu" | grep -q " binaries/aarch64-linux/" ||
+    unzip -Z1 "$fmu" "binaries/aarch64-linux/*" >/dev/null 2>&1 ||
         { echo "aarch64 tests: $fmu carries no aarch64-linux binary (see the packaging's output)" >&2; exit 1; }
 done
 mapfile -t packages < <(cargo run --release -q -p packaging -- --list | awk '{print "-p"; print $2}')
