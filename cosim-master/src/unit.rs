@@ -301,7 +301,14 @@ impl Loaded {
         })
     }
 
+    /// OK inline, as at nearly every call; the rest out of the way.
+    #[inline]
     fn check(&self, call: &str, status: fmi2Status) -> Result<(), String> {
+        if status == fmi2Status::OK { Ok(()) } else { self.check_not_ok(call, status) }
+    }
+
+    #[cold]
+    fn check_not_ok(&self, call: &str, status: fmi2Status) -> Result<(), String> {
         match status {
             fmi2Status::OK => Ok(()),
             fmi2Status::Warning => {

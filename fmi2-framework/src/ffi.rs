@@ -30,7 +30,7 @@ pub(crate) fn call_in<M: Model>(
     allowed: States,
     body: impl FnOnce(&mut Instance<M>) -> Result<(), Failure>,
 ) -> fmi2Status {
-    if !crate::library::is_registered(c as usize, TypeId::of::<M>()) {
+    if !crate::library::is_registered::<M>(c as usize) {
         // No instance, so no logger: the status is all that can be said.
         return fmi2Status::Error;
     }
@@ -112,12 +112,18 @@ pub(crate) fn call_for_in<M: Model>(
 }
 
 /// The slice behind a C array, refusing NULL with a non-zero count.
+/// The refusal of a NULL array of `n` announced values, out of the way of the calls that pass.
+#[cold]
+fn null_array(what: &str, n: size_t) -> Failure {
+    Failure::error(format!("{what} is NULL but {n} values were announced"))
+}
+
 pub(crate) unsafe fn slice<'a, T>(ptr: *const T, n: size_t, what: &str) -> Result<&'a [T], Failure> {
     if n == 0 {
         return Ok(&[]);
     }
     if ptr.is_null() {
-        return Err(Failure::error(format!("{what} is NULL but {n} values were announced")));
+        return Err(null_array(what, n));
     }
     // SAFETY: non-NULL, and the master promises `n` elements.
     Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
@@ -128,7 +134,7 @@ pub(crate) unsafe fn slice_mut<'a, T>(ptr: *mut T, n: size_t, what: &str) -> Res
         return Ok(&mut []);
     }
     if ptr.is_null() {
-        return Err(Failure::error(format!("{what} is NULL but {n} values were announced")));
+        return Err(null_array(what, n));
     }
     // SAFETY: non-NULL, and the master promises `n` writable elements.
     Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })

@@ -7,6 +7,7 @@ use crate::snapshot::{self, StateReader, StateWriter};
 use crate::state::{Face, Interface, State};
 use crate::types::{fmi2Status, number};
 use model_description::{BaseType, Causality, Kind, ModelDescription, Variability, Variable};
+use std::any::TypeId;
 use std::collections::HashSet;
 use std::ffi::CString;
 
@@ -136,7 +137,11 @@ pub struct Snapshot<M: Model> {
     model: M,
 }
 
+/// `repr(C)` with its model's type first, whatever the model: the registry's one-load check
+/// (`library::is_registered`) reads the type of a registered component without knowing its model.
+#[repr(C)]
 pub struct Instance<M: Model> {
+    pub(crate) model_type: TypeId,
     pub(crate) logger: Logger,
     pub(crate) core: Core,
     values: Values,
@@ -234,6 +239,7 @@ impl<M: Model> Instance<M> {
         let model = M::new(&values);
         crate::library::instance_created();
         Instance {
+            model_type: TypeId::of::<M>(),
             logger,
             core: Core::new(interface),
             values,

@@ -6,11 +6,12 @@
 //! Every such value therefore lives in a [`LibraryStatic`], which `export_fmi2!` releases from a
 //! destructor that runs when the library unloads, and only when no instance is alive.
 
+use crate::model::Model;
 use std::any::TypeId;
 use std::cell::{Cell, UnsafeCell};
 use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, PanicHookInfo, catch_unwind};
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Mutex, OnceLock};
 
 trait Releasable: Sync {
@@ -81,29 +82,30 @@ pub(crate) fn register(component: usize, model: TypeId) {
     instances().insert(component, model);
 }
 
-/// Counts the instances forgotten so far: a thread's remembered check (below) holds only while no
-/// instance has been freed since it was made.
-static FORGOTTEN: AtomicU64 = AtomicU64::new(0);
+/// The component whose call last found it registered: a master calls one instance many times in a row,
+/// and this answers those calls with one load instead of the registry's lock. It only ever holds a
+/// registered component: stored under the registry's lock when found there, cleared under it before
+/// that component is freed.
+static LAST_REGISTERED: AtomicUsize = AtomicUsize::new(0);
 
-thread_local! {
-    /// The component this thread last found registered, its model and `FORGOTTEN` then: a master calls
-    /// one instance many times in a row, and this answers those calls without the registry's lock.
-    static LAST_REGISTERED: Cell<(usize, Option<TypeId>, u64)> = const { Cell::new((0, None, 0)) };
-}
-
-/// Whether `component` was handed out for `model` and not freed since.
+/// Whether `component` was handed out as an `Instance<M>` and not freed since.
 #[inline]
-pub(crate) fn is_registered(component: usize, model: TypeId) -> bool {
-    let forgotten = FORGOTTEN.load(Ordering::Acquire);
-    LAST_REGISTERED.get() == (component, Some(model), forgotten) || look_up(component, model, forgotten)
+pub(crate) fn is_registered<M: Model>(component: usize) -> bool {
+    if component != 0 && LAST_REGISTERED.load(Ordering::Acquire) == component {
+        // SAFETY: a registered component is a live `Instance` of some model, `repr(C)` with its model's
+        // `TypeId` first (offset 0 whatever the model), so its first bytes are a `TypeId`.
+        return unsafe { std::ptr::read(component as *const TypeId) } == TypeId::of::<M>();
+    }
+    look_up(component, TypeId::of::<M>())
 }
 
-/// `is_registered` from the registry itself, remembered for the thread's next call.
+/// `is_registered` from the registry itself, remembered for the next call.
 #[cold]
-fn look_up(component: usize, model: TypeId, forgotten: u64) -> bool {
-    let registered = instances().get(&component) == Some(&model);
+fn look_up(component: usize, model: TypeId) -> bool {
+    let instances = instances();
+    let registered = instances.get(&component) == Some(&model);
     if registered {
-        LAST_REGISTERED.set((component, Some(model), forgotten));
+        LAST_REGISTERED.store(component, Ordering::Release);
     }
     registered
 }
@@ -113,8 +115,8 @@ pub(crate) fn unregister(component: usize, model: TypeId) -> bool {
     let mut instances = instances();
     let forgotten = instances.get(&component) == Some(&model) && instances.remove(&component).is_some();
     if forgotten {
-        // Under the lock, before the instance is freed: every thread's remembered check is void from now.
-        FORGOTTEN.fetch_add(1, Ordering::Release);
+        // Under the lock, before the instance is freed.
+        let _ = LAST_REGISTERED.compare_exchange(component, 0, Ordering::AcqRel, Ordering::Relaxed);
     }
     forgotten
 }
@@ -141,8 +143,10 @@ pub unsafe fn release_at_unload() {
     if live_instances() != 0 {
         return;
     }
-    drop(std::mem::take(&mut *instances()));
-    FORGOTTEN.fetch_add(1, Ordering::Release);
+    let mut instances = instances();
+    instances.clear();
+    LAST_REGISTERED.store(0, Ordering::Release);
+    drop(instances);
     restore_panic_hook();
     let registered = std::mem::take(&mut *REGISTERED.lock().unwrap_or_else(|p| p.into_inner()));
     for value in registered {
@@ -223,10 +227,34 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
 
 /// Runs `body` as one call of the FMU's functions: a panic in it comes back as its message and place,
 /// and prints nothing.
+#[inline(always)]
 pub fn guarded<T>(body: impl FnOnce() -> T) -> Result<T, String> {
     install_panic_hook();
     let outer = IN_CALL.replace(true);
     let outcome = catch_unwind(AssertUnwindSafe(body));
     IN_CALL.set(outer);
     outcome.map_err(|payload| format!("internal error (panic): {}", panic_text(&*payload)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The remembered component is one the registry holds: remembered when found, forgotten when freed.
+    #[test]
+    fn the_remembered_component_is_forgotten_with_it() {
+        // Only its first bytes are read as an instance's: its model's type.
+        let component = Box::into_raw(Box::new(TypeId::of::<u8>())) as usize;
+        register(component, TypeId::of::<u8>());
+        assert!(!look_up(component, TypeId::of::<u16>()), "registered for another model");
+        assert!(look_up(component, TypeId::of::<u8>()));
+        assert_eq!(LAST_REGISTERED.load(Ordering::SeqCst), component);
+        assert!(!unregister(component, TypeId::of::<u16>()), "not for another model");
+        assert_eq!(LAST_REGISTERED.load(Ordering::SeqCst), component);
+        assert!(unregister(component, TypeId::of::<u8>()));
+        assert_eq!(LAST_REGISTERED.load(Ordering::SeqCst), 0, "forgotten before it is freed");
+        assert!(!look_up(component, TypeId::of::<u8>()));
+        // SAFETY: made by Box::into_raw above, no longer registered.
+        drop(unsafe { Box::from_raw(component as *mut TypeId) });
+    }
 }

@@ -282,3 +282,65 @@ fn booleans_calculated_parameters_and_the_model_defaults() {
         ffi::free_instance::<Failing>(c);
     }
 }
+
+/// A second model type over the same description: what the registry tells apart is the type.
+#[derive(Clone)]
+struct Twin(Failing);
+
+impl Model for Twin {
+    fn description() -> &'static ModelDescription {
+        Failing::description()
+    }
+    fn new(values: &Values) -> Self {
+        Twin(Failing::new(values))
+    }
+    fn calculate(&mut self, ctx: &mut Context, phase: Phase) -> Result<(), Failure> {
+        self.0.calculate(ctx, phase)
+    }
+    fn do_step(&mut self, ctx: &mut Context, h: f64) -> Result<(), Failure> {
+        self.0.do_step(ctx, h)
+    }
+    fn write_state(&self, _: &StateContext, _: &mut StateWriter) {}
+    fn read_state(&mut self, _: &StateContext, _: &mut StateReader) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// A call is answered only for a live instance of its own model, also for the instance the previous
+/// call found (which the registry answers without its lock): one of another model, one freed and a
+/// pointer never handed out get fmi2Error, and nothing is read through them as an instance.
+#[test]
+fn only_a_live_instance_of_the_calling_model_is_answered() {
+    let log = Mutex::new(Vec::new());
+    let callbacks = logging_to(&log);
+    let vr = [Var::Outcome as u32];
+    let set = |c: fmi2Component, on_twin: bool| unsafe {
+        if on_twin {
+            ffi::set_real::<Twin>(c, vr.as_ptr(), 1, [0.0].as_ptr())
+        } else {
+            ffi::set_real::<Failing>(c, vr.as_ptr(), 1, [0.0].as_ptr())
+        }
+    };
+    let failing = instantiate(FMI2_CO_SIMULATION, &callbacks, None);
+    let name = CString::new("twin").unwrap();
+    let guid = CString::new(Twin::description().guid()).unwrap();
+    let twin = unsafe {
+        ffi::instantiate::<Twin>(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), std::ptr::null(), &callbacks, 0, 0)
+    };
+    assert!(!twin.is_null());
+    for _ in 0..2 {
+        assert_eq!(set(failing, false), fmi2Status::OK);
+        assert_eq!(set(failing, true), fmi2Status::Error, "a Failing instance asked right after as a Twin");
+        assert_eq!(set(twin, true), fmi2Status::OK);
+        assert_eq!(set(twin, false), fmi2Status::Error, "a Twin instance asked right after as a Failing");
+    }
+    let never_handed_out = [0u64; 64];
+    assert_eq!(set(never_handed_out.as_ptr() as fmi2Component, false), fmi2Status::Error);
+    assert_eq!(set(std::ptr::null_mut(), false), fmi2Status::Error);
+    assert_eq!(set(twin, true), fmi2Status::OK);
+    unsafe { ffi::free_instance::<Twin>(twin) };
+    assert_eq!(set(twin, true), fmi2Status::Error, "the instance the last call found, freed since");
+    assert_eq!(set(failing, false), fmi2Status::OK, "the other instance lives on");
+    unsafe { ffi::free_instance::<Failing>(failing) };
+    assert_eq!(set(failing, false), fmi2Status::Error);
+}
