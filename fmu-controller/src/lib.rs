@@ -9,7 +9,7 @@ use fmi2_framework::types::number;
 use fmi2_framework::{
     Context, Failure, LibraryStatic, Model, Phase, StateContext, StateReader, StateWriter, Values, variable_table,
 };
-use fractional::{MemoryChoice, MemoryFactory};
+use fractional::{MemoryChoice, MemoryFactory, SoeMethod};
 use gyroscope_dynamics::{Coefficients, PhysicalParameters, paper};
 use law::{Gains, Law, Measurement, Mode, Reference, Sample, Settings};
 use nalgebra::Vector2;
@@ -42,6 +42,11 @@ pub static MEMORY_KIND: EnumType = EnumType {
             name: "ShortMemory",
             value: 3,
             description: "Podlubny's window of memory_length samples: a different law",
+        },
+        EnumItem {
+            name: "SoeGlBalanced",
+            value: 4,
+            description: "SoeGl whose design is reduced by balanced truncation: fewer modes for the same memory_tolerance",
         },
     ],
 };
@@ -81,18 +86,18 @@ variable_table! {
         Implicit => Variable::boolean_parameter("implicit_top_order", true)
             .described("Solve the top-order term D^mu e implicitly with the nominal model (true), or from past samples only (false: diverges)"),
         MemoryMode => Variable::enumeration_parameter("memory", &MEMORY_KIND, 2)
-            .described("Memory of the fractional operators: 1 = FullGl, 2 = SoeGl (default), 3 = ShortMemory"),
+            .described("Memory of the fractional operators: 1 = FullGl, 2 = SoeGl (default), 3 = ShortMemory, 4 = SoeGlBalanced"),
         MemoryTolerance => Variable::parameter("memory_tolerance", "1", 1e-9).bounded(Some(1e-12), Some(1e-2))
-            .described("SoeGl: l1 error of the GL weights over the horizon, which bounds |D - D_full| by h^-alpha tolerance max|input|"),
+            .described("SoeGl, SoeGlBalanced: l1 error of the GL weights over the horizon, which bounds |D - D_full| by h^-alpha tolerance max|input|"),
         MemoryHorizon => Variable::integer_parameter("memory_horizon", 1_000_000).bounded(Some(1.0), Some(MAX_DESIGN_HORIZON as f64))
-            .described("SoeGl: samples the design covers when fmi2SetupExperiment defines no stop time"),
+            .described("SoeGl, SoeGlBalanced: samples the design covers when fmi2SetupExperiment defines no stop time"),
         MemoryLength => Variable::integer_parameter("memory_length", 10_000).bounded(Some(1.0), Some(MAX_SHORT_LENGTH as f64))
             .described("ShortMemory: window in samples"),
         MemoryModes => Variable::calculated_integer("memory_modes")
-            .described("SoeGl: number K of exponential modes of the design (0 for the other memories)")
+            .described("SoeGl, SoeGlBalanced: number K of exponential modes of the design (0 for the other memories)")
             .initially_from(&[Mu.into(), SamplePeriod.into(), MemoryMode.into(), MemoryTolerance.into(), MemoryHorizon.into()]),
         MemoryWeightError => Variable::calculated("memory_weight_error", "1")
-            .described("SoeGl: measured l1 error of the GL weights over the horizon (0 for the other memories)")
+            .described("SoeGl, SoeGlBalanced: measured l1 error of the GL weights over the horizon (0 for the other memories)")
             .initially_from(&[Mu.into(), SamplePeriod.into(), MemoryMode.into(), MemoryTolerance.into(), MemoryHorizon.into()]),
         Qx => Variable::input("x", "1", 0.5).described("Measured x position of the plant"),
         Qy => Variable::input("y", "1", 0.5).described("Measured y position of the plant"),
@@ -197,15 +202,16 @@ pub fn memory_choice(v: &Values, start: f64, stop: Option<f64>) -> Result<Memory
             )),
             _ => Ok(MemoryChoice::Full),
         },
-        2 => {
+        mode @ (2 | 4) => {
             let horizon = match samples {
                 Some(n) => n.min(MAX_DESIGN_HORIZON as f64) as usize,
                 None => v.integer(Var::MemoryHorizon) as usize,
             };
-            Ok(MemoryChoice::SumOfExponentials { tolerance: v.real(Var::MemoryTolerance), horizon })
+            let method = if mode == 2 { SoeMethod::Trapezoidal } else { SoeMethod::Balanced };
+            Ok(MemoryChoice::SumOfExponentials { tolerance: v.real(Var::MemoryTolerance), horizon, method })
         }
         3 => Ok(MemoryChoice::Short { length: v.integer(Var::MemoryLength) as usize }),
-        other => Err(format!("memory {other} is not 1 (FullGl), 2 (SoeGl) or 3 (ShortMemory)")),
+        other => Err(format!("memory {other} is not 1 (FullGl), 2 (SoeGl), 3 (ShortMemory) or 4 (SoeGlBalanced)")),
     }
 }
 

@@ -141,7 +141,11 @@ fn implicit_law_converges_at_first_order() {
     };
     // The fine reference with the exponential-sum memory (O(n), not FullGl's O(n^2)): its 1e-12 weight
     // error is far below the differences measured here.
-    let soe = fractional::MemoryChoice::SumOfExponentials { tolerance: 1e-12, horizon: 40_002 };
+    let soe = fractional::MemoryChoice::SumOfExponentials {
+        tolerance: 1e-12,
+        horizon: 40_002,
+        method: fractional::SoeMethod::Trapezoidal,
+    };
     let reference = at_end(Settings { memory: soe, ..settings(Mode::FosmcStc, 2.5e-5) });
     let at_end = |h: f64| at_end(settings(Mode::FosmcStc, h));
     let errors: Vec<f64> = [4e-4, 2e-4, 1e-4].iter().map(|&h| (at_end(h) - reference).amax()).collect();
@@ -299,6 +303,25 @@ fn the_memory_horizon_covers_the_experiment() {
             }
             other => panic!("{other:?}"),
         }
+    }
+}
+
+/// memory = 2 and 4 are the same exponential-sum memory for the same tolerance and horizon, designed by
+/// the trapezoidal rule or reduced by balanced truncation; any other number is refused, naming the four.
+#[test]
+fn the_memory_numbers_choose_the_design() {
+    let h = 1e-4;
+    let choice = |mode| super::memory_choice(&memory_values(mode, h), 0.0, Some(1.0));
+    let design = |mode| match choice(mode).unwrap() {
+        fractional::MemoryChoice::SumOfExponentials { tolerance, horizon, method } => (tolerance, horizon, method),
+        other => panic!("{other:?}"),
+    };
+    let (trapezoidal, balanced) = (design(2), design(4));
+    assert_eq!((trapezoidal.0, trapezoidal.1), (balanced.0, balanced.1));
+    assert_eq!((trapezoidal.2, balanced.2), (fractional::SoeMethod::Trapezoidal, fractional::SoeMethod::Balanced));
+    for refused in [0, 5] {
+        let why = choice(refused).unwrap_err();
+        assert!(why.contains("4 (SoeGlBalanced)"), "{why}");
     }
 }
 

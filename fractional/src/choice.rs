@@ -1,4 +1,4 @@
-use crate::{FullGl, Memory, ShortMemory, SoeDesign, SoeGl};
+use crate::{FullGl, Memory, ShortMemory, SoeDesign, SoeGl, SoeMethod};
 use std::sync::Arc;
 
 /// Which memory a GL operator keeps.
@@ -7,7 +7,7 @@ pub enum MemoryChoice {
     /// Every past sample: the definition, O(n) per step.
     Full,
     /// Exact recent lags plus a sum of exponentials, designed for a tolerance and a horizon in samples.
-    SumOfExponentials { tolerance: f64, horizon: usize },
+    SumOfExponentials { tolerance: f64, horizon: usize, method: SoeMethod },
     /// Podlubny's window of the last `length` samples: a different law.
     Short { length: usize },
 }
@@ -33,8 +33,8 @@ pub struct MemoryFactory {
 impl MemoryFactory {
     pub fn new(order: f64, choice: MemoryChoice) -> Result<Self, String> {
         let design = match &choice {
-            MemoryChoice::SumOfExponentials { tolerance, horizon } => {
-                Some(Arc::new(SoeDesign::new(order, *tolerance, *horizon)?))
+            MemoryChoice::SumOfExponentials { tolerance, horizon, method } => {
+                Some(Arc::new(SoeDesign::with_method(order, *tolerance, *horizon, *method)?))
             }
             _ => None,
         };
@@ -67,12 +67,19 @@ impl MemoryFactory {
     /// A line for the log: the memory and what it costs and guarantees.
     pub fn describe(&self, step: f64) -> String {
         match (&self.choice, &self.design) {
-            (MemoryChoice::SumOfExponentials { tolerance, horizon }, Some(d)) => format!(
-                "memory SoeGl: order {}, {} exact lags + K = {} exponential modes, designed for tolerance {tolerance:e} over {horizon} samples; \
+            (MemoryChoice::SumOfExponentials { tolerance, horizon, method }, Some(d)) => format!(
+                "memory SoeGl: order {}, {} exact lags + K = {} exponential modes ({}), designed for tolerance {tolerance:e} over {horizon} samples; \
                  l1 weight error {:.3e}, so |D - D_full| <= h^-alpha * {:.3e} * max|input| (h^-q * that = {:.3e} * max|input| for the order-q kernel)",
                 self.order,
                 crate::WINDOW,
                 d.modes.len(),
+                match (method, d.method) {
+                    (SoeMethod::Trapezoidal, _) => "trapezoidal design",
+                    (SoeMethod::Balanced, SoeMethod::Balanced) => "trapezoidal design reduced by balanced truncation",
+                    (SoeMethod::Balanced, SoeMethod::Trapezoidal) => {
+                        "trapezoidal design: balanced truncation found no smaller one within the tolerance"
+                    }
+                },
                 d.weight_error,
                 d.weight_error,
                 d.bound(step, self.order, 1.0)

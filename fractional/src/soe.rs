@@ -14,6 +14,9 @@ use std::sync::Arc;
 /// The exact window of lags 1..=WINDOW.
 pub const WINDOW: usize = 16;
 
+/// (lambda_k, c_k, lambda_k^(WINDOW + 1)) of each mode.
+type Modes = Vec<(f64, f64, f64)>;
+
 /// A sum-of-exponentials design for one order, tolerance and horizon.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SoeDesign {
@@ -26,6 +29,20 @@ pub struct SoeDesign {
     pub modes: Vec<(f64, f64, f64)>,
     /// sum_{j = WINDOW+1 .. horizon} |g_j - sum_k c_k lambda_k^j|, measured at design time.
     pub weight_error: f64,
+    /// How the modes were placed.
+    pub method: SoeMethod,
+}
+
+/// How a design places its modes. Both meet the tolerance as measured lag by lag over the horizon, which
+/// is what the a-priori bound rests on; they differ in how many modes they take for it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SoeMethod {
+    /// The trapezoidal rule in u = log s of the integral representation, its spacing the coarsest that
+    /// meets the tolerance (58 modes for order 0.5 at 1e-9 over 100,001 lags).
+    Trapezoidal,
+    /// The trapezoidal design at a tenth of the tolerance, reduced by balanced truncation to the fewest
+    /// modes that still meet the tolerance (24 for the same order, tolerance and horizon).
+    Balanced,
 }
 
 fn nodes(order: f64, du: f64, u_min: f64, u_max: f64) -> Vec<(f64, f64, f64)> {
@@ -162,7 +179,15 @@ impl SoeDesign {
         for _ in 0..=MAX_NARROWINGS {
             weight_error = measured_error(order, horizon, &modes, tolerance);
             if weight_error <= tolerance {
-                return Ok(SoeDesign { order, tolerance, horizon, exact, modes, weight_error });
+                return Ok(SoeDesign {
+                    order,
+                    tolerance,
+                    horizon,
+                    exact,
+                    modes,
+                    weight_error,
+                    method: SoeMethod::Trapezoidal,
+                });
             }
             spacing *= 0.8;
             if too_many(spacing) {
@@ -173,10 +198,143 @@ impl SoeDesign {
         Err(unreachable(weight_error))
     }
 
+    /// A design of `method`; see [`SoeDesign::new`] and [`SoeDesign::balanced`].
+    pub fn with_method(order: f64, tolerance: f64, horizon: usize, method: SoeMethod) -> Result<SoeDesign, String> {
+        match method {
+            SoeMethod::Trapezoidal => SoeDesign::new(order, tolerance, horizon),
+            SoeMethod::Balanced => SoeDesign::balanced(order, tolerance, horizon),
+        }
+    }
+
+    /// The design with fewer modes for the same tolerance: the trapezoidal design at a tenth of the
+    /// tolerance, whose tail the truncation spends, reduced by balanced truncation over the horizon to the
+    /// fewest modes (found by bisection) whose weight error, measured lag by lag as for [`SoeDesign::new`],
+    /// meets the tolerance; where the finer design cannot be made or cut, the trapezoidal design for the
+    /// tolerance itself, cut the same way. Where no cut has fewer modes than that design, that design (its
+    /// `method` says so).
+    ///
+    /// The weights beyond the exact window are the impulse response of a diagonal system, h_i =
+    /// sum_k c_k lambda_k^(WINDOW+1) lambda_k^i, whose coefficients share one sign: with b_k^2 =
+    /// |c_k| lambda_k^(WINDOW+1) it is state-space symmetric, so its finite-horizon Gramian P (a closed
+    /// form) is both Gramians, balancing is the orthogonal change to P's eigenvectors, and the system
+    /// projected on the leading ones is symmetric again: its eigenvalues are the new lambdas, real and
+    /// inside the old ones' range, and its input map gives the new coefficients, of the same sign.
+    /// Only IEEE operations and the `libm` crate: the same bits on every platform.
+    pub fn balanced(order: f64, tolerance: f64, horizon: usize) -> Result<SoeDesign, String> {
+        let plain = SoeDesign::new(order, tolerance, horizon)?;
+        // Where the finer design cannot be made or cut, the plain one may still be: its measured error is
+        // often far below the tolerance.
+        let fine = SoeDesign::new(order, tolerance / BALANCED_MARGIN, horizon).ok();
+        let cut = fine.iter().chain([&plain]).find_map(|base| {
+            let (modes, weight_error) = base.cut(tolerance)?;
+            (modes.len() < plain.modes.len()).then_some((base, modes, weight_error))
+        });
+        Ok(match cut {
+            Some((base, modes, weight_error)) => {
+                SoeDesign { tolerance, modes, weight_error, method: SoeMethod::Balanced, ..base.clone() }
+            }
+            None => plain,
+        })
+    }
+
+    /// This design cut by balanced truncation to the fewest modes whose measured weight error over the
+    /// horizon meets `tolerance`, with that error; None where no cut does.
+    fn cut(&self, tolerance: f64) -> Option<(Modes, f64)> {
+        let reduction = Reduction::of(self)?;
+        let error_within = |r: usize, lags: usize| {
+            let modes = reduction.modes(r)?;
+            let weight_error = measured_error(self.order, lags, &modes, tolerance);
+            (weight_error <= tolerance).then_some((modes, weight_error))
+        };
+        // The error falls with the modes kept: bisection on the first lags, between a count that fails
+        // and all of the design's (rotated, they meet its own tolerance); then the count grows until the
+        // whole horizon meets the tolerance too, as in `new`.
+        let search = self.horizon.min(SEARCH_HORIZON);
+        let (mut failing, mut meeting) = (0, self.modes.len());
+        while meeting - failing > 1 {
+            let middle = (failing + meeting) / 2;
+            match error_within(middle, search) {
+                Some(_) => meeting = middle,
+                None => failing = middle,
+            }
+        }
+        (meeting..=self.modes.len()).find_map(|r| error_within(r, self.horizon))
+    }
+
     /// The a-priori bound on |SoeGl - FullGl| for D^alpha in split form: h^-alpha times the l1 weight
     /// error times max |input|, valid while the sample count stays within the horizon.
     pub fn bound(&self, step: f64, alpha: f64, max_input: f64) -> f64 {
         libm::pow(step, -alpha) * self.weight_error * max_input
+    }
+}
+
+/// The tolerance of the design a balanced one is reduced from, as a fraction of its own: the reduction's
+/// error then has nine tenths of the tolerance to spend.
+const BALANCED_MARGIN: f64 = 10.0;
+
+/// A design's system in the coordinates of its Gramian's eigenvectors, largest first, ready to be cut.
+struct Reduction {
+    /// Per mode: 1 - lambda (exact for lambda >= 1/2) and b = sqrt(|c| lambda^(WINDOW+1)).
+    decay: Vec<f64>,
+    input: Vec<f64>,
+    /// The eigenvectors of P, column by column, in order of decreasing eigenvalue.
+    basis: Vec<Vec<f64>>,
+    sign: f64,
+}
+
+impl Reduction {
+    fn of(design: &SoeDesign) -> Option<Reduction> {
+        let sign = design.modes.first()?.1.signum();
+        if design.modes.iter().any(|m| m.1.signum() != sign || !(m.0 > 0.0 && m.0 < 1.0)) {
+            return None;
+        }
+        let k = design.modes.len();
+        // h_i for i in 0..lags: the lags WINDOW+1 ..= horizon.
+        let lags = (design.horizon - WINDOW) as f64;
+        let rate: Vec<f64> = design.modes.iter().map(|m| -libm::log(m.0)).collect();
+        let input: Vec<f64> = design.modes.iter().map(|m| libm::sqrt((m.1 * m.2).abs())).collect();
+        // P_ij = b_i b_j sum_{n < lags} (lambda_i lambda_j)^n.
+        let gramian = nalgebra::DMatrix::from_fn(k, k, |i, j| {
+            let rate = rate[i] + rate[j];
+            input[i] * input[j] * libm::expm1(-lags * rate) / libm::expm1(-rate)
+        });
+        if gramian.iter().any(|x| !x.is_finite()) {
+            return None;
+        }
+        let eigen = nalgebra::SymmetricEigen::new(gramian);
+        let mut by_size: Vec<usize> = (0..k).collect();
+        by_size.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
+        let basis = by_size.iter().map(|&c| eigen.eigenvectors.column(c).iter().copied().collect()).collect();
+        Some(Reduction { decay: design.modes.iter().map(|m| 1.0 - m.0).collect(), input, basis, sign })
+    }
+
+    /// The modes of the system cut to its `r` leading directions; None where one would not decay.
+    fn modes(&self, r: usize) -> Option<Modes> {
+        let basis = &self.basis[..r];
+        // V_r^T (I - A) V_r and V_r^T b, summed in mode order (no matrix product of nalgebra's, whose
+        // kernels differ from CPU to CPU).
+        let projected = nalgebra::DMatrix::from_fn(r, r, |a, b| {
+            basis[a].iter().zip(&basis[b]).zip(&self.decay).map(|((x, y), d)| x * d * y).sum::<f64>()
+        });
+        let input: Vec<f64> =
+            basis.iter().map(|v| v.iter().zip(&self.input).map(|(x, b)| x * b).sum::<f64>()).collect();
+        let eigen = nalgebra::SymmetricEigen::new(projected);
+        let mut modes = Vec::with_capacity(r);
+        for (k, &decay) in eigen.eigenvalues.iter().enumerate() {
+            if !(decay > 0.0 && decay < 1.0) {
+                return None;
+            }
+            let lambda = 1.0 - decay;
+            let b = eigen.eigenvectors.column(k).iter().zip(&input).map(|(w, b)| w * b).sum::<f64>();
+            let far = lambda.powi(WINDOW as i32 + 1);
+            let c = self.sign * b * b / far;
+            if !(far > 0.0 && c.is_finite() && c != 0.0) {
+                return None;
+            }
+            modes.push((lambda, c, far));
+        }
+        modes.sort_by(|a, b| b.0.total_cmp(&a.0));
+        Some(modes)
     }
 }
 

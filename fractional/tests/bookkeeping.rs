@@ -2,7 +2,7 @@
 //! differences of each order, the lengths, the window's bound, the restore checks and the design's
 //! stated weight error.
 
-use fractional::{FullGl, GlMemory, Memory, MemoryChoice, MemoryFactory, Operator, ShortMemory, gl_weights};
+use fractional::{FullGl, GlMemory, Memory, MemoryChoice, MemoryFactory, Operator, ShortMemory, SoeMethod, gl_weights};
 
 /// The GL weights of order q by their recurrence, written out again here.
 fn weights(q: f64, n: usize) -> Vec<f64> {
@@ -64,7 +64,7 @@ fn a_preloaded_operator_continues_the_run() {
 /// len() counts every sample pushed, also past the short memory's window.
 #[test]
 fn every_memory_counts_its_samples() {
-    let soe = MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 1000 };
+    let soe = MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 1000, method: SoeMethod::Trapezoidal };
     for choice in [MemoryChoice::Full, soe, MemoryChoice::Short { length: 5 }] {
         let mut memory = MemoryFactory::new(0.5, choice).unwrap().empty(64);
         for n in 0..40 {
@@ -108,25 +108,32 @@ fn a_restored_window_must_fit_its_count() {
 }
 
 /// The design's weight error is the l1 distance of its weights from the exact ones over its horizon:
-/// the impulse response of the two memories, lag by lag, measures it independently.
+/// the impulse response of the two memories, lag by lag, measures it independently, for both designs.
 #[test]
 fn the_stated_weight_error_is_the_measured_one() {
     let horizon = 3000;
-    let soe = MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon }).unwrap();
-    let full = MemoryFactory::new(0.5, MemoryChoice::Full).unwrap();
-    let (mut approximate, mut exact) = (soe.empty(horizon + 1), full.empty(horizon + 1));
-    approximate.push(1.0);
-    exact.push(1.0);
-    let mut measured = 0.0;
-    for _ in 1..=horizon {
-        measured += (approximate.lagged_sum() - exact.lagged_sum()).abs();
-        approximate.push(0.0);
-        exact.push(0.0);
+    for method in [SoeMethod::Trapezoidal, SoeMethod::Balanced] {
+        let soe =
+            MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon, method }).unwrap();
+        assert_eq!(soe.design.as_ref().unwrap().method, method);
+        let full = MemoryFactory::new(0.5, MemoryChoice::Full).unwrap();
+        let (mut approximate, mut exact) = (soe.empty(horizon + 1), full.empty(horizon + 1));
+        approximate.push(1.0);
+        exact.push(1.0);
+        let mut measured = 0.0;
+        for _ in 1..=horizon {
+            measured += (approximate.lagged_sum() - exact.lagged_sum()).abs();
+            approximate.push(0.0);
+            exact.push(0.0);
+        }
+        let stated = soe.weight_error();
+        assert!(stated > 0.0 && stated <= 1e-9, "{method:?}: {stated:e}");
+        assert!(
+            (measured - stated).abs() <= 1e-6 * stated + 1e-15,
+            "{method:?}: measured {measured:e}, stated {stated:e}"
+        );
+        assert_eq!(full.weight_error(), 0.0);
     }
-    let stated = soe.weight_error();
-    assert!(stated > 0.0 && stated <= 1e-9, "{stated:e}");
-    assert!((measured - stated).abs() <= 1e-6 * stated + 1e-15, "measured {measured:e}, stated {stated:e}");
-    assert_eq!(full.weight_error(), 0.0);
 }
 
 /// Each memory says in the log what it is.
@@ -136,8 +143,13 @@ fn each_memory_describes_itself() {
     assert!(describe(MemoryChoice::Full).starts_with("memory FullGl"));
     let short = describe(MemoryChoice::Short { length: 200 });
     assert!(short.starts_with("memory ShortMemory") && short.contains("200 samples = 0.2 time units"), "{short}");
-    let soe = describe(MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 1000 });
+    let soe =
+        describe(MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 1000, method: SoeMethod::Trapezoidal });
     assert!(soe.starts_with("memory SoeGl") && soe.contains("over 1000 samples"), "{soe}");
+    assert!(soe.contains("(trapezoidal design)"), "{soe}");
+    let balanced =
+        describe(MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 1000, method: SoeMethod::Balanced });
+    assert!(balanced.contains("(trapezoidal design reduced by balanced truncation)"), "{balanced}");
 }
 
 #[test]
@@ -173,7 +185,11 @@ fn an_unreachable_tolerance_is_refused() {
 /// A restored exponential-sum memory: its count must be a whole, non-negative number.
 #[test]
 fn a_restored_exponential_sum_must_have_a_count() {
-    let factory = MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 1000 }).unwrap();
+    let factory = MemoryFactory::new(
+        0.5,
+        MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 1000, method: SoeMethod::Trapezoidal },
+    )
+    .unwrap();
     let mut memory = factory.empty(0);
     for k in 0..20 {
         memory.push(k as f64);

@@ -1,7 +1,7 @@
 //! What a memory keeps across an FMU state: its numbers restore a memory that continues exactly as the
 //! original, for each kind; and the reported mode count is the design's.
 
-use fractional::{Memory, MemoryChoice, MemoryFactory};
+use fractional::{Memory, MemoryChoice, MemoryFactory, SoeMethod};
 
 fn continues_after_restore(choice: MemoryChoice) {
     let factory = MemoryFactory::new(0.5, choice).unwrap();
@@ -24,13 +24,21 @@ fn continues_after_restore(choice: MemoryChoice) {
 #[test]
 fn every_memory_continues_after_a_restore() {
     continues_after_restore(MemoryChoice::Full);
-    continues_after_restore(MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 1000 });
+    continues_after_restore(MemoryChoice::SumOfExponentials {
+        tolerance: 1e-9,
+        horizon: 1000,
+        method: SoeMethod::Trapezoidal,
+    });
     continues_after_restore(MemoryChoice::Short { length: 16 });
 }
 
 #[test]
 fn the_mode_count_is_the_designs() {
-    let soe = MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_000 }).unwrap();
+    let soe = MemoryFactory::new(
+        0.5,
+        MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_000, method: SoeMethod::Trapezoidal },
+    )
+    .unwrap();
     let design = soe.design.as_ref().unwrap();
     assert!(design.modes.len() > 1, "a design of {} modes", design.modes.len());
     assert_eq!(soe.modes(), design.modes.len());

@@ -1,6 +1,6 @@
 //! The split-form operator against closed-form fractional derivatives: first order in h.
 
-use fractional::{MemoryChoice, MemoryFactory, Operator, gamma};
+use fractional::{MemoryChoice, MemoryFactory, Operator, SoeMethod, gamma};
 
 fn at_one(alpha: f64, p: f64, h: f64, choice: MemoryChoice) -> f64 {
     let n = (1.0 / h).round() as usize;
@@ -15,7 +15,7 @@ fn at_one(alpha: f64, p: f64, h: f64, choice: MemoryChoice) -> f64 {
 
 #[test]
 fn powers_converge_at_first_order_for_every_memory() {
-    let soe = MemoryChoice::SumOfExponentials { tolerance: 1e-12, horizon: 20_000 };
+    let soe = MemoryChoice::SumOfExponentials { tolerance: 1e-12, horizon: 20_000, method: SoeMethod::Trapezoidal };
     for choice in [MemoryChoice::Full, soe] {
         for (alpha, p) in [(0.5, 2.0), (1.5, 3.0), (2.5, 3.0), (2.5, 4.0)] {
             let exact = gamma(p + 1.0) / gamma(p + 1.0 - alpha);

@@ -1,6 +1,6 @@
 //! SoeGl against the full-memory GL sum, computed for every step at once by FFT convolution.
 
-use fractional::{FullGl, Memory, ShortMemory, SoeDesign, SoeGl, gl_weights};
+use fractional::{FullGl, Memory, ShortMemory, SoeDesign, SoeGl, SoeMethod, gl_weights};
 use rustfft::{FftPlanner, num_complex::Complex};
 use std::sync::Arc;
 
@@ -43,14 +43,15 @@ struct Outcome {
     bound_held: bool,
 }
 
-fn compare(alpha: f64, h: f64, n: usize, tolerance: f64, signal: impl Fn(f64) -> f64) -> Outcome {
+fn compare(alpha: f64, h: f64, n: usize, tolerance: f64, method: SoeMethod, signal: impl Fn(f64) -> f64) -> Outcome {
     let m = alpha.floor() as usize;
     let q = alpha - m as f64;
     let x: Vec<f64> = (0..n).map(|k| signal(k as f64 * h)).collect();
     let input = difference(&x, m);
     let scale = h.powf(-alpha);
     let reference: Vec<f64> = full_convolution(&gl_weights(q, n), &input).iter().map(|v| v * scale).collect();
-    let design = Arc::new(SoeDesign::new(q, tolerance, n).unwrap());
+    let design = Arc::new(SoeDesign::with_method(q, tolerance, n, method).unwrap());
+    assert_eq!(design.method, method);
     let mut soe = SoeGl::new(design.clone());
     let (mut worst, mut largest, mut max_input) = (0.0f64, 0.0f64, 0.0f64);
     // The FFT reference carries rounding of about 1e-16 of the largest term, at every step.
@@ -86,17 +87,62 @@ fn growing(t: f64) -> f64 {
     (1.0 + t).sqrt() * (1.0 + 0.2 * (0.9 * t).sin()) + 0.05 * t * t
 }
 
+/// Both designs: the trapezoidal one and the one balanced truncation reduces from it, each checked
+/// against its own a-priori bound.
 #[test]
 fn soe_matches_full_memory_within_its_tolerance() {
     let n = 100_000;
-    for (tolerance, target) in [(1e-9, 1e-8), (1e-6, 1e-5)] {
-        for alpha in [0.5, 1.5, 2.5] {
-            for h in [1e-4, 1e-3] {
-                for (name, signal) in [("oscillating", oscillating as fn(f64) -> f64), ("growing", growing)] {
-                    let o = compare(alpha, h, n, tolerance, signal);
-                    eprintln!("eps {tolerance:e} alpha {alpha} h {h:e} {name}: normalized error {:.2e}", o.normalized);
-                    assert!(o.normalized <= target, "alpha {alpha}, h {h}, {name}: {:.3e} > {target:e}", o.normalized);
-                    assert!(o.bound_held, "alpha {alpha}, h {h}, {name}: the a-priori bound failed");
+    for method in [SoeMethod::Trapezoidal, SoeMethod::Balanced] {
+        for (tolerance, target) in [(1e-9, 1e-8), (1e-6, 1e-5)] {
+            for alpha in [0.5, 1.5, 2.5] {
+                for h in [1e-4, 1e-3] {
+                    for (name, signal) in [("oscillating", oscillating as fn(f64) -> f64), ("growing", growing)] {
+                        let o = compare(alpha, h, n, tolerance, method, signal);
+                        eprintln!(
+                            "{method:?} eps {tolerance:e} alpha {alpha} h {h:e} {name}: normalized error {:.2e}",
+                            o.normalized
+                        );
+                        assert!(
+                            o.normalized <= target,
+                            "{method:?} alpha {alpha}, h {h}, {name}: {:.3e} > {target:e}",
+                            o.normalized
+                        );
+                        assert!(o.bound_held, "{method:?} alpha {alpha}, h {h}, {name}: the a-priori bound failed");
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Balanced truncation keeps at most two thirds of the trapezoidal design's modes for the same
+/// tolerance (58 -> 24 for order 0.5 at 1e-9 over 100,001 lags) over the orders, tolerances and horizons a user may set, and never
+/// more: where no reduction has fewer, the trapezoidal design is the answer and says so.
+#[test]
+fn balanced_designs_take_at_most_two_thirds_of_the_modes() {
+    for horizon in [1_000, 100_001, 1_000_000] {
+        for order in [1e-6, 0.2, 0.5, 0.8, 0.999999] {
+            for tolerance in [1e-12, 1e-9, 1e-6, 1e-2] {
+                let plain = SoeDesign::new(order, tolerance, horizon).unwrap();
+                let balanced = SoeDesign::balanced(order, tolerance, horizon).unwrap();
+                let (k, reduced) = (plain.modes.len(), balanced.modes.len());
+                eprintln!(
+                    "q {order} tolerance {tolerance:e} horizon {horizon}: K {k} -> {reduced} ({:?}), error {:.2e}",
+                    balanced.method, balanced.weight_error
+                );
+                assert!(balanced.weight_error <= tolerance, "{:e}", balanced.weight_error);
+                assert!(balanced.modes.iter().all(|&(lambda, c, _)| lambda > 0.0 && lambda < 1.0 && c < 0.0));
+                match balanced.method {
+                    SoeMethod::Balanced => {
+                        assert!(3 * reduced <= 2 * k, "q {order} {tolerance:e} {horizon}: {k} -> {reduced}")
+                    }
+                    SoeMethod::Trapezoidal => assert_eq!(balanced, plain),
+                }
+                // The fallback is for the corner of the smallest tolerance at the longest horizons, where the
+                // Gramian's eigenvectors lose the accuracy the cut needs (benchmarks/WORST_CASES.md); at 1e-9
+                // (the default) and above the cut is taken.
+                if tolerance >= 1e-9 {
+                    assert_eq!(balanced.method, SoeMethod::Balanced, "q {order} {tolerance:e} {horizon}");
                 }
             }
         }

@@ -25,10 +25,19 @@ pub fn fmu_in(ssp: &Path, name: &str) -> Result<Fmu, String> {
 
 /// The closed loop of an SSP as the benchmarks run it: FOSMC+STC through the C ABI, stop time [`STOP`].
 pub fn closed_loop(ssp: &Path) -> Result<Simulation, String> {
+    closed_loop_with(ssp, &[])
+}
+
+/// The same with settings of the loop's elements, as (`element.variable`, value).
+pub fn closed_loop_with(ssp: &Path, settings: &[(&str, &str)]) -> Result<Simulation, String> {
     let mut options = Options::new(Backend::Fmi).with_sets(&["fosmc_stc"]);
     options.stop = Some(STOP);
+    options.overrides = settings.iter().map(|&(name, value)| (name.to_string(), value.to_string())).collect();
     Simulation::new(&mut Ssp::open(ssp)?, &options)
 }
+
+/// The setting of the balanced exponential-sum memory (SoeGlBalanced).
+pub const BALANCED_MEMORY: (&str, &str) = ("controller.memory", "4");
 
 /// An instance driven as a master drives it in one communication step: set the inputs, step by
 /// [`STEP`], get the outputs.
@@ -123,8 +132,9 @@ pub fn cpu() -> String {
 
 /// The commit measured (`unknown` outside a git checkout).
 pub fn commit() -> String {
+    // "-dirty" when the work tree has changes: figures recorded before the commit that brings them.
     std::process::Command::new("git")
-        .args(["rev-parse", "--short", "HEAD"])
+        .args(["describe", "--always", "--dirty", "--abbrev=7"])
         .output()
         .ok()
         .filter(|o| o.status.success())

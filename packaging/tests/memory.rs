@@ -16,14 +16,17 @@ fn worst(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
 
+/// SoeGl (2) and SoeGlBalanced (4), each against FullGl (1).
 #[test]
 fn soe_memory_changes_the_closed_loop_by_less_than_1e_7() {
     for mode in ["fosmc", "fosmc_stc"] {
         let full = errors(mode, 1e-4, &[("memory", "1")]);
-        let soe = errors(mode, 1e-4, &[("memory", "2")]);
-        let difference = worst(&full.0, &soe.0).max(worst(&full.1, &soe.1));
-        eprintln!("{mode}: max |e_SoeGl - e_FullGl| over T = 10 at h = 1e-4: {difference:.3e}");
-        assert!(difference <= 1e-7, "{mode}: {difference:e}");
+        for (memory, name) in [("2", "SoeGl"), ("4", "SoeGlBalanced")] {
+            let soe = errors(mode, 1e-4, &[("memory", memory)]);
+            let difference = worst(&full.0, &soe.0).max(worst(&full.1, &soe.1));
+            eprintln!("{mode}: max |e_{name} - e_FullGl| over T = 10 at h = 1e-4: {difference:.3e}");
+            assert!(difference <= 1e-7, "{mode}, {name}: {difference:e}");
+        }
     }
 }
 

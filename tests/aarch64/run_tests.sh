@@ -5,7 +5,7 @@
 #      run by qemu-aarch64: the runner of .cargo/config.toml);
 #   2. the closed loop from dist/fmi3/GyroscopeLoop.ssp (its aarch64-linux binaries) by the aarch64
 #      cosim-master, whose trace at T = 1 must be the x86_64 run's byte for byte, with and without early
-#      return.
+#      return, and with the balanced memory design (memory = 4).
 # Needs the packaged archives and what packaging/bootstrap.sh installs; without them it fails, saying why.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -26,7 +26,7 @@ cargo build --release --target "$target" -p packaging --bin cosim-master
 cargo build --release -p packaging --bin cosim-master
 out=target/aarch64/traces
 mkdir -p "$out"
-for case in "--step 1e-4" "--step 1e-3 --early-return"; do
+for case in "--step 1e-4" "--step 1e-3 --early-return" "--step 1e-4 --set controller.memory=4"; do
     name="$(echo "$case" | tr -d ' -')"
     # shellcheck disable=SC2086
     target/release/cosim-master --ssp dist/fmi3/GyroscopeLoop.ssp $case --stop 1 --out "$out/$name.x86_64.csv" >/dev/null

@@ -3,7 +3,8 @@
 #   1. the C-ABI conformance suite of each FMU (its tests/c_abi.rs, cross-built, run by tests/wine/run.sh);
 #   2. the closed loop from dist/GyroscopeLoop.ssp (its win64 binaries) by the Windows cosim-master,
 #      whose trace at T = 1 must be the native run's byte for byte; and the FMI 3 loop from
-#      dist/fmi3/GyroscopeLoop.ssp (its x86_64-windows binaries), with and without early return, likewise.
+#      dist/fmi3/GyroscopeLoop.ssp (its x86_64-windows binaries), with and without early return, likewise;
+#      with the balanced memory design (memory = 4) too.
 # Needs the packaged archives (cargo run -p packaging) and what packaging/bootstrap.sh installs.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -17,9 +18,13 @@ cargo build --release --target "$target" -p packaging --bin cosim-master
 cargo build --release -p packaging --bin cosim-master
 out=target/wine/traces
 mkdir -p "$out"
-for case in "paper" "fosmc_stc disturbance" "fosmc alternative_gains"; do
+# A case: parameter sets, and settings as ELEMENT.VARIABLE=VALUE (memory = 4: the balanced design, whose
+# eigendecomposition must give the same bits on Windows too).
+for case in "paper" "fosmc_stc disturbance" "fosmc alternative_gains" "paper controller.memory=4"; do
     args=()
-    for set in $case; do args+=(--parameter-set "$set"); done
+    for word in $case; do
+        if [[ $word == *=* ]]; then args+=(--set "$word"); else args+=(--parameter-set "$word"); fi
+    done
     name="${case// /+}"
     target/release/cosim-master "${args[@]}" --stop 1 --out "$out/$name.linux64.csv" >/dev/null
     tests/wine/run.sh "target/$target/release/cosim-master.exe" "${args[@]}" --stop 1 --out "$out/$name.win64.csv" >/dev/null
@@ -30,7 +35,7 @@ for case in "paper" "fosmc_stc disturbance" "fosmc alternative_gains"; do
     fi
     echo "closed loop ($case), T = 1: linux64 and win64 traces identical ($(wc -l <"$out/$name.linux64.csv") rows)"
 done
-for case in "--step 1e-4" "--step 1e-3 --early-return"; do
+for case in "--step 1e-4" "--step 1e-3 --early-return" "--step 1e-4 --set controller.memory=4"; do
     name="fmi3$(echo "$case" | tr -d ' -')"
     # shellcheck disable=SC2086
     target/release/cosim-master --ssp dist/fmi3/GyroscopeLoop.ssp $case --stop 1 --out "$out/$name.x86_64-linux.csv" >/dev/null

@@ -5,7 +5,7 @@
 use clap::Parser;
 use cosim_master::ssp::Ssp;
 use cosim_master::{Backend, Fmu, Options, Simulation};
-use fractional::{GlMemory, MemoryChoice, MemoryFactory, Operator};
+use fractional::{GlMemory, MemoryChoice, MemoryFactory, Operator, SoeMethod};
 use packaging::hot_paths::{Spread, thread_cpu_seconds};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -173,7 +173,11 @@ fn main() {
     let mut operators = Vec::new();
     for alpha in [0.5, 1.5, 2.5] {
         for n in [1_000usize, 10_000, 100_000, 1_000_000] {
-            let soe = MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: n + 600_000 };
+            let soe = MemoryChoice::SumOfExponentials {
+                tolerance: 1e-9,
+                horizon: n + 600_000,
+                method: SoeMethod::Trapezoidal,
+            };
             operators.push(time_operator("SoeGl (eps 1e-9)", soe, alpha, n, 200_000));
             operators.push(time_operator(
                 "ShortMemory (L = 10^4)",

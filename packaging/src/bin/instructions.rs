@@ -10,7 +10,7 @@
 //! Run from the workspace root after `package-fmus` (the loop reads `dist/GyroscopeLoop.ssp`).
 
 use clap::Parser;
-use fractional::{MemoryChoice, MemoryFactory, Operator};
+use fractional::{MemoryChoice, MemoryFactory, Operator, SoeMethod};
 use packaging::hot_paths::{self, CallPattern};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -38,8 +38,9 @@ struct Arguments {
 const ALLOWED_GROWTH: f64 = 0.10;
 
 /// The regions: name, what one operation is, the N of the smaller run.
-const REGIONS: [(&str, &str, usize); 8] = [
+const REGIONS: [(&str, &str, usize); 10] = [
     ("loop_step", "one step of the closed loop through the C ABI (cosim-master, FOSMC+STC, SoeGl)", 400),
+    ("loop_step_balanced", "the same with the balanced memory design (memory = 4, SoeGlBalanced)", 400),
     (
         "plant_call_pattern",
         "the plant's calls in a step: fmi2SetReal of 5 inputs, fmi2DoStep, fmi2GetReal of 4 outputs",
@@ -56,6 +57,7 @@ const REGIONS: [(&str, &str, usize); 8] = [
         400,
     ),
     ("soegl_step", "one SoeGl step of an order-1.5 operator (K modes as the controller designs them)", 4000),
+    ("soegl_balanced_step", "the same with the balanced design for the same tolerance and horizon", 4000),
     ("get_real_one", "fmi2GetReal of one variable of the plant", 4000),
     (
         "first_run_fixed_cost",
@@ -85,8 +87,9 @@ pub fn instructions_region(work: &mut dyn FnMut(usize), n: usize) {
 fn run_region(name: &str, n: usize) -> Result<(), String> {
     let ssp = Path::new(SSP);
     match name {
-        "loop_step" => {
-            let mut lp = hot_paths::closed_loop(ssp)?;
+        "loop_step" | "loop_step_balanced" => {
+            let settings: &[(&str, &str)] = if name == "loop_step" { &[] } else { &[hot_paths::BALANCED_MEMORY] };
+            let mut lp = hot_paths::closed_loop_with(ssp, settings)?;
             let mut row = vec![0.0; lp.columns().len()];
             for _ in 0..10 {
                 lp.advance(&mut row)?;
@@ -122,9 +125,10 @@ fn run_region(name: &str, n: usize) -> Result<(), String> {
             );
             Ok(())
         }
-        "soegl_step" => {
+        "soegl_step" | "soegl_balanced_step" => {
+            let method = if name == "soegl_step" { SoeMethod::Trapezoidal } else { SoeMethod::Balanced };
             let factory =
-                MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001 })?;
+                MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001, method })?;
             let mut op = Operator::new(1.5, &factory, 0)?;
             let h = 1e-4;
             for k in 0..1000 {

@@ -13,7 +13,7 @@
 //! effects. The windows of the things compared alternate, so a slower spell of the machine falls on both.
 
 use clap::Parser;
-use fractional::{Memory, MemoryChoice, MemoryFactory};
+use fractional::{Memory, MemoryChoice, MemoryFactory, SoeMethod};
 use packaging::hot_paths::{self, CallPattern, Spread, thread_cpu_seconds};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -273,7 +273,10 @@ fn run(a: &Arguments) -> Result<(), String> {
     ));
 
     // The memory as the controller calls it: the sum at the new sample, then the push.
-    let factory = MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001 })?;
+    let factory = MemoryFactory::new(
+        0.5,
+        MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001, method: SoeMethod::Trapezoidal },
+    )?;
     let modes = factory.modes();
     let mut memory = factory.empty(0);
     let mut k = 0u64;

@@ -74,22 +74,37 @@ fn main() {
 
     writeln!(md, "## Exponential-sum memory design at the longest horizon ({MAX_DESIGN_HORIZON} samples)\n").unwrap();
     writeln!(md, "The design any experiment longer than the horizon gets. Kernel order q = mu - 2; tolerance is `memory_tolerance`.\n").unwrap();
-    writeln!(md, "| q | tolerance | seconds | modes K | measured l1 error |\n|---|---|---|---|---|").unwrap();
+    writeln!(md, "SoeGl's trapezoidal design (memory = 2) and SoeGlBalanced's (memory = 4), each with its seconds, modes and error.\n").unwrap();
+    writeln!(
+        md,
+        "| q | tolerance | seconds | modes K | measured l1 error | balanced: seconds | modes K | measured l1 error |\n\
+         |---|---|---|---|---|---|---|---|"
+    )
+    .unwrap();
     let mut worst: f64 = 0.0;
     for q in [1e-6, 0.01, 0.5, 0.99, 0.999999] {
         // The declared range of memory_tolerance; q spans the declared range of mu - 2.
         for tolerance in [1e-12, 1e-9, 1e-6, 1e-2] {
-            let (design, time) = seconds(|| fractional::SoeDesign::new(q, tolerance, MAX_DESIGN_HORIZON));
-            worst = worst.max(time);
-            match design {
-                Ok(d) => {
-                    writeln!(md, "| {q} | {tolerance:e} | {time:.3} | {} | {:.2e} |", d.modes.len(), d.weight_error)
+            write!(md, "| {q} | {tolerance:e} |").unwrap();
+            for method in [fractional::SoeMethod::Trapezoidal, fractional::SoeMethod::Balanced] {
+                let (design, time) =
+                    seconds(|| fractional::SoeDesign::with_method(q, tolerance, MAX_DESIGN_HORIZON, method));
+                worst = worst.max(time);
+                match design {
+                    Ok(d) if d.method == method => {
+                        write!(md, " {time:.3} | {} | {:.2e} |", d.modes.len(), d.weight_error)
+                    }
+                    Ok(d) => write!(
+                        md,
+                        " {time:.3} | {} (no smaller cut: the trapezoidal design) | {:.2e} |",
+                        d.modes.len(),
+                        d.weight_error
+                    ),
+                    Err(_) => write!(md, " {time:.3} | refused (no design of at most 256 modes) | |"),
                 }
-                Err(_) => {
-                    writeln!(md, "| {q} | {tolerance:e} | {time:.3} | refused (no design of at most 256 modes) | |")
-                }
+                .unwrap();
             }
-            .unwrap();
+            md.push('\n');
         }
     }
     writeln!(
@@ -106,10 +121,12 @@ fn main() {
     let longest_full = (MAX_FULL_SAMPLES - 2) as f64 * 1e-4;
     // (what, stop time, the controller's Integer parameters)
     type Case = (&'static str, f64, Vec<(&'static str, i32)>);
-    let cases: [Case; 5] = [
+    let cases: [Case; 7] = [
         ("SoeGl, stop 1e6 (capped horizon), first in the process", 1e6, vec![]),
         ("SoeGl, stop 1e6, same settings again (design reused)", 1e6, vec![]),
         ("SoeGl, paper's T = 10", 10.0, vec![]),
+        ("SoeGlBalanced, stop 1e6 (capped horizon)", 1e6, vec![("memory", 4)]),
+        ("SoeGlBalanced, paper's T = 10", 10.0, vec![("memory", 4)]),
         ("FullGl at its limit of 1e6 samples", longest_full, vec![("memory", 1)]),
         (
             "ShortMemory at its limit of 1e6 samples",
