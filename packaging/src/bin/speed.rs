@@ -153,6 +153,112 @@ fn fmpy_patterns(python: &Path, plant: &Path, repetitions: usize) -> Result<(Spr
     Ok((spread("plant")?, spread("feedthrough")?))
 }
 
+/// Steps of each loop in alternating windows, after 10 steps in (the run has 1e5): the steps per window
+/// and ns per step of each.
+fn loop_steps(loops: &mut [cosim_master::Simulation], reps: usize) -> Result<(usize, Vec<Spread>), String> {
+    let failed = std::cell::RefCell::new(None);
+    let measured = {
+        let failed = &failed;
+        let mut steppers: Vec<Box<dyn FnMut()>> = loops
+            .iter_mut()
+            .map(|lp| {
+                let mut row = vec![0.0; lp.columns().len()];
+                Box::new(move || {
+                    if let Err(e) = lp.advance(&mut row) {
+                        *failed.borrow_mut() = Some(e);
+                    }
+                }) as Box<dyn FnMut()>
+            })
+            .collect();
+        for step in steppers.iter_mut() {
+            (0..10).for_each(|_| step());
+        }
+        let per_window = (hot_paths::STOP / hot_paths::STEP) as usize / reps - 10;
+        (per_window, alternating(reps, per_window, &mut steppers))
+    };
+    failed.into_inner().map_or(Ok(measured), Err)
+}
+
+/// The loop with the balanced memory design beside the default one, both today's, in alternating windows.
+fn memories_in_the_loop(ssp: &Path, reps: usize, today: &str) -> Result<Row, String> {
+    let mut loops = [hot_paths::closed_loop_with(ssp, &[hot_paths::BALANCED_MEMORY])?, hot_paths::closed_loop(ssp)?];
+    let (per_window, spreads) = loop_steps(&mut loops, reps)?;
+    let names = [format!("{today}, memory = 4 (SoeGlBalanced)"), format!("{today}, memory = 2 (SoeGl)")];
+    Ok(row(
+        "closed loop step by memory design (ns)",
+        per_window,
+        &names,
+        spreads,
+        true,
+        "FOSMC+STC, h = 1e-4, this master; ratio: the balanced design's over the default's",
+    ))
+}
+
+/// One SoeGl step as the controller calls it (the sum at the new sample, then the push) with the design
+/// `method` makes for order 0.5 at 1e-9 over 100,001 samples, in rounds with the C floor: three windows of
+/// ours, then one run of the floor, which times three of its own; window i of a round is paired with the
+/// floor's i-th. The floor has the design's K, or `floor_modes` (the other design's, for the same bound).
+/// Returns the design's K.
+fn soegl_row(
+    rows: &mut Vec<Row>,
+    reps: usize,
+    today: &str,
+    method: SoeMethod,
+    floor_modes: Option<usize>,
+) -> Result<usize, String> {
+    let factory =
+        MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001, method })?;
+    let modes = factory.modes();
+    let floor_modes = floor_modes.unwrap_or(modes);
+    let mut memory = factory.empty(0);
+    let mut k = 0u64;
+    let mut sink = 0.0;
+    let mut step = || {
+        let x = 1e-3 * (k & 255) as f64;
+        sink += memory.scaled_sum(x, 3.0);
+        memory.push(x);
+        k += 1;
+    };
+    let mut ours = Vec::new();
+    let mut floor = Ok(Vec::new());
+    for _ in 0..reps.div_ceil(3) {
+        ours.extend(alternating(3, 2_000_000, &mut [Box::new(&mut step) as Box<dyn FnMut()>])[0].samples.clone());
+        floor = floor.and_then(|mut figures: Vec<f64>| {
+            let run = soe_floor(floor_modes)?;
+            if run.len() != 3 {
+                return Err(format!("soe_floor printed {} two-pass figures, not 3", run.len()));
+            }
+            figures.extend(run);
+            Ok(figures)
+        });
+    }
+    std::hint::black_box(sink);
+    let names =
+        [today.to_string(), format!("C floor at K = {floor_modes} (two-pass, gcc -O3 -mavx2 -ffp-contract=off)")];
+    let (what, note) = match method {
+        SoeMethod::Trapezoidal => (
+            format!("SoeGl step at K = {modes} (ns)"),
+            "ratio: SoeGl over the C floor at the same K (2e6 steps a window; the floor's windows are its own runs' \
+             three, right after ours)"
+                .to_string(),
+        ),
+        SoeMethod::Balanced => (
+            format!("SoeGlBalanced step at K = {modes} (ns)"),
+            format!(
+                "memory = 4: the balanced design for the same tolerance and horizon; ratio: over the C floor at the \
+                 trapezoidal design's K = {floor_modes}, the cost of the same bound"
+            ),
+        ),
+    };
+    rows.push(match floor {
+        Ok(figures) => row(&what, 2_000_000, &names, vec![Spread::of(ours), Spread::of(figures)], true, &note),
+        Err(e) => {
+            row(&what, 2_000_000, &names[..1], vec![Spread::of(ours)], true, &format!("C floor not measured: {e}"))
+        }
+    });
+    Ok(modes)
+}
+
 fn main() {
     let a = Arguments::parse();
     if let Err(e) = run(&a) {
@@ -173,38 +279,17 @@ fn run(a: &Arguments) -> Result<(), String> {
 
     // The loop: 10 steps in first, then windows of 1e4 steps (the run has 1e5).
     let mut loops = ssps.iter().map(|(_, ssp)| hot_paths::closed_loop(ssp)).collect::<Result<Vec<_>, _>>()?;
-    let failed = std::cell::RefCell::new(None);
-    {
-        let failed = &failed;
-        let mut steppers: Vec<Box<dyn FnMut()>> = loops
-            .iter_mut()
-            .map(|lp| {
-                let mut row = vec![0.0; lp.columns().len()];
-                Box::new(move || {
-                    if let Err(e) = lp.advance(&mut row) {
-                        *failed.borrow_mut() = Some(e);
-                    }
-                }) as Box<dyn FnMut()>
-            })
-            .collect();
-        for step in steppers.iter_mut() {
-            (0..10).for_each(|_| step());
-        }
-        let per_window = (hot_paths::STOP / hot_paths::STEP) as usize / reps - 10;
-        let spreads = alternating(reps, per_window, &mut steppers);
-        rows.push(row(
-            "closed loop step (ns)",
-            per_window,
-            &names,
-            spreads,
-            true,
-            "FOSMC+STC, SoeGl, h = 1e-4, this master; ratio: today over the baseline",
-        ));
-    }
-    if let Some(e) = failed.into_inner() {
-        return Err(e);
-    }
+    let (per_window, spreads) = loop_steps(&mut loops, reps)?;
+    rows.push(row(
+        "closed loop step (ns)",
+        per_window,
+        &names,
+        spreads,
+        true,
+        "FOSMC+STC, SoeGl, h = 1e-4, this master; ratio: today over the baseline",
+    ));
     drop(loops);
+    rows.push(memories_in_the_loop(&a.ssp, reps, &today)?);
 
     let mut plants = ssps
         .iter()
@@ -272,58 +357,8 @@ fn run(a: &Arguments) -> Result<(), String> {
         "a later run in this process, to its first row: the archives were unpacked and loaded by the first (for the baseline's too: the master is this one), so what remains is reading the SSP, instantiating, initializing, and the controller's memory design unless its library kept it; a first run is `first_run_fixed_cost` in INSTRUCTIONS.md",
     ));
 
-    // The memory as the controller calls it: the sum at the new sample, then the push.
-    let factory = MemoryFactory::new(
-        0.5,
-        MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001, method: SoeMethod::Trapezoidal },
-    )?;
-    let modes = factory.modes();
-    let mut memory = factory.empty(0);
-    let mut k = 0u64;
-    let mut sink = 0.0;
-    let mut step = || {
-        let x = 1e-3 * (k & 255) as f64;
-        sink += memory.scaled_sum(x, 3.0);
-        memory.push(x);
-        k += 1;
-    };
-    // In rounds: three windows of ours, then one run of the floor, which times three of its own; window i
-    // of a round is paired with the floor's i-th.
-    let mut ours = Vec::new();
-    let mut floor = Ok(Vec::new());
-    for _ in 0..reps.div_ceil(3) {
-        ours.extend(alternating(3, 2_000_000, &mut [Box::new(&mut step) as Box<dyn FnMut()>])[0].samples.clone());
-        floor = floor.and_then(|mut figures: Vec<f64>| {
-            let run = soe_floor(modes)?;
-            if run.len() != 3 {
-                return Err(format!("soe_floor printed {} two-pass figures, not 3", run.len()));
-            }
-            figures.extend(run);
-            Ok(figures)
-        });
-    }
-    std::hint::black_box(sink);
-    let memory_names = [today.clone(), "C floor (two-pass, gcc -O3 -mavx2 -ffp-contract=off)".to_string()];
-    let what = format!("SoeGl step at K = {modes} (ns)");
-    match floor {
-        Ok(figures) => rows.push(row(
-            &what,
-            2_000_000,
-            &memory_names,
-            vec![Spread::of(ours), Spread::of(figures)],
-            true,
-            "ratio: SoeGl over the C floor at the same K (2e6 steps a window; the floor's windows are its own runs' \
-             three, right after ours)",
-        )),
-        Err(e) => rows.push(row(
-            &what,
-            2_000_000,
-            &memory_names[..1],
-            vec![Spread::of(ours)],
-            true,
-            &format!("C floor not measured: {e}"),
-        )),
-    }
+    let trapezoidal_modes = soegl_row(&mut rows, reps, &today, SoeMethod::Trapezoidal, None)?;
+    soegl_row(&mut rows, reps, &today, SoeMethod::Balanced, Some(trapezoidal_modes))?;
 
     let plant_file = tempfile::Builder::new().suffix(".fmu").tempfile().map_err(|e| e.to_string())?;
     std::fs::write(plant_file.path(), cosim_master::ssp::Ssp::open(&a.ssp)?.entry("resources/GyroscopePlant.fmu")?)
