@@ -111,13 +111,13 @@ pub(crate) fn call_for_in<M: Model>(
     })
 }
 
-/// The slice behind a C array, refusing NULL with a non-zero count.
 /// The refusal of a NULL array of `n` announced values, out of the way of the calls that pass.
 #[cold]
 fn null_array(what: &str, n: size_t) -> Failure {
     Failure::error(format!("{what} is NULL but {n} values were announced"))
 }
 
+/// The slice behind a C array, refusing NULL with a non-zero count.
 pub(crate) unsafe fn slice<'a, T>(ptr: *const T, n: size_t, what: &str) -> Result<&'a [T], Failure> {
     if n == 0 {
         return Ok(&[]);
@@ -275,7 +275,7 @@ pub unsafe fn instantiate<M: Model>(
         let instance = Box::new(Instance::<M>::new(logger, resources, interface));
         instance.logger.event(&format!("fmi2Instantiate: '{name}' instantiated"));
         let pointer = Box::into_raw(instance) as fmi2Component;
-        crate::library::register(pointer as usize, TypeId::of::<M>());
+        crate::library::register(pointer as usize);
         pointer
     });
     outcome.unwrap_or(std::ptr::null_mut())

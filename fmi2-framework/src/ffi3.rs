@@ -10,7 +10,6 @@ use crate::model::{Failure, Model};
 use crate::state::{self, Face, Interface, State, States};
 use fmi3_types::*;
 use model_description::{BaseType, Causality, Kind};
-use std::any::TypeId;
 use std::ffi::{CStr, CString};
 
 const FACE: Face = Face::Fmi3;
@@ -119,7 +118,7 @@ unsafe fn instantiate<M: Model>(
         }
         instance.logger.event(&format!("{function}: '{name}' instantiated"));
         let pointer = Box::into_raw(instance) as fmi3Instance;
-        crate::library::register(pointer as usize, TypeId::of::<M>());
+        crate::library::register(pointer as usize);
         pointer
     });
     outcome.unwrap_or(std::ptr::null_mut())

@@ -9,7 +9,7 @@
 use crate::model::Model;
 use std::any::TypeId;
 use std::cell::{Cell, UnsafeCell};
-use std::collections::BTreeMap;
+use std::collections::BTreeSet;
 use std::panic::{AssertUnwindSafe, PanicHookInfo, catch_unwind};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Mutex, OnceLock};
@@ -68,18 +68,28 @@ impl<T: Send + Sync> Releasable for LibraryStatic<T> {
     }
 }
 
-/// The instances alive in this process, with their model type: a pointer the framework did not hand
-/// out, one already freed, or one of another model is refused instead of dereferenced. It lives as long
+/// The instances alive in this process: a pointer the framework did not hand out or one already freed
+/// is refused instead of dereferenced, and one of another model after its type is read. It lives as long
 /// as the library, and is emptied when the library unloads.
-static INSTANCES: Mutex<BTreeMap<usize, TypeId>> = Mutex::new(BTreeMap::new());
+static INSTANCES: Mutex<BTreeSet<usize>> = Mutex::new(BTreeSet::new());
 
-fn instances() -> std::sync::MutexGuard<'static, BTreeMap<usize, TypeId>> {
+fn instances() -> std::sync::MutexGuard<'static, BTreeSet<usize>> {
     INSTANCES.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
-/// Records a component handed out to the master, with its model's type.
-pub(crate) fn register(component: usize, model: TypeId) {
-    instances().insert(component, model);
+/// Records a component handed out to the master.
+pub(crate) fn register(component: usize) {
+    instances().insert(component);
+}
+
+/// The model type of a component.
+///
+/// # Safety
+/// `component` is registered: a live `Instance` of some model, `repr(C)` with its model's `TypeId`
+/// first (offset 0 whatever the model), so that its first bytes are a `TypeId`.
+unsafe fn model_of(component: usize) -> TypeId {
+    // SAFETY: by the caller's contract.
+    unsafe { std::ptr::read(component as *const TypeId) }
 }
 
 /// The component whose call last found it registered: a master calls one instance many times in a row,
@@ -92,9 +102,8 @@ static LAST_REGISTERED: AtomicUsize = AtomicUsize::new(0);
 #[inline]
 pub(crate) fn is_registered<M: Model>(component: usize) -> bool {
     if component != 0 && LAST_REGISTERED.load(Ordering::Acquire) == component {
-        // SAFETY: a registered component is a live `Instance` of some model, `repr(C)` with its model's
-        // `TypeId` first (offset 0 whatever the model), so its first bytes are a `TypeId`.
-        return unsafe { std::ptr::read(component as *const TypeId) } == TypeId::of::<M>();
+        // SAFETY: LAST_REGISTERED holds only a registered component.
+        return unsafe { model_of(component) } == TypeId::of::<M>();
     }
     look_up(component, TypeId::of::<M>())
 }
@@ -103,7 +112,8 @@ pub(crate) fn is_registered<M: Model>(component: usize) -> bool {
 #[cold]
 fn look_up(component: usize, model: TypeId) -> bool {
     let instances = instances();
-    let registered = instances.get(&component) == Some(&model);
+    // SAFETY: model_of is read only of a component the registry holds.
+    let registered = instances.contains(&component) && unsafe { model_of(component) } == model;
     if registered {
         LAST_REGISTERED.store(component, Ordering::Release);
     }
@@ -113,7 +123,9 @@ fn look_up(component: usize, model: TypeId) -> bool {
 /// Forgets `component` if it is an instance of `model`; true if it was.
 pub(crate) fn unregister(component: usize, model: TypeId) -> bool {
     let mut instances = instances();
-    let forgotten = instances.get(&component) == Some(&model) && instances.remove(&component).is_some();
+    // SAFETY: as in `look_up`.
+    let forgotten =
+        instances.contains(&component) && unsafe { model_of(component) } == model && instances.remove(&component);
     if forgotten {
         // Under the lock, before the instance is freed.
         let _ = LAST_REGISTERED.compare_exchange(component, 0, Ordering::AcqRel, Ordering::Relaxed);
@@ -245,7 +257,7 @@ mod tests {
     fn the_remembered_component_is_forgotten_with_it() {
         // Only its first bytes are read as an instance's: its model's type.
         let component = Box::into_raw(Box::new(TypeId::of::<u8>())) as usize;
-        register(component, TypeId::of::<u8>());
+        register(component);
         assert!(!look_up(component, TypeId::of::<u16>()), "registered for another model");
         assert!(look_up(component, TypeId::of::<u8>()));
         assert_eq!(LAST_REGISTERED.load(Ordering::SeqCst), component);

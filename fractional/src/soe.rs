@@ -274,8 +274,9 @@ const BALANCED_MARGIN: f64 = 10.0;
 
 /// A design's system in the coordinates of its Gramian's eigenvectors, largest first, ready to be cut.
 struct Reduction {
-    /// Per mode: 1 - lambda (exact for lambda >= 1/2) and b = sqrt(|c| lambda^(WINDOW+1)).
+    /// Per mode: 1 - lambda (exact for lambda >= 1/2).
     decay: Vec<f64>,
+    /// Per mode: b = sqrt(|c| lambda^(WINDOW+1)).
     input: Vec<f64>,
     /// The eigenvectors of P, column by column, in order of decreasing eigenvalue.
     basis: Vec<Vec<f64>>,
