@@ -339,24 +339,32 @@ impl Reduction {
     }
 }
 
-/// The modes as separate arrays padded to a multiple of LANES with zero modes, for the hot loops.
+/// The modes as separate arrays padded to a multiple of LANES with zero modes, and the exact weights,
+/// for the hot loops.
 #[derive(Clone, Debug, PartialEq)]
 struct Lanes {
     lambda: Vec<f64>,
     weight: Vec<f64>,
     far: Vec<f64>,
+    /// g_1 ..= g_WINDOW, against lags 1 ..= WINDOW.
+    exact: [f64; WINDOW],
     /// g_2 ..= g_WINDOW and a zero: the exact weights one lag later.
     shifted: [f64; WINDOW],
 }
 
 const LANES: usize = 4;
 
+/// The numbers of LANES modes or lags, one per lane.
+type Lane = [f64; LANES];
+
 impl Lanes {
     fn of(design: &SoeDesign) -> Lanes {
         let k = design.modes.len().div_ceil(LANES) * LANES;
+        let mut exact = [0.0; WINDOW];
+        exact.copy_from_slice(&design.exact[1..]);
         let mut shifted = [0.0; WINDOW];
         shifted[..WINDOW - 1].copy_from_slice(&design.exact[2..]);
-        let mut lanes = Lanes { lambda: vec![0.0; k], weight: vec![0.0; k], far: vec![0.0; k], shifted };
+        let mut lanes = Lanes { lambda: vec![0.0; k], weight: vec![0.0; k], far: vec![0.0; k], exact, shifted };
         for (i, &(lambda, weight, far)) in design.modes.iter().enumerate() {
             lanes.lambda[i] = lambda;
             lanes.weight[i] = weight;
@@ -366,41 +374,50 @@ impl Lanes {
     }
 }
 
-/// The hot loops have two forms: the portable one, and where the CPU has AVX (every x86_64 CPU since
-/// 2011) one on four-wide registers, which the compiler does not find by itself. Both multiply and add
-/// lane by lane in the same order, with no fused multiply-add, so both give the same bits: the choice,
-/// made at run time, is only about speed.
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+/// What a push computes for the queries until the next one, by lane: the exact weights and the
+/// shifted ones against the window, and the weights against the modes one push later.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Sums {
+    exact: Lane,
+    shifted: Lane,
+    weighted_ahead: Lane,
+}
+
+/// The pass over the window and the modes has two forms: the portable one, and where the CPU has AVX
+/// (every x86_64 CPU since 2011) one on four-wide registers, which the compiler does not find by
+/// itself. Both multiply and add lane by lane in the same order, with no fused multiply-add, so both
+/// give the same bits: the choice, made at run time, is only about speed.
+fn look_ahead(lags: &[f64; WINDOW], modes: &[f64], ahead: &mut [f64], lanes: &Lanes) -> Sums {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU was just found to have AVX.
-        return unsafe { wide::dot(a, b) };
+        return unsafe { wide::look_ahead(lags, modes, ahead, lanes) };
     }
-    dot_portable(a, b)
+    look_ahead_portable(lags, modes, ahead, lanes)
 }
 
-fn decayed_sum(modes: &[f64], lanes: &Lanes, leaving: f64) -> [f64; LANES] {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: as in `dot`.
-        return unsafe { wide::decayed_sum(modes, lanes, leaving) };
-    }
-    decayed_sum_portable(modes, lanes, leaving)
+/// The lanes of a dot product summed in the one order every caller uses.
+#[inline(always)]
+fn reduce(acc: Lane) -> f64 {
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
-fn decay(modes: &mut [f64], lanes: &Lanes, leaving: f64) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: as in `dot`.
-        return unsafe { wide::decay(modes, lanes, leaving) };
+/// sum_i a_i b_i by lane: lane l sums the products at l, l + LANES, ... in that order.
+#[inline(always)]
+fn dot_lanes(a: &[f64], b: &[f64]) -> Lane {
+    let mut acc = [0.0; LANES];
+    for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
+        for lane in 0..LANES {
+            acc[lane] += ca[lane] * cb[lane];
+        }
     }
-    decay_portable(modes, lanes, leaving)
+    acc
 }
 
-/// The AVX forms of the portable loops below, operation for operation.
+/// The AVX form of `look_ahead_portable`, operation for operation.
 #[cfg(target_arch = "x86_64")]
 mod wide {
-    use super::{LANES, Lanes};
+    use super::{LANES, Lane, Lanes, Sums, WINDOW};
     use std::arch::x86_64::{__m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd};
 
     /// Four lanes from `x[4 c ..]`; the callers keep 4 c + 4 within the slice.
@@ -412,7 +429,7 @@ mod wide {
     }
 
     #[target_feature(enable = "avx")]
-    fn lanes_of(v: __m256d) -> [f64; LANES] {
+    fn lanes_of(v: __m256d) -> Lane {
         let mut out = [0.0; LANES];
         // SAFETY: out holds four numbers.
         unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
@@ -420,86 +437,52 @@ mod wide {
     }
 
     #[target_feature(enable = "avx")]
-    pub(super) unsafe fn dot(a: &[f64], b: &[f64]) -> f64 {
-        let mut sum = _mm256_set1_pd(0.0);
-        for c in 0..a.len().min(b.len()) / LANES {
-            // SAFETY: c < len / 4 for both slices.
-            sum = _mm256_add_pd(sum, unsafe { _mm256_mul_pd(load(a, c), load(b, c)) });
+    pub(super) unsafe fn look_ahead(lags: &[f64; WINDOW], modes: &[f64], ahead: &mut [f64], l: &Lanes) -> Sums {
+        let (mut exact, mut shifted) = (_mm256_set1_pd(0.0), _mm256_set1_pd(0.0));
+        for c in 0..WINDOW / LANES {
+            // SAFETY: the three arrays hold WINDOW numbers.
+            unsafe {
+                let lag = load(lags, c);
+                exact = _mm256_add_pd(exact, _mm256_mul_pd(load(&l.exact, c), lag));
+                shifted = _mm256_add_pd(shifted, _mm256_mul_pd(load(&l.shifted, c), lag));
+            }
         }
-        let acc = lanes_of(sum);
-        (acc[0] + acc[1]) + (acc[2] + acc[3])
-    }
-
-    #[target_feature(enable = "avx")]
-    pub(super) unsafe fn decayed_sum(modes: &[f64], l: &Lanes, leaving: f64) -> [f64; LANES] {
-        let chunks = modes.len().min(l.weight.len()).min(l.lambda.len()).min(l.far.len()) / LANES;
-        let leaving = _mm256_set1_pd(leaving);
+        let chunks = modes.len().min(ahead.len()).min(l.weight.len()).min(l.lambda.len()).min(l.far.len()) / LANES;
+        let leaving = _mm256_set1_pd(lags[WINDOW - 1]);
         let mut sum = _mm256_set1_pd(0.0);
         for c in 0..chunks {
-            // SAFETY: c < len / 4 for every slice.
-            let (z, w, lambda, far) =
-                unsafe { (load(modes, c), load(&l.weight, c), load(&l.lambda, c), load(&l.far, c)) };
-            sum = _mm256_add_pd(
-                sum,
-                _mm256_mul_pd(w, _mm256_add_pd(_mm256_mul_pd(lambda, z), _mm256_mul_pd(far, leaving))),
-            );
-        }
-        lanes_of(sum)
-    }
-
-    #[target_feature(enable = "avx")]
-    pub(super) unsafe fn decay(modes: &mut [f64], l: &Lanes, leaving: f64) {
-        let n = modes.len().min(l.lambda.len()).min(l.far.len());
-        let wide_leaving = _mm256_set1_pd(leaving);
-        for c in 0..n / LANES {
-            // SAFETY: c < n / 4 for every slice, and the store writes the four numbers loaded.
+            // SAFETY: c < len / 4 for every slice, and the store writes four numbers of `ahead`.
             unsafe {
                 let next = _mm256_add_pd(
                     _mm256_mul_pd(load(&l.lambda, c), load(modes, c)),
-                    _mm256_mul_pd(load(&l.far, c), wide_leaving),
+                    _mm256_mul_pd(load(&l.far, c), leaving),
                 );
-                _mm256_storeu_pd(modes.as_mut_ptr().add(LANES * c), next);
+                _mm256_storeu_pd(ahead.as_mut_ptr().add(LANES * c), next);
+                sum = _mm256_add_pd(sum, _mm256_mul_pd(load(&l.weight, c), next));
             }
         }
-        for k in n / LANES * LANES..n {
-            modes[k] = l.lambda[k] * modes[k] + l.far[k] * leaving;
-        }
+        Sums { exact: lanes_of(exact), shifted: lanes_of(shifted), weighted_ahead: lanes_of(sum) }
     }
 }
 
+/// The window against the exact weights and the shifted ones; ahead_k = lambda_k z_k + far_k leaving,
+/// the modes one sample later, with the sample at lag WINDOW leaving the window into them; and
+/// sum_k w_k ahead_k. All by lane.
 #[inline(always)]
-fn dot_portable(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; LANES];
-    for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
-        for lane in 0..LANES {
-            acc[lane] += ca[lane] * cb[lane];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3])
-}
-
-/// sum_k w_k (lambda_k z_k + far_k leaving), the modes' part of the lagged sum one sample later, by lane.
-#[inline(always)]
-fn decayed_sum_portable(modes: &[f64], l: &Lanes, leaving: f64) -> [f64; LANES] {
+fn look_ahead_portable(lags: &[f64; WINDOW], modes: &[f64], ahead: &mut [f64], l: &Lanes) -> Sums {
+    let leaving = lags[WINDOW - 1];
     let mut acc = [0.0; LANES];
     let chunks = modes
         .chunks_exact(LANES)
-        .zip(l.weight.chunks_exact(LANES))
-        .zip(l.lambda.chunks_exact(LANES).zip(l.far.chunks_exact(LANES)));
-    for ((z, w), (lambda, far)) in chunks {
+        .zip(ahead.chunks_exact_mut(LANES))
+        .zip(l.weight.chunks_exact(LANES).zip(l.lambda.chunks_exact(LANES).zip(l.far.chunks_exact(LANES))));
+    for ((z, next), (w, (lambda, far))) in chunks {
         for lane in 0..LANES {
-            acc[lane] += w[lane] * (lambda[lane] * z[lane] + far[lane] * leaving);
+            next[lane] = lambda[lane] * z[lane] + far[lane] * leaving;
+            acc[lane] += w[lane] * next[lane];
         }
     }
-    acc
-}
-
-/// z_k <- lambda_k z_k + far_k leaving: the modes one sample later.
-#[inline(always)]
-fn decay_portable(modes: &mut [f64], l: &Lanes, leaving: f64) {
-    for ((z, lambda), far) in modes.iter_mut().zip(&l.lambda).zip(&l.far) {
-        *z = lambda * *z + far * leaving;
-    }
+    Sums { exact: dot_lanes(&l.exact, lags), shifted: dot_lanes(&l.shifted, lags), weighted_ahead: acc }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -513,21 +496,52 @@ pub struct SoeGl {
     count: usize,
     /// z_k = sum_{j > WINDOW} lambda_k^j x_(n-j), padded like the lanes.
     modes: Vec<f64>,
+    /// The modes one push later: they depend only on the modes and on the sample at lag WINDOW, which
+    /// leaves the window then, not on the sample pushed. Kept one push ahead, so that each push is one
+    /// pass over the modes, which also sums them; the next push only swaps them in.
+    ahead: Vec<f64>,
+    /// sum_k w_k z_k by lane, the modes' part of `lagged_sum`: the `weighted_ahead` of the push before,
+    /// the same numbers summed the same way.
+    weighted: Lane,
+    /// The sums for the queries, made by the last push.
+    sums: Sums,
 }
 
 impl SoeGl {
     pub fn new(design: Arc<SoeDesign>) -> Self {
         let lanes = Arc::new(Lanes::of(&design));
         let modes = vec![0.0; lanes.lambda.len()];
-        SoeGl { design, lanes, window: [0.0; 2 * WINDOW], head: 0, count: 0, modes }
+        let zero = [0.0; LANES];
+        let mut memory = SoeGl {
+            design,
+            lanes,
+            window: [0.0; 2 * WINDOW],
+            head: 0,
+            count: 0,
+            ahead: modes.clone(),
+            modes,
+            weighted: zero,
+            sums: Sums { exact: zero, shifted: zero, weighted_ahead: zero },
+        };
+        memory.look_ahead();
+        memory
     }
 
     pub fn design(&self) -> &SoeDesign {
         &self.design
     }
 
-    fn lags(&self) -> &[f64] {
-        &self.window[self.head..self.head + WINDOW]
+    fn lags(&self) -> &[f64; WINDOW] {
+        // head < WINDOW always; the mask says so to the compiler, which then checks nothing.
+        let head = self.head % WINDOW;
+        self.window[head..head + WINDOW].try_into().expect("WINDOW numbers")
+    }
+
+    /// The sums for the queries and the modes one push later, from the window and the modes as they are.
+    fn look_ahead(&mut self) {
+        let head = self.head % WINDOW;
+        let lags = self.window[head..head + WINDOW].try_into().expect("WINDOW numbers");
+        self.sums = look_ahead(lags, &self.modes, &mut self.ahead, &self.lanes);
     }
 
     /// Numbers that restore the memory: count, the window (lag 1 first), the modes.
@@ -552,33 +566,33 @@ impl SoeGl {
         memory.window[..WINDOW].copy_from_slice(&numbers[1..=WINDOW]);
         memory.window[WINDOW..].copy_from_slice(&numbers[1..=WINDOW]);
         memory.modes[..k].copy_from_slice(&numbers[1 + WINDOW..]);
+        memory.weighted = dot_lanes(&memory.lanes.weight, &memory.modes);
+        memory.look_ahead();
         Ok(memory)
     }
 }
 
 impl Memory for SoeGl {
     fn lagged_sum(&self) -> f64 {
-        dot(&self.design.exact[1..], self.lags()) + dot(&self.lanes.weight, &self.modes)
+        reduce(self.sums.exact) + reduce(self.weighted)
     }
 
     fn lagged_sum_after(&self, newest: f64) -> f64 {
-        let lags = self.lags();
-        let g = &self.design.exact;
         // g_(j+1) against lag j for j < WINDOW, with a zero weight against lag WINDOW: one aligned dot.
-        let exact = g[1] * newest + dot(&self.lanes.shifted, lags);
+        let exact = self.lanes.exact[0] * newest + reduce(self.sums.shifted);
         // The sample at lag WINDOW leaves the window into the modes (zero while the window fills).
-        let leaving = lags[WINDOW - 1];
-        let acc = decayed_sum(&self.modes, &self.lanes, leaving);
+        let acc = self.sums.weighted_ahead;
         exact + (acc[0] + acc[1]) + (acc[2] + acc[3])
     }
 
     fn push(&mut self, x: f64) {
-        let leaving = self.lags()[WINDOW - 1];
-        decay(&mut self.modes, &self.lanes, leaving);
+        std::mem::swap(&mut self.modes, &mut self.ahead);
+        self.weighted = self.sums.weighted_ahead;
         self.head = (self.head + WINDOW - 1) % WINDOW;
         self.window[self.head] = x;
         self.window[self.head + WINDOW] = x;
         self.count += 1;
+        self.look_ahead();
     }
 
     fn len(&self) -> usize {
@@ -588,7 +602,7 @@ impl Memory for SoeGl {
 
 #[cfg(test)]
 mod tests {
-    use super::{Lanes, decay, decay_portable, decayed_sum, decayed_sum_portable, dot, dot_portable, nodes};
+    use super::{Lanes, WINDOW, look_ahead, look_ahead_portable, nodes};
 
     /// The dispatched loops (AVX on a CPU that has it, as every CI machine has) give the very bits of
     /// the portable ones, on numbers of every magnitude and sign, subnormals included.
@@ -606,24 +620,26 @@ mod tests {
             let mantissa = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
             mantissa * libm::exp2(((seed % 600) as f64) - 300.0)
         };
-        for k in [4, 8, 64, 256] {
+        for k in [16, 64, 256] {
             for _ in 0..50 {
                 let mut column = || (0..k).map(|_| number()).collect::<Vec<f64>>();
-                let lanes = Lanes { lambda: column(), weight: column(), far: column(), shifted: [0.0; 16] };
+                let lags: [f64; WINDOW] = column()[..WINDOW].try_into().unwrap();
+                let (exact, shifted) = (column()[..WINDOW].try_into().unwrap(), column()[..WINDOW].try_into().unwrap());
+                let lanes = Lanes { lambda: column(), weight: column(), far: column(), exact, shifted };
                 let mut modes = column();
                 modes[0] = 1e-310;
-                let leaving = number();
-                assert_eq!(dot(&lanes.weight, &modes).to_bits(), dot_portable(&lanes.weight, &modes).to_bits());
-                let (wide, narrow) =
-                    (decayed_sum(&modes, &lanes, leaving), decayed_sum_portable(&modes, &lanes, leaving));
-                assert_eq!(wide.map(f64::to_bits), narrow.map(f64::to_bits));
-                let mut narrow_modes = modes.clone();
-                decay(&mut modes, &lanes, leaving);
-                decay_portable(&mut narrow_modes, &lanes, leaving);
-                assert_eq!(
-                    modes.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
-                    narrow_modes.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
-                );
+                let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                let (mut wide_ahead, mut narrow_ahead) = (vec![0.0; k], vec![0.0; k]);
+                let wide = look_ahead(&lags, &modes, &mut wide_ahead, &lanes);
+                let narrow = look_ahead_portable(&lags, &modes, &mut narrow_ahead, &lanes);
+                for (w, n) in [
+                    (wide.exact, narrow.exact),
+                    (wide.shifted, narrow.shifted),
+                    (wide.weighted_ahead, narrow.weighted_ahead),
+                ] {
+                    assert_eq!(bits(&w), bits(&n));
+                }
+                assert_eq!(bits(&wide_ahead), bits(&narrow_ahead));
             }
         }
     }
