@@ -387,13 +387,15 @@ struct Sums {
 /// (every x86_64 CPU since 2011) one on four-wide registers, which the compiler does not find by
 /// itself. Both multiply and add lane by lane in the same order, with no fused multiply-add, so both
 /// give the same bits: the choice, made at run time, is only about speed.
-fn look_ahead(lags: &[f64; WINDOW], modes: &[f64], ahead: &mut [f64], lanes: &Lanes) -> Sums {
+/// The sums go straight into `sums`, and the portable form is not inlined: the call around the AVX form
+/// is then a few instructions, which every push pays.
+fn look_ahead(lags: &[f64; WINDOW], modes: &[f64], ahead: &mut [f64], lanes: &Lanes, sums: &mut Sums) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU was just found to have AVX.
-        return unsafe { wide::look_ahead(lags, modes, ahead, lanes) };
+        return unsafe { wide::look_ahead(lags, modes, ahead, lanes, sums) };
     }
-    look_ahead_portable(lags, modes, ahead, lanes)
+    look_ahead_portable(lags, modes, ahead, lanes, sums)
 }
 
 /// The lanes of a dot product summed in the one order every caller uses.
@@ -437,7 +439,13 @@ mod wide {
     }
 
     #[target_feature(enable = "avx")]
-    pub(super) unsafe fn look_ahead(lags: &[f64; WINDOW], modes: &[f64], ahead: &mut [f64], l: &Lanes) -> Sums {
+    pub(super) unsafe fn look_ahead(
+        lags: &[f64; WINDOW],
+        modes: &[f64],
+        ahead: &mut [f64],
+        l: &Lanes,
+        sums: &mut Sums,
+    ) {
         let (mut exact, mut shifted) = (_mm256_set1_pd(0.0), _mm256_set1_pd(0.0));
         for c in 0..WINDOW / LANES {
             // SAFETY: the three arrays hold WINDOW numbers.
@@ -461,15 +469,15 @@ mod wide {
                 sum = _mm256_add_pd(sum, _mm256_mul_pd(load(&l.weight, c), next));
             }
         }
-        Sums { exact: lanes_of(exact), shifted: lanes_of(shifted), weighted_ahead: lanes_of(sum) }
+        *sums = Sums { exact: lanes_of(exact), shifted: lanes_of(shifted), weighted_ahead: lanes_of(sum) };
     }
 }
 
 /// The window against the exact weights and the shifted ones; ahead_k = lambda_k z_k + far_k leaving,
 /// the modes one sample later, with the sample at lag WINDOW leaving the window into them; and
 /// sum_k w_k ahead_k. All by lane.
-#[inline(always)]
-fn look_ahead_portable(lags: &[f64; WINDOW], modes: &[f64], ahead: &mut [f64], l: &Lanes) -> Sums {
+#[inline(never)]
+fn look_ahead_portable(lags: &[f64; WINDOW], modes: &[f64], ahead: &mut [f64], l: &Lanes, sums: &mut Sums) {
     let leaving = lags[WINDOW - 1];
     let mut acc = [0.0; LANES];
     let chunks = modes
@@ -482,7 +490,7 @@ fn look_ahead_portable(lags: &[f64; WINDOW], modes: &[f64], ahead: &mut [f64], l
             acc[lane] += w[lane] * next[lane];
         }
     }
-    Sums { exact: dot_lanes(&l.exact, lags), shifted: dot_lanes(&l.shifted, lags), weighted_ahead: acc }
+    *sums = Sums { exact: dot_lanes(&l.exact, lags), shifted: dot_lanes(&l.shifted, lags), weighted_ahead: acc };
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -541,7 +549,7 @@ impl SoeGl {
     fn look_ahead(&mut self) {
         let head = self.head % WINDOW;
         let lags = self.window[head..head + WINDOW].try_into().expect("WINDOW numbers");
-        self.sums = look_ahead(lags, &self.modes, &mut self.ahead, &self.lanes);
+        look_ahead(lags, &self.modes, &mut self.ahead, &self.lanes, &mut self.sums);
     }
 
     /// Numbers that restore the memory: count, the window (lag 1 first), the modes.
@@ -602,7 +610,7 @@ impl Memory for SoeGl {
 
 #[cfg(test)]
 mod tests {
-    use super::{Lanes, WINDOW, look_ahead, look_ahead_portable, nodes};
+    use super::{Lanes, Sums, WINDOW, look_ahead, look_ahead_portable, nodes};
 
     /// The dispatched loops (AVX on a CPU that has it, as every CI machine has) give the very bits of
     /// the portable ones, on numbers of every magnitude and sign, subnormals included.
@@ -630,8 +638,13 @@ mod tests {
                 modes[0] = 1e-310;
                 let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 let (mut wide_ahead, mut narrow_ahead) = (vec![0.0; k], vec![0.0; k]);
-                let wide = look_ahead(&lags, &modes, &mut wide_ahead, &lanes);
-                let narrow = look_ahead_portable(&lags, &modes, &mut narrow_ahead, &lanes);
+                let zero = [0.0; 4];
+                let (mut wide, mut narrow) = (
+                    Sums { exact: zero, shifted: zero, weighted_ahead: zero },
+                    Sums { exact: zero, shifted: zero, weighted_ahead: zero },
+                );
+                look_ahead(&lags, &modes, &mut wide_ahead, &lanes, &mut wide);
+                look_ahead_portable(&lags, &modes, &mut narrow_ahead, &lanes, &mut narrow);
                 for (w, n) in [
                     (wide.exact, narrow.exact),
                     (wide.shifted, narrow.shifted),
