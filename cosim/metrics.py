@@ -1,8 +1,14 @@
 """The figures of merit of a closed-loop run."""
 
 import numpy as np
+# scipy's FFT keeps its plans: a sweep's runs all have the same length, and numpy's, the same pocketfft
+# without the cache, takes twice as long on them for the same bits.
+import scipy.fft
 
 from .closed_loop import SSP, start_values
+
+# The signals `compute` reads: a sweep's native runs record only these.
+SIGNALS = ("time", "e_x", "e_y", "u_x", "u_y")
 
 
 def plant_mode_frequency(ssp_path=SSP):
@@ -17,8 +23,8 @@ def plant_mode_frequency(ssp_path=SSP):
 def energy_above(signal, step, omega):
     """Fraction of the energy of signal - mean at angular frequencies above omega."""
     x = signal - np.mean(signal)
-    spectrum = np.abs(np.fft.rfft(x)) ** 2
-    frequencies = 2 * np.pi * np.fft.rfftfreq(x.size, step)
+    spectrum = np.abs(scipy.fft.rfft(x)) ** 2
+    frequencies = 2 * np.pi * scipy.fft.rfftfreq(x.size, step)
     total = np.sum(spectrum)
     return float(np.sum(spectrum[frequencies > omega]) / total) if total > 0 else 0.0
 

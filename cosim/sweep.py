@@ -324,7 +324,8 @@ def run_native(master, ssp, case, stop):
         server.said = said
         _SERVERS[key] = server
     try:
-        server.stdin.write(("\t".join(_case_arguments(case, stop)) + "\n").encode())
+        arguments = [*_case_arguments(case, stop), "--columns", ",".join(metrics.SIGNALS)]
+        server.stdin.write(("\t".join(arguments) + "\n").encode())
         server.stdin.flush()
         answer = server.stdout.readline().decode(errors="replace").rstrip("\n")
     except BrokenPipeError:

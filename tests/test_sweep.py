@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from cosim import closed_loop, sweep
+from cosim import closed_loop, metrics, sweep
 
 from conftest import PAPER, ROOT
 
@@ -537,12 +537,13 @@ def test_a_native_run_passes_the_cases_sets_and_overrides(tmp_path):
         sweep.run_native(echo, "loop.ssp", case, 0.25)
     assert str(said.value) == ("--serve --ssp loop.ssp --backend fmi --format binary | --stop 0.25 --parameter-set fosmc "
                                "--parameter-set alternative_gains --parameter-set disturbance "
-                               "--set plant.k_xx=1.5 --set controller.k_2=2")
+                               "--set plant.k_xx=1.5 --set controller.k_2=2 --columns time,e_x,e_y,u_x,u_y")
 
 
 def test_one_native_master_serves_a_workers_runs_as_separate_runs_would(tmp_path):
-    """The served runs are the very traces of one-shot runs of the same cases, one process serves them
-    all, and a case it refuses is that run's error, not the end of the process."""
+    """The served runs are the very traces of one-shot runs of the same cases, in the columns the metrics
+    read, one process serves them all, and a case it refuses is that run's error, not the end of the
+    process."""
     master = ROOT / "target" / "release" / "cosim-master"
     cases = [sweep.robustness_cases(1, seed=4)[0], sweep.Case(1, "fosmc", "nominal", {}, {"plant.k_xx": "1.05"})]
     sweep._stop_servers()
@@ -556,10 +557,10 @@ def test_one_native_master_serves_a_workers_runs_as_separate_runs_would(tmp_path
         once = subprocess.run([str(master), "--ssp", str(closed_loop.SSP), "--backend", "fmi", "--format", "binary",
                                *sweep._case_arguments(case, SHORT)], capture_output=True, check=True)
         alone = sweep._trace(once.stdout)
-        assert alone.keys() == result.keys() and alone["diverged_at"] == result["diverged_at"]
-        for column in alone:
-            if column != "diverged_at":
-                assert np.array_equal(alone[column], result[column]), column
+        assert list(result) == [*metrics.SIGNALS, "diverged_at"] and len(alone) > len(result)
+        assert alone["diverged_at"] == result["diverged_at"]
+        for column in metrics.SIGNALS:
+            assert np.array_equal(alone[column], result[column]), column
     sweep._stop_servers()
     assert server.returncode == 0
 

@@ -67,6 +67,10 @@ struct Arguments {
     out: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "csv")]
     format: Format,
+    /// The columns of the trace, in this order (default: all): a sweep that reads four signals moves and
+    /// parses a quarter of the numbers. The run still stops where any value diverges.
+    #[arg(long, value_delimiter = ',', value_name = "NAME,...")]
+    columns: Option<Vec<String>>,
     /// Run the cases read from standard input, one per line, answering each on standard output (see
     /// `serve`): one process for many runs, which unpacks the archives once.
     #[arg(long, conflicts_with_all = ["out", "list"])]
@@ -154,6 +158,7 @@ fn simulate(a: &Arguments, catalog: Catalog, ssp: &mut Ssp) -> Result<(usize, Ve
     options.step = a.step;
     options.stop = a.stop;
     options.limits = a.limits();
+    options.columns = a.columns.clone();
     if let Some(mib) = a.max_trace_mib {
         options.max_trace_bytes = mib << 20;
     }

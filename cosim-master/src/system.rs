@@ -62,6 +62,8 @@ pub struct Options {
     /// FMI 3: let a unit that declares `mightReturnEarlyFromDoStep` end a step at its own instant; the
     /// other units then step to that time, which becomes a communication point of its own.
     pub early_return: bool,
+    /// The columns the trace records, in this order (default: all); `time` is one of them.
+    pub columns: Option<Vec<String>>,
 }
 
 /// The default bound of a run's trace: 4 GiB.
@@ -84,6 +86,7 @@ impl Options {
             limits: Limits::DEFAULT,
             max_trace_bytes: MAX_TRACE_BYTES,
             early_return: false,
+            columns: None,
         }
     }
 
@@ -116,24 +119,45 @@ impl InputGroup {
     }
 }
 
-/// A recorded run: one row per communication point.
+/// A recorded run: one row per communication point, the rows one after the other in one array.
 pub struct Trace {
     pub columns: Vec<String>,
-    pub rows: Vec<Vec<f64>>,
+    values: Vec<f64>,
     /// The time at which a recorded value left the finite numbers or exceeded 1e12 in magnitude.
     pub diverged_at: Option<f64>,
 }
 
 impl Trace {
+    /// A trace of these rows, each with one number per column.
+    pub fn from_rows(columns: Vec<String>, rows: &[Vec<f64>]) -> Result<Trace, String> {
+        if let Some(row) = rows.iter().find(|r| r.len() != columns.len()) {
+            return Err(format!("a row of {} numbers for {} columns", row.len(), columns.len()));
+        }
+        Ok(Trace { values: rows.concat(), columns, diverged_at: None })
+    }
+
+    /// The number of rows.
+    pub fn len(&self) -> usize {
+        self.values.len() / self.columns.len().max(1)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    pub fn rows(&self) -> impl Iterator<Item = &[f64]> {
+        self.values.chunks_exact(self.columns.len().max(1))
+    }
+
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let i = self.columns.iter().position(|c| c == name)?;
-        Some(self.rows.iter().map(|r| r[i]).collect())
+        Some(self.rows().map(|r| r[i]).collect())
     }
 
     pub fn csv(&self) -> String {
         let mut text = self.columns.join(",");
         text.push('\n');
-        for row in &self.rows {
+        for row in self.rows() {
             let cells: Vec<String> = row.iter().map(|x| format!("{x:e}")).collect();
             text.push_str(&cells.join(","));
             text.push('\n');
@@ -148,12 +172,31 @@ impl Trace {
         let mut bytes = self.columns.join(",").into_bytes();
         let diverged = self.diverged_at.map_or("-".to_string(), |t| format!("{t:e}"));
         bytes.extend(format!("\ndiverged_at {diverged}\n").into_bytes());
-        bytes.reserve(self.rows.len() * self.columns.len() * 8);
-        for x in self.rows.iter().flatten() {
+        bytes.reserve(self.values.len() * 8);
+        for x in &self.values {
             bytes.extend(x.to_le_bytes());
         }
         bytes
     }
+}
+
+/// Where in a row each of the asked columns is: every name once, each one of the system's.
+fn recorded_columns(columns: &[String], names: &[String]) -> Result<Vec<usize>, String> {
+    if names.is_empty() {
+        return Err("no column asked for the trace".into());
+    }
+    let mut recorded = Vec::with_capacity(names.len());
+    for name in names {
+        let i = columns
+            .iter()
+            .position(|c| c == name)
+            .ok_or_else(|| format!("the system has no column '{name}'; its columns are {}", columns.join(", ")))?;
+        if recorded.contains(&i) {
+            return Err(format!("column '{name}' is asked for twice"));
+        }
+        recorded.push(i);
+    }
+    Ok(recorded)
 }
 
 /// The system, initialized and connected, stepped one communication point at a time.
@@ -166,6 +209,8 @@ pub struct Simulation {
     input_groups: Vec<[InputGroup; 3]>,
     coupling: Coupling,
     columns: Vec<String>,
+    /// The indices in a row of the columns the trace records.
+    recorded: Vec<usize>,
     start: f64,
     step: f64,
     steps: usize,
@@ -321,9 +366,9 @@ impl Simulation {
             options.step.unwrap_or(e.step),
             &options.clock,
         )?;
-        let columns_count = 1 + described.iter().map(|d| d.real_outputs().count()).sum::<usize>();
-        // A row is a Vec: its f64s, its header and the allocator's bookkeeping.
-        let trace_bytes = (steps + 1.0) * (columns_count as f64 * 8.0 + 40.0);
+        let all_columns = 1 + described.iter().map(|d| d.real_outputs().count()).sum::<usize>();
+        let columns_count = options.columns.as_ref().map_or(all_columns, Vec::len);
+        let trace_bytes = (steps + 1.0) * columns_count as f64 * 8.0;
         if trace_bytes > options.max_trace_bytes as f64 {
             return Err(format!(
                 "the run's trace would take {} MB ({} rows of {columns_count} columns), more than the limit of {} MB",
@@ -386,6 +431,10 @@ impl Simulation {
             let shared = all_outputs.iter().filter(|(_, n)| n == name).count() > 1;
             columns.push(if shared { format!("{}.{name}", system.components[*i].name) } else { name.clone() });
         }
+        let recorded = match &options.columns {
+            None => (0..columns.len()).collect(),
+            Some(names) => recorded_columns(&columns, names)?,
+        };
 
         let mut elements = Vec::new();
         // Each element's connected inputs: (value reference, source element, output index).
@@ -456,6 +505,7 @@ impl Simulation {
             order,
             coupling: options.coupling,
             columns,
+            recorded,
             start: e.start_time,
             step,
             steps: ((stop - e.start_time) / step).round() as usize,
@@ -616,23 +666,24 @@ impl Simulation {
     }
 
     /// Runs to the stop time, or until a value diverges.
+    /// Steps to the end and records the trace's columns at each point; a run stops at the first point
+    /// where any value, recorded or not, leaves the finite numbers or exceeds 1e12 in magnitude.
     pub fn run(&mut self) -> Result<Trace, String> {
-        let mut rows = Vec::with_capacity(self.steps + 1);
+        let mut values = Vec::with_capacity((self.steps + 1) * self.recorded.len());
         let mut diverged_at = None;
+        let mut row = vec![0.0; self.columns.len()];
         while !self.finished() {
-            let mut row = vec![0.0; self.columns.len()];
             self.advance(&mut row)?;
-            let diverged = row.iter().any(|x| !x.is_finite() || x.abs() > 1e12);
-            let t = row[0];
-            rows.push(row);
-            if diverged {
-                diverged_at = Some(t);
+            values.extend(self.recorded.iter().map(|&i| row[i]));
+            if row.iter().any(|x| !x.is_finite() || x.abs() > 1e12) {
+                diverged_at = Some(row[0]);
                 break;
             }
         }
         for el in &mut self.elements {
             el.unit.terminate()?;
         }
-        Ok(Trace { columns: self.columns.clone(), rows, diverged_at })
+        let columns = self.recorded.iter().map(|&i| self.columns[i].clone()).collect();
+        Ok(Trace { columns, values, diverged_at })
     }
 }

@@ -57,8 +57,8 @@ impl Case {
     }
 }
 
-fn csv(names: &[&str], rows: Vec<Vec<f64>>) -> String {
-    Trace { columns: names.iter().map(|n| n.to_string()).collect(), rows, diverged_at: None }.csv()
+fn csv(names: &[&str], rows: Vec<Vec<f64>>) -> Result<String, String> {
+    Ok(Trace::from_rows(names.iter().map(|n| n.to_string()).collect(), &rows)?.csv())
 }
 
 fn checked(status: fmi2Status, what: &str, s: &Slave) -> Result<(), String> {
@@ -237,7 +237,7 @@ pub fn write(dist: &Path, out: &Path, tool: &str, version: &str) -> Result<Vec<P
         let rows = reference(&fmu, &simulated)?;
         let mut names = vec!["time"];
         names.extend(&case.outputs);
-        let reference_csv = csv(&names, rows);
+        let reference_csv = csv(&names, rows)?;
         let inputs_csv = (!case.inputs.is_empty()).then(|| {
             let mut names = vec!["time"];
             names.extend(&case.inputs);
@@ -249,6 +249,7 @@ pub fn write(dist: &Path, out: &Path, tool: &str, version: &str) -> Result<Vec<P
                 .collect();
             csv(&names, rows)
         });
+        let inputs_csv = inputs_csv.transpose()?;
         let options =
             format!("StartTime, 0\nStopTime, {}\nStepSize, {}\nRelTol, {}\n", case.stop, case.step, case.tolerance);
         let fmi3_archive = dist.join("fmi3").join(format!("{}.fmu", case.model));

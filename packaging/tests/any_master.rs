@@ -3,8 +3,8 @@
 
 mod common;
 
-use common::{column, run};
-use cosim_master::{Backend, Clock, Trace};
+use common::{column, open, run};
+use cosim_master::{Backend, Clock, Options, Simulation, Trace};
 
 fn grid_run(stop: f64) -> Trace {
     run(Backend::Fmi, &["fosmc_stc", "disturbance"], |o| o.stop = Some(stop))
@@ -111,6 +111,44 @@ fn steps_of_ten_periods_take_ten_samples() {
     let u = column(&coarse, "u_x");
     assert!(u[..rows_before].iter().all(|x| x.is_finite()));
     assert!(coarse.diverged_at.is_some_and(|at| at < 0.05), "{:?}", coarse.diverged_at);
+}
+
+/// A trace of some columns holds the very numbers of those columns of the whole trace, in the order
+/// asked, and the run still stops where a column it does not record diverges (the coarse run above).
+#[test]
+fn a_trace_of_some_columns_is_those_of_the_whole_and_stops_where_any_diverges() {
+    let coarse = |o: &mut Options| {
+        o.stop = Some(1.0);
+        o.clock = Clock::Steps(vec![1e-3]);
+    };
+    let whole = run(Backend::Fmi, &["fosmc_stc", "disturbance"], coarse);
+    let some = run(Backend::Fmi, &["fosmc_stc", "disturbance"], |o| {
+        coarse(o);
+        o.columns = Some(vec!["x_d".into(), "time".into()]);
+    });
+    assert_eq!(some.columns, ["x_d", "time"]);
+    assert!(whole.diverged_at.is_some() && some.diverged_at == whole.diverged_at, "{:?}", some.diverged_at);
+    assert_eq!(some.len(), whole.len());
+    for name in ["x_d", "time"] {
+        let bits = |t: &Trace| column(t, name).iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&some), bits(&whole), "{name}");
+    }
+    assert!(column(&some, "x_d").iter().all(|x| x.abs() <= 1.0), "the recorded columns stay bounded");
+}
+
+/// Columns the system does not have, a column twice or none at all are refused before the run.
+#[test]
+fn a_trace_of_unknown_repeated_or_no_columns_is_refused() {
+    for (asked, said) in [
+        (vec!["time", "e_z"], "the system has no column 'e_z'; its columns are time, x, y,"),
+        (vec!["u_x", "u_x"], "column 'u_x' is asked for twice"),
+        (vec![], "no column asked for the trace"),
+    ] {
+        let mut options = Options::new(Backend::Fmi);
+        options.columns = Some(asked.iter().map(|c| c.to_string()).collect());
+        let refused = Simulation::new(&mut open(), &options).err().expect("refused");
+        assert!(refused.starts_with(said), "{refused}");
+    }
 }
 
 /// A variable-step master: steps drawn in [0.3, 3] sample periods.

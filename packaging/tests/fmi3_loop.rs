@@ -22,7 +22,7 @@ fn on_the_controllers_grid_the_fmi3_loop_is_the_fmi2_loop_bit_for_bit() {
                     o.stop = Some(1.0);
                     o.early_return = early_return;
                 });
-                assert_eq!(fmi3.rows.len(), 10_001);
+                assert_eq!(fmi3.len(), 10_001);
                 assert!(bits(&fmi3) == bits(&fmi2), "{sets:?} {backend:?}, early return {early_return}");
             }
         }
@@ -42,7 +42,7 @@ fn early_return_at_a_step_of_1e_3_gives_the_1e_4_loop_at_every_sample_instant() 
             o.step = Some(1e-3);
             o.early_return = true;
         });
-        assert_eq!(coarse.rows.len(), fine.rows.len(), "a row at every sample instant");
+        assert_eq!(coarse.len(), fine.len(), "a row at every sample instant");
         assert!(coarse.diverged_at.is_none());
         for (name, relative) in [
             ("time", 1e-15),

@@ -11,7 +11,7 @@ use sha2::{Digest, Sha256};
 fn digest(trace: &cosim_master::Trace) -> String {
     let columns: Vec<Vec<f64>> = LOOP_COLUMNS.iter().map(|c| column(trace, c)).collect();
     let mut hash = Sha256::new();
-    for k in 0..trace.rows.len() {
+    for k in 0..trace.len() {
         for c in &columns {
             hash.update(c[k].to_le_bytes());
         }
@@ -90,7 +90,7 @@ fn the_step_parameter_follows_the_step() {
         o.step = Some(5e-4);
         o.stop = Some(0.1);
     });
-    assert_eq!(trace.rows.len(), 201);
+    assert_eq!(trace.len(), 201);
 }
 
 #[test]
