@@ -22,6 +22,12 @@ from . import sweep
 ROOT = sweep.ROOT
 
 
+def commit():
+    """The checkout's commit, marked -dirty with changes not committed."""
+    done = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=ROOT, capture_output=True, text=True)
+    return done.stdout.strip() or "an unknown commit"
+
+
 def cpu():
     """The CPU's model name, as /proc/cpuinfo gives it (the machine changes from session to session)."""
     try:
@@ -87,7 +93,7 @@ def turns_markdown(turns, name, parts):
 
 def markdown(rows, stop):
     lines = [f"# Sweep throughput (robustness study, T = {stop}, both modes)", "",
-             f"Measured by `python -m cosim.sweep_bench` on {cpu()} ({platform.machine()}, {os.cpu_count()} cores), "
+             f"Measured by `python -m cosim.sweep_bench` at commit {commit()} on {cpu()} ({platform.machine()}, {os.cpu_count()} cores), "
              f"{time.strftime('%Y-%m-%d')}. Workers 0: serial in one process, no Dask. "
              "Setup: starting the LocalCluster and uploading the code (once per sweep). "
              "Share in runs: the workers' time inside a run (simulation, its master process and the metrics) "
@@ -116,7 +122,7 @@ def main(argv=None):
             rows.append(measure(backend, workers, parts, args.stop))
             print(json.dumps(rows[-1]), flush=True)
     text = markdown(rows, args.stop)
-    record = {"cpu": cpu(), "rows": rows}
+    record = {"commit": commit(), "cpu": cpu(), "rows": rows}
     if args.baseline:
         turns = in_turns(args.baseline.resolve(), args.rounds, args.native_parts, args.stop)
         record["in_turns"] = {"baseline": args.baseline_name, **turns}
