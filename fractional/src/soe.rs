@@ -376,7 +376,7 @@ impl Lanes {
 
 /// What a push computes for the queries until the next one, by lane: the exact weights and the
 /// shifted ones against the window, and the weights against the modes one push later.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Sums {
     exact: Lane,
     shifted: Lane,
@@ -515,11 +515,17 @@ pub struct SoeGl {
     sums: Sums,
 }
 
+/// Lags 1..=WINDOW of a window whose newest sample is at `head`.
+fn lags_of(window: &[f64; 2 * WINDOW], head: usize) -> &[f64; WINDOW] {
+    // head < WINDOW always; the mask says so to the compiler, which then checks nothing.
+    let head = head % WINDOW;
+    window[head..head + WINDOW].try_into().expect("WINDOW numbers")
+}
+
 impl SoeGl {
     pub fn new(design: Arc<SoeDesign>) -> Self {
         let lanes = Arc::new(Lanes::of(&design));
         let modes = vec![0.0; lanes.lambda.len()];
-        let zero = [0.0; LANES];
         let mut memory = SoeGl {
             design,
             lanes,
@@ -528,8 +534,8 @@ impl SoeGl {
             count: 0,
             ahead: modes.clone(),
             modes,
-            weighted: zero,
-            sums: Sums { exact: zero, shifted: zero, weighted_ahead: zero },
+            weighted: [0.0; LANES],
+            sums: Sums::default(),
         };
         memory.look_ahead();
         memory
@@ -540,15 +546,13 @@ impl SoeGl {
     }
 
     fn lags(&self) -> &[f64; WINDOW] {
-        // head < WINDOW always; the mask says so to the compiler, which then checks nothing.
-        let head = self.head % WINDOW;
-        self.window[head..head + WINDOW].try_into().expect("WINDOW numbers")
+        lags_of(&self.window, self.head)
     }
 
     /// The sums for the queries and the modes one push later, from the window and the modes as they are.
     fn look_ahead(&mut self) {
-        let head = self.head % WINDOW;
-        let lags = self.window[head..head + WINDOW].try_into().expect("WINDOW numbers");
+        // The window's field, not `lags()`, which would borrow the whole memory beside `ahead`.
+        let lags = lags_of(&self.window, self.head);
         look_ahead(lags, &self.modes, &mut self.ahead, &self.lanes, &mut self.sums);
     }
 
@@ -628,21 +632,17 @@ mod tests {
             let mantissa = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
             mantissa * libm::exp2(((seed % 600) as f64) - 300.0)
         };
-        for k in [16, 64, 256] {
+        for k in [4, 8, 64, 256] {
             for _ in 0..50 {
+                let mut window = || std::array::from_fn::<f64, WINDOW, _>(|_| number());
+                let (lags, exact, shifted) = (window(), window(), window());
                 let mut column = || (0..k).map(|_| number()).collect::<Vec<f64>>();
-                let lags: [f64; WINDOW] = column()[..WINDOW].try_into().unwrap();
-                let (exact, shifted) = (column()[..WINDOW].try_into().unwrap(), column()[..WINDOW].try_into().unwrap());
                 let lanes = Lanes { lambda: column(), weight: column(), far: column(), exact, shifted };
                 let mut modes = column();
                 modes[0] = 1e-310;
                 let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 let (mut wide_ahead, mut narrow_ahead) = (vec![0.0; k], vec![0.0; k]);
-                let zero = [0.0; 4];
-                let (mut wide, mut narrow) = (
-                    Sums { exact: zero, shifted: zero, weighted_ahead: zero },
-                    Sums { exact: zero, shifted: zero, weighted_ahead: zero },
-                );
+                let (mut wide, mut narrow) = (Sums::default(), Sums::default());
                 look_ahead(&lags, &modes, &mut wide_ahead, &lanes, &mut wide);
                 look_ahead_portable(&lags, &modes, &mut narrow_ahead, &lanes, &mut narrow);
                 for (w, n) in [
