@@ -67,8 +67,8 @@ struct Arguments {
     out: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "csv")]
     format: Format,
-    /// The columns of the trace, in this order (default: all): a sweep that reads four signals moves and
-    /// parses a quarter of the numbers. The run still stops where any value diverges.
+    /// The columns of the trace, in this order (default: all): a sweep that reads five of the sixteen
+    /// moves and parses a third of the numbers. The run still stops where any value diverges.
     #[arg(long, value_delimiter = ',', value_name = "NAME,...")]
     columns: Option<Vec<String>>,
     /// Run the cases read from standard input, one per line, answering each on standard output (see

@@ -90,18 +90,23 @@ fn row(what: &str, per_window: usize, names: &[String], spreads: Vec<Spread>, pa
     }
 }
 
-/// ns per step of the C floor's two-pass SoeGl step at K modes, one figure per repetition it prints.
-fn soe_floor(modes: usize) -> Result<Vec<f64>, String> {
-    let binary = Path::new("target/soe_floor");
+/// The C floor, built once for the run's rows.
+fn build_soe_floor() -> Result<PathBuf, String> {
+    let binary = PathBuf::from("target/soe_floor");
     let built = Command::new("gcc")
         .args(["-O3", "-mavx2", "-ffp-contract=off", "-o"])
-        .arg(binary)
+        .arg(&binary)
         .arg("../shared/bench-anchors/soe_floor.c")
         .status()
         .map_err(|e| format!("cannot run gcc: {e}"))?;
     if !built.success() {
         return Err("gcc could not build ../shared/bench-anchors/soe_floor.c".into());
     }
+    Ok(binary)
+}
+
+/// ns per step of the C floor's two-pass SoeGl step at K modes, one figure per repetition it prints.
+fn soe_floor(binary: &Path, modes: usize) -> Result<Vec<f64>, String> {
     let done = Command::new(binary).arg(modes.to_string()).output().map_err(|e| format!("{e}"))?;
     let text = String::from_utf8_lossy(&done.stdout);
     let figures: Vec<f64> =
@@ -203,6 +208,7 @@ fn soegl_row(
     rows: &mut Vec<Row>,
     reps: usize,
     today: &str,
+    floor_binary: &Result<PathBuf, String>,
     method: SoeMethod,
     floor_modes: Option<usize>,
 ) -> Result<usize, String> {
@@ -224,7 +230,7 @@ fn soegl_row(
     for _ in 0..reps.div_ceil(3) {
         ours.extend(alternating(3, 2_000_000, &mut [Box::new(&mut step) as Box<dyn FnMut()>])[0].samples.clone());
         floor = floor.and_then(|mut figures: Vec<f64>| {
-            let run = soe_floor(floor_modes)?;
+            let run = soe_floor(floor_binary.as_ref().map_err(String::clone)?, floor_modes)?;
             if run.len() != 3 {
                 return Err(format!("soe_floor printed {} two-pass figures, not 3", run.len()));
             }
@@ -357,8 +363,9 @@ fn run(a: &Arguments) -> Result<(), String> {
         "a later run in this process, to its first row: the archives were unpacked and loaded by the first (for the baseline's too: the master is this one), so what remains is reading the SSP, instantiating, initializing, and the controller's memory design unless its library kept it; a first run is `first_run_fixed_cost` in INSTRUCTIONS.md",
     ));
 
-    let trapezoidal_modes = soegl_row(&mut rows, reps, &today, SoeMethod::Trapezoidal, None)?;
-    soegl_row(&mut rows, reps, &today, SoeMethod::Balanced, Some(trapezoidal_modes))?;
+    let floor = build_soe_floor();
+    let trapezoidal_modes = soegl_row(&mut rows, reps, &today, &floor, SoeMethod::Trapezoidal, None)?;
+    soegl_row(&mut rows, reps, &today, &floor, SoeMethod::Balanced, Some(trapezoidal_modes))?;
 
     let plant_file = tempfile::Builder::new().suffix(".fmu").tempfile().map_err(|e| e.to_string())?;
     std::fs::write(plant_file.path(), cosim_master::ssp::Ssp::open(&a.ssp)?.entry("resources/GyroscopePlant.fmu")?)
