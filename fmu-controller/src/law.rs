@@ -330,12 +330,12 @@ impl Law {
     /// Makes the sample part of the law's memory: the next evaluation is at t + h.
     pub fn commit(&mut self, sample: &Sample) {
         let (_, w0, _) = *self.start.get_or_insert((sample.e, sample.w, sample.t));
-        for i in 0..2 {
-            if let Some(a) = sample.observed {
-                self.acceleration[i].push(a[i]);
-            }
-            self.position[i].push(sample.f[i]);
-            self.velocity[i].push(sample.w[i] - w0[i]);
+        let ([p_x, p_y], [v_x, v_y], [a_x, a_y]) = (&mut self.position, &mut self.velocity, &mut self.acceleration);
+        let (f, w) = (sample.f, sample.w - w0);
+        // One pass over the modes for the memories that take a sample.
+        match sample.observed {
+            Some(a) => GlMemory::push_together([a_x, a_y, p_x, p_y, v_x, v_y], [a[0], a[1], f[0], f[1], w[0], w[1]]),
+            None => GlMemory::push_together([p_x, p_y, v_x, v_y], [f[0], f[1], w[0], w[1]]),
         }
         self.previous = Some(Previous {
             e: sample.e,

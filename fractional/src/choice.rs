@@ -1,4 +1,4 @@
-use crate::{FullGl, Memory, ShortMemory, SoeDesign, SoeGl, SoeMethod};
+use crate::{AsSoeGl, FullGl, Memory, ShortMemory, SoeDesign, SoeGl, SoeMethod};
 use std::sync::Arc;
 
 /// Which memory a GL operator keeps.
@@ -106,7 +106,28 @@ impl MemoryFactory {
     }
 }
 
+impl AsSoeGl for GlMemory {
+    #[inline]
+    fn as_soe_gl(&mut self) -> Option<&mut SoeGl> {
+        match self {
+            GlMemory::Soe(m) => Some(m),
+            _ => None,
+        }
+    }
+}
+
 impl GlMemory {
+    /// Pushes xs[i] into memories[i], as each push would: sum-of-exponentials memories of one design in
+    /// one pass over their modes ([`SoeGl::push_together`]), any others one by one.
+    pub fn push_together<const N: usize>(mut memories: [&mut GlMemory; N], xs: [f64; N]) {
+        if crate::soe::push_together(&mut memories, xs) {
+            return;
+        }
+        for (memory, x) in memories.into_iter().zip(xs) {
+            memory.push(x);
+        }
+    }
+
     pub fn to_numbers(&self) -> Vec<f64> {
         match self {
             GlMemory::Full(m) => m.history().to_vec(),

@@ -383,19 +383,45 @@ struct Sums {
     weighted_ahead: Lane,
 }
 
-/// The pass over the window and the modes has two forms: the portable one, and where the CPU has AVX
-/// (every x86_64 CPU since 2011) one on four-wide registers, which the compiler does not find by
-/// itself. Both multiply and add lane by lane in the same order, with no fused multiply-add, so both
-/// give the same bits: the choice, made at run time, is only about speed.
-/// The sums go straight into `sums`, and the portable form is not inlined: the call around the AVX form
-/// is then a few instructions, which every push pays.
-fn look_ahead(lags: &[f64; WINDOW], modes: &[f64], ahead: &mut [f64], lanes: &Lanes, sums: &mut Sums) {
+/// A memory that may be a SoeGl: what a pass over several memories takes, as SoeGl or GlMemory.
+pub trait AsSoeGl {
+    fn as_soe_gl(&mut self) -> Option<&mut SoeGl>;
+}
+
+impl AsSoeGl for SoeGl {
+    #[inline]
+    fn as_soe_gl(&mut self) -> Option<&mut SoeGl> {
+        Some(self)
+    }
+}
+
+impl<T: AsSoeGl + ?Sized> AsSoeGl for &mut T {
+    #[inline]
+    fn as_soe_gl(&mut self) -> Option<&mut SoeGl> {
+        (**self).as_soe_gl()
+    }
+}
+
+/// The pass over the windows and the modes of N memories of one design, every one a SoeGl (a memory
+/// that is not is left out). It has two forms: the portable one, and where the CPU has AVX (every x86_64
+/// CPU since 2011) one on four-wide registers, which the compiler does not find by itself. Both
+/// multiply and add lane by lane in the same order for each memory, with no fused multiply-add, so both
+/// give the same bits, and a memory's bits do not depend on the others in its pass: the choice, made
+/// at run time, is only about speed.
+/// The sums go straight into each memory, and the portable form is not inlined: the call around the
+/// AVX form is then a few instructions, which every push pays.
+/// The memories come as pointers, which a caller can gather from memories of any kind without moving
+/// them into a new array.
+/// SAFETY: each pointer is to a live SoeGl, no two to the same, and nothing else reads or writes them
+/// until the pass returns.
+unsafe fn look_ahead<const N: usize>(memories: [*mut SoeGl; N]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the CPU was just found to have AVX.
-        return unsafe { wide::look_ahead(lags, modes, ahead, lanes, sums) };
+        // SAFETY: the CPU was just found to have AVX; the memories are as this function's caller says.
+        return unsafe { wide::look_ahead(memories) };
     }
-    look_ahead_portable(lags, modes, ahead, lanes, sums)
+    // SAFETY: as this function's caller says.
+    unsafe { look_ahead_portable(memories) }
 }
 
 /// The lanes of a dot product summed in the one order every caller uses.
@@ -419,10 +445,11 @@ fn dot_lanes(a: &[f64], b: &[f64]) -> Lane {
 /// The AVX form of `look_ahead_portable`, operation for operation.
 #[cfg(target_arch = "x86_64")]
 mod wide {
-    use super::{LANES, Lane, Lanes, Sums, WINDOW};
+    use super::{LANES, Lane, Lanes, SoeGl, Sums, WINDOW, lags_of};
     use std::arch::x86_64::{__m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd};
 
     /// Four lanes from `x[4 c ..]`; the callers keep 4 c + 4 within the slice.
+    #[inline]
     #[target_feature(enable = "avx")]
     unsafe fn load(x: &[f64], c: usize) -> __m256d {
         debug_assert!(LANES * c + LANES <= x.len());
@@ -430,6 +457,7 @@ mod wide {
         unsafe { _mm256_loadu_pd(x.as_ptr().add(LANES * c)) }
     }
 
+    #[inline]
     #[target_feature(enable = "avx")]
     fn lanes_of(v: __m256d) -> Lane {
         let mut out = [0.0; LANES];
@@ -438,59 +466,88 @@ mod wide {
         out
     }
 
+    /// The memories' modes chunk by chunk, each chunk's coefficients loaded once for all of them: the
+    /// first memory's, which are every memory's, as their design is.
+    /// SAFETY: AVX, and the memories as for `super::look_ahead`.
     #[target_feature(enable = "avx")]
-    pub(super) unsafe fn look_ahead(
-        lags: &[f64; WINDOW],
-        modes: &[f64],
-        ahead: &mut [f64],
-        l: &Lanes,
-        sums: &mut Sums,
-    ) {
-        let (mut exact, mut shifted) = (_mm256_set1_pd(0.0), _mm256_set1_pd(0.0));
-        for c in 0..WINDOW / LANES {
-            // SAFETY: the three arrays hold WINDOW numbers.
-            unsafe {
-                let lag = load(lags, c);
-                exact = _mm256_add_pd(exact, _mm256_mul_pd(load(&l.exact, c), lag));
-                shifted = _mm256_add_pd(shifted, _mm256_mul_pd(load(&l.shifted, c), lag));
-            }
+    pub(super) unsafe fn look_ahead<const N: usize>(memories: [*mut SoeGl; N]) {
+        let Some(&first) = memories.first() else { return };
+        // SAFETY: the lanes live in the first memory's Arc, which it holds through the pass; nothing
+        // writes them.
+        let l: &Lanes = unsafe { &(*first).lanes };
+        let mut chunks = l.weight.len().min(l.lambda.len()).min(l.far.len());
+        // Each memory's pointers in registers, not read again through the memories at every chunk.
+        let mut modes = [std::ptr::null(); N];
+        let mut ahead = [std::ptr::null_mut(); N];
+        let mut leaving = [_mm256_set1_pd(0.0); N];
+        for i in 0..N {
+            // SAFETY: by the caller, memory i is live and this pass's alone.
+            let m = unsafe { &mut *memories[i] };
+            chunks = chunks.min(m.modes.len()).min(m.ahead.len());
+            modes[i] = m.modes.as_ptr();
+            ahead[i] = m.ahead.as_mut_ptr();
+            leaving[i] = _mm256_set1_pd(lags_of(&m.window, m.head)[WINDOW - 1]);
         }
-        let chunks = modes.len().min(ahead.len()).min(l.weight.len()).min(l.lambda.len()).min(l.far.len()) / LANES;
-        let leaving = _mm256_set1_pd(lags[WINDOW - 1]);
-        let mut sum = _mm256_set1_pd(0.0);
+        let chunks = chunks / LANES;
+        // The design's slices held here too: the stores into `ahead` could otherwise be the Vecs' own.
+        let (lambdas, fars, weights) = (&l.lambda[..], &l.far[..], &l.weight[..]);
+        let mut sum = [_mm256_set1_pd(0.0); N];
         for c in 0..chunks {
-            // SAFETY: c < len / 4 for every slice, and the store writes four numbers of `ahead`.
+            // SAFETY: c < len / 4 for every memory's modes and ahead, and the lanes', so the loads and
+            // the store of four numbers at 4 c lie within them.
             unsafe {
-                let next = _mm256_add_pd(
-                    _mm256_mul_pd(load(&l.lambda, c), load(modes, c)),
-                    _mm256_mul_pd(load(&l.far, c), leaving),
-                );
-                _mm256_storeu_pd(ahead.as_mut_ptr().add(LANES * c), next);
-                sum = _mm256_add_pd(sum, _mm256_mul_pd(load(&l.weight, c), next));
+                let (lambda, far, weight) = (load(lambdas, c), load(fars, c), load(weights, c));
+                for i in 0..N {
+                    let z = _mm256_loadu_pd(modes[i].add(LANES * c));
+                    let next = _mm256_add_pd(_mm256_mul_pd(lambda, z), _mm256_mul_pd(far, leaving[i]));
+                    _mm256_storeu_pd(ahead[i].add(LANES * c), next);
+                    sum[i] = _mm256_add_pd(sum[i], _mm256_mul_pd(weight, next));
+                }
             }
         }
-        *sums = Sums { exact: lanes_of(exact), shifted: lanes_of(shifted), weighted_ahead: lanes_of(sum) };
+        for (memory, sum) in memories.into_iter().zip(sum) {
+            // SAFETY: as above; the pointers into its modes and ahead are no longer used.
+            let m = unsafe { &mut *memory };
+            let lags = lags_of(&m.window, m.head);
+            let (mut exact, mut shifted) = (_mm256_set1_pd(0.0), _mm256_set1_pd(0.0));
+            for c in 0..WINDOW / LANES {
+                // SAFETY: the three arrays hold WINDOW numbers.
+                unsafe {
+                    let lag = load(lags, c);
+                    exact = _mm256_add_pd(exact, _mm256_mul_pd(load(&m.lanes.exact, c), lag));
+                    shifted = _mm256_add_pd(shifted, _mm256_mul_pd(load(&m.lanes.shifted, c), lag));
+                }
+            }
+            m.sums = Sums { exact: lanes_of(exact), shifted: lanes_of(shifted), weighted_ahead: lanes_of(sum) };
+        }
     }
 }
 
-/// The window against the exact weights and the shifted ones; ahead_k = lambda_k z_k + far_k leaving,
-/// the modes one sample later, with the sample at lag WINDOW leaving the window into them; and
-/// sum_k w_k ahead_k. All by lane.
+/// For each memory: the window against the exact weights and the shifted ones; ahead_k = lambda_k z_k +
+/// far_k leaving, the modes one sample later, with the sample at lag WINDOW leaving the window into
+/// them; and sum_k w_k ahead_k. All by lane.
+/// SAFETY: the memories as for `look_ahead`.
 #[inline(never)]
-fn look_ahead_portable(lags: &[f64; WINDOW], modes: &[f64], ahead: &mut [f64], l: &Lanes, sums: &mut Sums) {
-    let leaving = lags[WINDOW - 1];
-    let mut acc = [0.0; LANES];
-    let chunks = modes
-        .chunks_exact(LANES)
-        .zip(ahead.chunks_exact_mut(LANES))
-        .zip(l.weight.chunks_exact(LANES).zip(l.lambda.chunks_exact(LANES).zip(l.far.chunks_exact(LANES))));
-    for ((z, next), (w, (lambda, far))) in chunks {
-        for lane in 0..LANES {
-            next[lane] = lambda[lane] * z[lane] + far[lane] * leaving;
-            acc[lane] += w[lane] * next[lane];
+unsafe fn look_ahead_portable<const N: usize>(memories: [*mut SoeGl; N]) {
+    for memory in memories {
+        // SAFETY: by the caller, the memory is live and this pass's alone.
+        let m = unsafe { &mut *memory };
+        let SoeGl { lanes: l, window, head, modes, ahead, sums, .. } = m;
+        let lags = lags_of(window, *head);
+        let leaving = lags[WINDOW - 1];
+        let mut acc = [0.0; LANES];
+        let chunks = modes
+            .chunks_exact(LANES)
+            .zip(ahead.chunks_exact_mut(LANES))
+            .zip(l.weight.chunks_exact(LANES).zip(l.lambda.chunks_exact(LANES).zip(l.far.chunks_exact(LANES))));
+        for ((z, next), (w, (lambda, far))) in chunks {
+            for lane in 0..LANES {
+                next[lane] = lambda[lane] * z[lane] + far[lane] * leaving;
+                acc[lane] += w[lane] * next[lane];
+            }
         }
+        *sums = Sums { exact: dot_lanes(&l.exact, lags), shifted: dot_lanes(&l.shifted, lags), weighted_ahead: acc };
     }
-    *sums = Sums { exact: dot_lanes(&l.exact, lags), shifted: dot_lanes(&l.shifted, lags), weighted_ahead: acc };
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -516,6 +573,7 @@ pub struct SoeGl {
 }
 
 /// Lags 1..=WINDOW of a window whose newest sample is at `head`.
+#[inline(always)]
 fn lags_of(window: &[f64; 2 * WINDOW], head: usize) -> &[f64; WINDOW] {
     // head < WINDOW always; the mask says so to the compiler, which then checks nothing.
     let head = head % WINDOW;
@@ -551,9 +609,30 @@ impl SoeGl {
 
     /// The sums for the queries and the modes one push later, from the window and the modes as they are.
     fn look_ahead(&mut self) {
-        // The window's field, not `lags()`, which would borrow the whole memory beside `ahead`.
-        let lags = lags_of(&self.window, self.head);
-        look_ahead(lags, &self.modes, &mut self.ahead, &self.lanes, &mut self.sums);
+        // SAFETY: the one memory, borrowed mutably for the pass.
+        unsafe { look_ahead([self as *mut SoeGl]) }
+    }
+
+    /// The push up to its pass: the modes made by the last pass swapped in, x written into the window.
+    #[inline]
+    fn shift_in(&mut self, x: f64) {
+        std::mem::swap(&mut self.modes, &mut self.ahead);
+        self.weighted = self.sums.weighted_ahead;
+        self.head = (self.head + WINDOW - 1) % WINDOW;
+        self.window[self.head] = x;
+        self.window[self.head + WINDOW] = x;
+        self.count += 1;
+    }
+
+    /// Pushes xs[i] into memories[i]: where they share one design, one pass over the modes for all of
+    /// them, each chunk of the design's numbers loaded once. Each memory gets the bits its own push
+    /// would give.
+    pub fn push_together<const N: usize>(mut memories: [&mut SoeGl; N], xs: [f64; N]) {
+        if !push_together(&mut memories, xs) {
+            for (memory, x) in memories.into_iter().zip(xs) {
+                memory.push(x);
+            }
+        }
     }
 
     /// Numbers that restore the memory: count, the window (lag 1 first), the modes.
@@ -598,12 +677,7 @@ impl Memory for SoeGl {
     }
 
     fn push(&mut self, x: f64) {
-        std::mem::swap(&mut self.modes, &mut self.ahead);
-        self.weighted = self.sums.weighted_ahead;
-        self.head = (self.head + WINDOW - 1) % WINDOW;
-        self.window[self.head] = x;
-        self.window[self.head + WINDOW] = x;
-        self.count += 1;
+        self.shift_in(x);
         self.look_ahead();
     }
 
@@ -612,47 +686,125 @@ impl Memory for SoeGl {
     }
 }
 
+/// Pushes xs[i] into memories[i] in one pass where every one is a SoeGl and all share one design: then
+/// true; otherwise false, and nothing was pushed.
+pub(crate) fn push_together<M: AsSoeGl, const N: usize>(memories: &mut [M; N], xs: [f64; N]) -> bool {
+    let mut design = None;
+    let mut soe = [std::ptr::null_mut(); N];
+    for (pointer, memory) in soe.iter_mut().zip(memories.iter_mut()) {
+        let Some(m) = memory.as_soe_gl() else { return false };
+        if *design.get_or_insert(Arc::as_ptr(&m.design)) != Arc::as_ptr(&m.design) {
+            return false;
+        }
+        *pointer = m as *mut SoeGl;
+    }
+    for (memory, x) in memories.iter_mut().zip(xs) {
+        if let Some(m) = memory.as_soe_gl() {
+            m.shift_in(x);
+        }
+    }
+    // SAFETY: the pointers come from the N distinct memories borrowed mutably here, unused meanwhile.
+    unsafe { look_ahead(soe) };
+    true
+}
+
 #[cfg(test)]
 mod tests {
-    use super::{Lanes, Sums, WINDOW, look_ahead, look_ahead_portable, nodes};
+    use super::{Lanes, SoeDesign, SoeGl, WINDOW, look_ahead, look_ahead_portable, nodes};
+    use crate::Memory;
+    use std::sync::Arc;
 
-    /// The dispatched loops (AVX on a CPU that has it, as every CI machine has) give the very bits of
-    /// the portable ones, on numbers of every magnitude and sign, subnormals included.
+    fn random_numbers() -> impl FnMut() -> f64 {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let mantissa = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            mantissa * libm::exp2(((seed % 600) as f64) - 300.0)
+        }
+    }
+
+    /// N memories of K modes with random windows and modes, of one design with random numbers, the
+    /// pass over them together (AVX on a CPU that has it) against the portable pass over each alone.
+    fn compare_passes<const N: usize>(k: usize, number: &mut impl FnMut() -> f64) {
+        let window = |number: &mut dyn FnMut() -> f64| std::array::from_fn::<f64, WINDOW, _>(|_| number());
+        let column = |number: &mut dyn FnMut() -> f64| (0..k).map(|_| number()).collect::<Vec<f64>>();
+        let (exact, shifted) = (window(number), window(number));
+        let (lambda, weight, far) = (column(number), column(number), column(number));
+        let lanes = Arc::new(Lanes { lambda, weight, far, exact, shifted });
+        let design = Arc::new(SoeDesign::new(0.5, 1e-3, 100).expect("a design"));
+        let mut memories: [SoeGl; N] = std::array::from_fn(|_| {
+            let mut memory = SoeGl::new(Arc::clone(&design));
+            memory.lanes = Arc::clone(&lanes);
+            memory.head = (number().to_bits() % WINDOW as u64) as usize;
+            let lags = window(number);
+            memory.window = std::array::from_fn(|i| lags[i % WINDOW]);
+            memory.modes = column(number);
+            memory.ahead = vec![0.0; k];
+            memory
+        });
+        memories[0].modes[0] = 1e-310;
+        let mut alone = memories.clone();
+        // SAFETY: N distinct memories, borrowed mutably for the pass.
+        unsafe { look_ahead::<N>(memories.each_mut().map(|m| m as *mut SoeGl)) };
+        let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (i, (together, alone)) in memories.iter().zip(&mut alone).enumerate() {
+            // SAFETY: one memory, borrowed mutably for the pass.
+            unsafe { look_ahead_portable([alone as *mut SoeGl]) };
+            for (w, n) in [
+                (together.sums.exact, alone.sums.exact),
+                (together.sums.shifted, alone.sums.shifted),
+                (together.sums.weighted_ahead, alone.sums.weighted_ahead),
+            ] {
+                assert_eq!(bits(&w), bits(&n), "memory {i} of {N}, K = {k}");
+            }
+            assert_eq!(bits(&together.ahead), bits(&alone.ahead), "memory {i} of {N}, K = {k}");
+        }
+    }
+
+    /// The dispatched loops (AVX on a CPU that has it, as every CI machine has), for one memory and for
+    /// several in one pass, give each memory the very bits of the portable loops over it alone, on
+    /// numbers of every magnitude and sign, subnormals included.
     #[test]
     fn the_wide_loops_give_the_portable_bits() {
         #[cfg(target_arch = "x86_64")]
         if !std::arch::is_x86_feature_detected!("avx") {
             eprintln!("this CPU has no AVX: both paths are the portable one, nothing to compare");
         }
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut number = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            let mantissa = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-            mantissa * libm::exp2(((seed % 600) as f64) - 300.0)
-        };
+        let mut number = random_numbers();
         for k in [4, 8, 64, 256] {
             for _ in 0..50 {
-                let mut window = || std::array::from_fn::<f64, WINDOW, _>(|_| number());
-                let (lags, exact, shifted) = (window(), window(), window());
-                let mut column = || (0..k).map(|_| number()).collect::<Vec<f64>>();
-                let lanes = Lanes { lambda: column(), weight: column(), far: column(), exact, shifted };
-                let mut modes = column();
-                modes[0] = 1e-310;
-                let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                let (mut wide_ahead, mut narrow_ahead) = (vec![0.0; k], vec![0.0; k]);
-                let (mut wide, mut narrow) = (Sums::default(), Sums::default());
-                look_ahead(&lags, &modes, &mut wide_ahead, &lanes, &mut wide);
-                look_ahead_portable(&lags, &modes, &mut narrow_ahead, &lanes, &mut narrow);
-                for (w, n) in [
-                    (wide.exact, narrow.exact),
-                    (wide.shifted, narrow.shifted),
-                    (wide.weighted_ahead, narrow.weighted_ahead),
-                ] {
-                    assert_eq!(bits(&w), bits(&n));
+                compare_passes::<1>(k, &mut number);
+                compare_passes::<2>(k, &mut number);
+                compare_passes::<4>(k, &mut number);
+            }
+        }
+    }
+
+    /// Memories pushed together hold the numbers and give the sums of the same memories pushed one by
+    /// one, bit for bit, for a design they share; memories of different designs are pushed one by one.
+    #[test]
+    fn memories_pushed_together_are_memories_pushed_alone() {
+        let shared = Arc::new(SoeDesign::new(0.5, 1e-6, 2_000).expect("a design"));
+        let other = Arc::new(SoeDesign::new(0.5, 1e-5, 2_000).expect("a design"));
+        for designs in [[&shared, &shared, &shared], [&shared, &other, &shared]] {
+            let mut together = designs.map(|d| SoeGl::new(Arc::clone(d)));
+            let mut alone = together.clone();
+            for step in 0..300 {
+                let xs = [1.0, 2.0, 3.0].map(|i| libm::sin(0.05 * i * step as f64) + i);
+                let [a, b, c] = &mut together;
+                SoeGl::push_together([a, b, c], xs);
+                for (memory, x) in alone.iter_mut().zip(xs) {
+                    memory.push(x);
                 }
-                assert_eq!(bits(&wide_ahead), bits(&narrow_ahead));
+                for (t, a) in together.iter().zip(&alone) {
+                    let bits = |m: &SoeGl| {
+                        let sums = [m.lagged_sum(), m.lagged_sum_after(0.25)];
+                        m.to_numbers().into_iter().chain(sums).map(f64::to_bits).collect::<Vec<_>>()
+                    };
+                    assert_eq!(bits(t), bits(a));
+                }
             }
         }
     }
