@@ -22,6 +22,7 @@ use fmi2_framework::{StateReader, StateWriter};
 use fractional::{GlMemory, Memory, MemoryChoice, MemoryFactory};
 use gyroscope_dynamics::{Coefficients, Discretization};
 use nalgebra::{Matrix2, Matrix2x4, Vector2, Vector4};
+use std::cell::Cell;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -43,8 +44,17 @@ impl Reference {
 
     /// Position, velocity and acceleration at t.
     pub fn at(&self, t: f64) -> [Vector2<f64>; 3] {
+        self.from_phases(self.phases(t))
+    }
+
+    /// The sines and cosines of both axes at t, which are all of `at` that costs.
+    fn phases(&self, t: f64) -> [f64; 4] {
         let (sx, cx) = libm::sincos(self.x_frequency * t);
         let (sy, cy) = libm::sincos(self.y_frequency * t);
+        [sx, cx, sy, cy]
+    }
+
+    fn from_phases(&self, [sx, cx, sy, cy]: [f64; 4]) -> [Vector2<f64>; 3] {
         let (ax, wx, ay, wy) = (self.x_amplitude, self.x_frequency, self.y_amplitude, self.y_frequency);
         [
             Vector2::new(ax * sx, ay * sy),
@@ -198,6 +208,9 @@ pub struct Law {
     position: [GlMemory; 2],
     velocity: [GlMemory; 2],
     acceleration: [GlMemory; 2],
+    /// A time and the reference's phases there (`Reference::phases`), the last evaluation's t + h: a pure
+    /// function's memo, right whatever the law's state.
+    reference_memo: Cell<(f64, [f64; 4])>,
     /// e(t0), w(t0) and t0 of the first committed sample.
     start: Option<(Vector2<f64>, Vector2<f64>, f64)>,
     previous: Option<Previous>,
@@ -243,10 +256,19 @@ impl Law {
             position: memory(),
             velocity: memory(),
             acceleration: memory(),
+            reference_memo: Cell::new((f64::NAN, [0.0; 4])),
             start: None,
             previous: None,
             samples: 0,
         })
+    }
+
+    /// The law with its reference memo forgotten, and whether the memo holds the reference at t: for the
+    /// test that the memo changes no bit.
+    #[cfg(test)]
+    pub(crate) fn without_reference_memo(&self, t: f64) -> (Law, bool) {
+        let fresh = Law { reference_memo: Cell::new((f64::NAN, [0.0; 4])), ..self.clone() };
+        (fresh, self.reference_memo.get().0.to_bits() == t.to_bits())
     }
 
     pub fn samples(&self) -> u64 {
@@ -258,8 +280,14 @@ impl Law {
         let st = &self.settings;
         let g = &st.gains;
         let h = st.sample_period;
-        let [q_d, v_d, a_d] = st.reference.at(t);
-        let v_d_next = st.reference.at(t + h)[1];
+        // The reference at t is the one the last evaluation made for its t + h where that is t to the bit
+        // (three samples in four at h = 1e-4): the same numbers, without their sines and cosines again.
+        let (memo_t, memo) = self.reference_memo.get();
+        let [q_d, v_d, a_d] =
+            st.reference.from_phases(if memo_t.to_bits() == t.to_bits() { memo } else { st.reference.phases(t) });
+        let next = st.reference.phases(t + h);
+        self.reference_memo.set((t + h, next));
+        let v_d_next = st.reference.from_phases(next)[1];
         let e = m.q - q_d;
         let w = m.v - v_d;
         let (e0, w0, t0) = self.start.unwrap_or((e, w, t));

@@ -404,3 +404,26 @@ fn a_restored_sample_count_must_be_a_count() {
 fn law_of(s: Settings) -> Law {
     law(s, 0).unwrap()
 }
+
+/// A sample whose reference comes from the memo of the evaluation before is, bit for bit, the sample of
+/// the same law with the reference computed anew; at h = 1e-4 from t = 0 the memo serves most samples.
+#[test]
+fn the_reference_memo_changes_no_bit() {
+    let h = 1e-4;
+    let settings = Settings { memory: fractional::MemoryChoice::Short { length: 64 }, ..settings(Mode::FosmcStc, h) };
+    let mut law = law(settings, 0).unwrap();
+    let plant = Discretization::new(PhysicalParameters::PAPER.nondimensional(), 0.1, h).unwrap();
+    let mut z = Vector4::new(0.5, 0.5, 0.0, 0.0);
+    let mut served = 0;
+    for k in 0..2_000 {
+        let t = k as f64 * h;
+        let m = Measurement { q: Vector2::new(z[0], z[1]), v: Vector2::new(z[2], z[3]), disturbance: Vector2::zeros() };
+        let (fresh, memo_serves) = law.without_reference_memo(t);
+        let sample = law.evaluate(t, &m);
+        assert_eq!(format!("{sample:?}"), format!("{:?}", fresh.evaluate(t, &m)), "sample {k}");
+        served += memo_serves as usize;
+        law.commit(&sample);
+        z = plant.advance(&z, &sample.u);
+    }
+    assert!(served > 1_000, "the memo served {served} of 2,000 samples");
+}

@@ -138,6 +138,7 @@ impl GlMemory {
 }
 
 impl Memory for GlMemory {
+    #[inline]
     fn lagged_sum(&self) -> f64 {
         match self {
             GlMemory::Full(m) => m.lagged_sum(),
@@ -146,6 +147,7 @@ impl Memory for GlMemory {
         }
     }
 
+    #[inline]
     fn lagged_sum_after(&self, newest: f64) -> f64 {
         match self {
             GlMemory::Full(m) => m.lagged_sum_after(newest),

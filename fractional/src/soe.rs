@@ -664,10 +664,12 @@ impl SoeGl {
 }
 
 impl Memory for SoeGl {
+    #[inline]
     fn lagged_sum(&self) -> f64 {
         reduce(self.sums.exact) + reduce(self.weighted)
     }
 
+    #[inline]
     fn lagged_sum_after(&self, newest: f64) -> f64 {
         // g_(j+1) against lag j for j < WINDOW, with a zero weight against lag WINDOW: one aligned dot.
         let exact = self.lanes.exact[0] * newest + reduce(self.sums.shifted);
