@@ -204,6 +204,8 @@ pub struct Simulation {
     elements: Vec<Element>,
     /// The Gauss-Seidel visiting order.
     order: Vec<usize>,
+    /// The order in which the elements step: those that may return early first, each with that flag.
+    stepping: Vec<(usize, bool)>,
     /// By element, its connected inputs whose sources are visited earlier at a point, later, and all of
     /// them (indexed by [`Sources`]): split once, so that a step only copies values.
     input_groups: Vec<[InputGroup; 3]>,
@@ -499,10 +501,14 @@ impl Simulation {
                 ]
             })
             .collect();
+        let early = |i: &&usize| elements[**i].unit.description().might_return_early;
+        let stepping =
+            order.iter().filter(early).chain(order.iter().filter(|i| !early(i))).map(|i| (*i, early(&i))).collect();
         let mut simulation = Simulation {
             elements,
             input_groups,
             order,
+            stepping,
             coupling: options.coupling,
             columns,
             recorded,
@@ -558,6 +564,7 @@ impl Simulation {
     }
 
     /// Sets the inputs of element i whose sources are visited earlier (or later) at a point, or all.
+    #[inline]
     fn set_inputs(&mut self, i: usize, which: Sources) -> Result<(), String> {
         let group = &mut self.input_groups[i][which as usize];
         for (value, &(from, slot)) in group.values.iter_mut().zip(&group.sources) {
@@ -633,24 +640,18 @@ impl Simulation {
             let (step, next) = self.next_step();
             // A unit that may return early steps first; the others then step to the time it reached.
             let mut reached: Option<f64> = None;
-            for early_first in [true, false] {
-                for position in 0..n {
-                    let i = self.order[position];
-                    let el = &mut self.elements[i];
-                    if el.unit.description().might_return_early != early_first {
-                        continue;
+            for &(i, may_return_early) in &self.stepping {
+                let el = &mut self.elements[i];
+                let h = reached.map_or(step, |r| r - t);
+                if let Some(r) = el.unit.do_step(t, h)? {
+                    if reached.is_some() || !may_return_early {
+                        return Err(format!(
+                            "{} returned early at {r} after another unit stepped further: this master does not roll \
+                             units back",
+                            el.name
+                        ));
                     }
-                    let h = reached.map_or(step, |r| r - t);
-                    if let Some(r) = el.unit.do_step(t, h)? {
-                        if reached.is_some() || !early_first {
-                            return Err(format!(
-                                "{} returned early at {r} after another unit stepped further: this master does not \
-                                 roll units back",
-                                el.name
-                            ));
-                        }
-                        reached = Some(r);
-                    }
+                    reached = Some(r);
                 }
             }
             self.time = reached.unwrap_or(next);
