@@ -44,7 +44,7 @@ impl Reference {
 
     /// Position, velocity and acceleration at t.
     pub fn at(&self, t: f64) -> [Vector2<f64>; 3] {
-        self.from_phases(self.phases(t))
+        self.at_phases(self.phases(t))
     }
 
     /// The sines and cosines of both axes at t, which are all of `at` that costs.
@@ -54,7 +54,7 @@ impl Reference {
         [sx, cx, sy, cy]
     }
 
-    fn from_phases(&self, [sx, cx, sy, cy]: [f64; 4]) -> [Vector2<f64>; 3] {
+    fn at_phases(&self, [sx, cx, sy, cy]: [f64; 4]) -> [Vector2<f64>; 3] {
         let (ax, wx, ay, wy) = (self.x_amplitude, self.x_frequency, self.y_amplitude, self.y_frequency);
         [
             Vector2::new(ax * sx, ay * sy),
@@ -284,10 +284,10 @@ impl Law {
         // (three samples in four at h = 1e-4): the same numbers, without their sines and cosines again.
         let (memo_t, memo) = self.reference_memo.get();
         let [q_d, v_d, a_d] =
-            st.reference.from_phases(if memo_t.to_bits() == t.to_bits() { memo } else { st.reference.phases(t) });
+            st.reference.at_phases(if memo_t.to_bits() == t.to_bits() { memo } else { st.reference.phases(t) });
         let next = st.reference.phases(t + h);
         self.reference_memo.set((t + h, next));
-        let v_d_next = st.reference.from_phases(next)[1];
+        let v_d_next = st.reference.at_phases(next)[1];
         let e = m.q - q_d;
         let w = m.v - v_d;
         let (e0, w0, t0) = self.start.unwrap_or((e, w, t));
