@@ -712,8 +712,8 @@ pub(crate) fn push_together<M: AsSoeGl, const N: usize>(memories: &mut [M; N], x
 
 #[cfg(test)]
 mod tests {
-    use super::{Lanes, SoeDesign, SoeGl, WINDOW, look_ahead, look_ahead_portable, nodes};
-    use crate::Memory;
+    use super::{Lanes, SoeDesign, SoeGl, WINDOW, look_ahead, look_ahead_portable, nodes, push_together};
+    use crate::{GlMemory, Memory, ShortMemory};
     use std::sync::Arc;
 
     fn random_numbers() -> impl FnMut() -> f64 {
@@ -766,8 +766,8 @@ mod tests {
     }
 
     /// The dispatched loops (AVX on a CPU that has it, as every CI machine has), for one memory and for
-    /// several in one pass, give each memory the very bits of the portable loops over it alone, on
-    /// numbers of every magnitude and sign, subnormals included.
+    /// several in one pass (the law passes six, or four), give each memory the very bits of the portable
+    /// loops over it alone, on numbers of every magnitude and sign, subnormals included.
     #[test]
     fn the_wide_loops_give_the_portable_bits() {
         #[cfg(target_arch = "x86_64")]
@@ -780,6 +780,7 @@ mod tests {
                 compare_passes::<1>(k, &mut number);
                 compare_passes::<2>(k, &mut number);
                 compare_passes::<4>(k, &mut number);
+                compare_passes::<6>(k, &mut number);
             }
         }
     }
@@ -809,6 +810,27 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The one pass takes memories of one design, as SoeGl or as GlMemory, and nothing else: where it
+    /// refuses, it pushes nothing, and the callers push one by one.
+    #[test]
+    fn the_pass_takes_memories_of_one_design_only() {
+        let shared = Arc::new(SoeDesign::new(0.5, 1e-6, 2_000).expect("a design"));
+        let other = Arc::new(SoeDesign::new(0.5, 1e-5, 2_000).expect("a design"));
+        let mut owned = [SoeGl::new(Arc::clone(&shared)), SoeGl::new(Arc::clone(&shared))];
+        assert!(push_together(&mut owned, [1.0, 2.0]));
+        let [a, b] = &mut owned;
+        assert!(push_together(&mut [a, b], [3.0, 4.0]));
+        assert!(owned.iter().all(|m| m.len() == 2));
+        let mut mixed = [SoeGl::new(Arc::clone(&shared)), SoeGl::new(other)];
+        assert!(!push_together(&mut mixed, [1.0, 2.0]));
+        assert!(mixed.iter().all(|m| m.is_empty()), "a refused pass pushes nothing");
+        let soe = || GlMemory::Soe(SoeGl::new(Arc::clone(&shared)));
+        assert!(push_together(&mut [soe(), soe()], [1.0, 2.0]));
+        let mut with_short = [soe(), GlMemory::Short(ShortMemory::new(0.5, 8))];
+        assert!(!push_together(&mut with_short, [1.0, 2.0]));
+        assert!(with_short.iter().all(|m| m.is_empty()), "a refused pass pushes nothing");
     }
 
     /// The quadrature nodes u_k = u_min + k du (s_k = e^(u_k), lambda_k = e^(-s_k)) are the fewest of that
