@@ -1,4 +1,5 @@
-use crate::{AsSoeGl, FullGl, Memory, ShortMemory, SoeDesign, SoeGl, SoeMethod};
+use crate::soe::AsSoeGl;
+use crate::{FullGl, Memory, ShortMemory, SoeDesign, SoeGl, SoeMethod};
 use std::sync::Arc;
 
 /// Which memory a GL operator keeps.

@@ -384,7 +384,7 @@ struct Sums {
 }
 
 /// A memory that may be a SoeGl: what a pass over several memories takes, as SoeGl or GlMemory.
-pub trait AsSoeGl {
+pub(crate) trait AsSoeGl {
     fn as_soe_gl(&mut self) -> Option<&mut SoeGl>;
 }
 
