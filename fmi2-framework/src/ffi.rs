@@ -119,25 +119,96 @@ fn null_array(what: &str, n: size_t) -> Failure {
 
 /// The slice behind a C array, refusing NULL with a non-zero count.
 pub(crate) unsafe fn slice<'a, T>(ptr: *const T, n: size_t, what: &str) -> Result<&'a [T], Failure> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    if ptr.is_null() {
-        return Err(null_array(what, n));
-    }
-    // SAFETY: non-NULL, and the master promises `n` elements.
-    Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
+    // SAFETY: passed on from the caller.
+    unsafe { array(ptr, n) }.ok_or_else(|| null_array(what, n))
 }
 
 pub(crate) unsafe fn slice_mut<'a, T>(ptr: *mut T, n: size_t, what: &str) -> Result<&'a mut [T], Failure> {
-    if n == 0 {
-        return Ok(&mut []);
+    // SAFETY: passed on from the caller.
+    unsafe { array_mut(ptr, n) }.ok_or_else(|| null_array(what, n))
+}
+
+/// The slice behind a C array; None for NULL with a non-zero count.
+#[inline(always)]
+unsafe fn array<'a, T>(ptr: *const T, n: size_t) -> Option<&'a [T]> {
+    match n {
+        0 => Some(&[]),
+        _ if ptr.is_null() => None,
+        // SAFETY: non-NULL, and the master promises `n` elements.
+        _ => Some(unsafe { std::slice::from_raw_parts(ptr, n) }),
     }
-    if ptr.is_null() {
-        return Err(null_array(what, n));
+}
+
+#[inline(always)]
+unsafe fn array_mut<'a, T>(ptr: *mut T, n: size_t) -> Option<&'a mut [T]> {
+    match n {
+        0 => Some(&mut []),
+        _ if ptr.is_null() => None,
+        // SAFETY: non-NULL, and the master promises `n` writable elements.
+        _ => Some(unsafe { std::slice::from_raw_parts_mut(ptr, n) }),
     }
-    // SAFETY: non-NULL, and the master promises `n` writable elements.
-    Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
+}
+
+/// The instance behind `c` where a call may take its short way, which runs no model code and so needs no
+/// panic guard: a live instance of this model, made by this face, in a state that allows the call, not
+/// tracing calls. Anything else goes through `call_in`, which says what is wrong.
+#[inline(always)]
+fn ready<'a, M: Model>(face: Face, c: fmi2Component, allowed: States) -> Option<&'a mut Instance<M>> {
+    if !crate::library::is_registered::<M>(c as usize) {
+        return None;
+    }
+    // SAFETY: the registry holds only pointers made by `Box::into_raw` of an `Instance<M>` not yet freed.
+    let instance = unsafe { &mut *(c as *mut Instance<M>) };
+    (instance.face == face && allowed.contains(instance.state()) && !instance.logger.wants_trace()).then_some(instance)
+}
+
+/// The whole way of a call that has a short way: out of line, so that the short way keeps a light frame.
+#[cold]
+#[inline(never)]
+pub(crate) fn whole_way<T>(call: impl FnOnce() -> T) -> T {
+    call()
+}
+
+/// The short way of a get of Reals (fmi2GetReal, fmi3GetFloat64): values already computed, of Real
+/// variables of the table. False where the call must go the whole way.
+///
+/// # Safety
+/// `vr` and `value` must be NULL or hold `n` elements.
+#[inline(always)]
+pub(crate) unsafe fn got_computed_reals<M: Model>(
+    face: Face,
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: size_t,
+    value: *mut fmi2Real,
+) -> bool {
+    // SAFETY: passed on from the caller.
+    let arrays = unsafe { (array(vr, n), array_mut(value, n)) };
+    match (ready::<M>(face, c, state::GET_VALUES), arrays) {
+        (Some(instance), (Some(vrs), Some(out))) => instance.copy_computed_reals(vrs, out),
+        _ => false,
+    }
+}
+
+/// The short way of a set of Reals (fmi2SetReal, fmi3SetFloat64): inputs, each within its range.
+/// False, with nothing set, where the call must go the whole way.
+///
+/// # Safety
+/// `vr` and `value` must be NULL or hold `n` elements.
+#[inline(always)]
+pub(crate) unsafe fn set_real_inputs<M: Model>(
+    face: Face,
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: size_t,
+    value: *const fmi2Real,
+) -> bool {
+    // SAFETY: passed on from the caller.
+    let arrays = unsafe { (array(vr, n), array(value, n)) };
+    match (ready::<M>(face, c, state::SET_VALUES), arrays) {
+        (Some(instance), (Some(vrs), Some(xs))) => instance.set_real_inputs(vrs, xs),
+        _ => false,
+    }
 }
 
 pub(crate) unsafe fn text(ptr: fmi2String) -> Option<String> {
@@ -370,9 +441,15 @@ pub unsafe fn get_real<M: Model>(
     nvr: size_t,
     value: *mut fmi2Real,
 ) -> fmi2Status {
-    call::<M>(c, "fmi2GetReal", state::GET_VALUES, |inst| {
-        let (vrs, out) = unsafe { (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?) };
-        inst.get(BaseType::Real, vrs, out, |v, i| v.reals[i])
+    // SAFETY: passed on from the caller.
+    if unsafe { got_computed_reals::<M>(Face::Fmi2, c, vr, nvr, value) } {
+        return fmi2Status::OK;
+    }
+    whole_way(|| {
+        call::<M>(c, "fmi2GetReal", state::GET_VALUES, |inst| {
+            let (vrs, out) = unsafe { (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?) };
+            inst.get(BaseType::Real, vrs, out, |v, i| v.reals[i])
+        })
     })
 }
 
@@ -426,9 +503,15 @@ pub unsafe fn set_real<M: Model>(
     nvr: size_t,
     value: *const fmi2Real,
 ) -> fmi2Status {
-    call::<M>(c, "fmi2SetReal", state::SET_VALUES, |inst| {
-        let (vrs, xs) = unsafe { (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?) };
-        inst.set_reals(vrs, xs)
+    // SAFETY: passed on from the caller.
+    if unsafe { set_real_inputs::<M>(Face::Fmi2, c, vr, nvr, value) } {
+        return fmi2Status::OK;
+    }
+    whole_way(|| {
+        call::<M>(c, "fmi2SetReal", state::SET_VALUES, |inst| {
+            let (vrs, xs) = unsafe { (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?) };
+            inst.set_reals(vrs, xs)
+        })
     })
 }
 

@@ -329,21 +329,27 @@ pub unsafe fn get_float64<M: Model>(
     value: *mut fmi3Float64,
     n_values: size_t,
 ) -> fmi3Status {
-    call::<M>(c, "fmi3GetFloat64", state::GET_VALUES, |inst| {
-        check_counts(n_vr, n_values)?;
-        let (vrs, out) = unsafe { (slice(vr, n_vr, "valueReferences")?, slice_mut(value, n_vr, "values")?) };
-        let time = time_reference::<M>();
-        if !vrs.contains(&time) {
-            return inst.get(BaseType::Real, vrs, out, |v, i| v.reals[i]);
-        }
-        let others: Vec<u32> = vrs.iter().copied().filter(|&r| r != time).collect();
-        let mut got = vec![0.0; others.len()];
-        inst.get(BaseType::Real, &others, &mut got, |v, i| v.reals[i])?;
-        let mut got = got.into_iter();
-        for (slot, &r) in out.iter_mut().zip(vrs) {
-            *slot = if r == time { inst.time() } else { got.next().expect("one value per other reference") };
-        }
-        Ok(())
+    // SAFETY: passed on from the caller. `time` is no variable of the table, so it goes the whole way.
+    if n_vr == n_values && unsafe { ffi::got_computed_reals::<M>(FACE, c, vr, n_vr, value) } {
+        return fmi3Status::OK;
+    }
+    ffi::whole_way(|| {
+        call::<M>(c, "fmi3GetFloat64", state::GET_VALUES, |inst| {
+            check_counts(n_vr, n_values)?;
+            let (vrs, out) = unsafe { (slice(vr, n_vr, "valueReferences")?, slice_mut(value, n_vr, "values")?) };
+            let time = time_reference::<M>();
+            if !vrs.contains(&time) {
+                return inst.get(BaseType::Real, vrs, out, |v, i| v.reals[i]);
+            }
+            let others: Vec<u32> = vrs.iter().copied().filter(|&r| r != time).collect();
+            let mut got = vec![0.0; others.len()];
+            inst.get(BaseType::Real, &others, &mut got, |v, i| v.reals[i])?;
+            let mut got = got.into_iter();
+            for (slot, &r) in out.iter_mut().zip(vrs) {
+                *slot = if r == time { inst.time() } else { got.next().expect("one value per other reference") };
+            }
+            Ok(())
+        })
     })
 }
 
@@ -433,11 +439,17 @@ pub unsafe fn set_float64<M: Model>(
     value: *const fmi3Float64,
     n_values: size_t,
 ) -> fmi3Status {
-    call::<M>(c, "fmi3SetFloat64", state::SET_VALUES, |inst| {
-        check_counts(n_vr, n_values)?;
-        let (vrs, xs) = unsafe { (slice(vr, n_vr, "valueReferences")?, slice(value, n_vr, "values")?) };
-        refuse_time::<M>(vrs)?;
-        inst.set_reals(vrs, xs)
+    // SAFETY: passed on from the caller. `time` is no input of the table, so it goes the whole way.
+    if n_vr == n_values && unsafe { ffi::set_real_inputs::<M>(FACE, c, vr, n_vr, value) } {
+        return fmi3Status::OK;
+    }
+    ffi::whole_way(|| {
+        call::<M>(c, "fmi3SetFloat64", state::SET_VALUES, |inst| {
+            check_counts(n_vr, n_values)?;
+            let (vrs, xs) = unsafe { (slice(vr, n_vr, "valueReferences")?, slice(value, n_vr, "values")?) };
+            refuse_time::<M>(vrs)?;
+            inst.set_reals(vrs, xs)
+        })
     })
 }
 

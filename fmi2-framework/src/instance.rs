@@ -464,26 +464,56 @@ impl<M: Model> Instance<M> {
 
     /// Checks every value before any is taken, so that a refused call changes nothing.
     pub fn set_reals(&mut self, vrs: &[u32], xs: &[f64]) -> Result<(), Failure> {
-        // Real inputs within their ranges, what a master sets at every step, pass in one look-up each.
-        let inputs_only = self.access.settable_inputs(vrs, xs);
-        if !inputs_only {
-            for (&vr, &x) in vrs.iter().zip(xs) {
-                let v = self.variable(vr, BaseType::Real)?;
-                self.check_settable(v)?;
-                if !x.is_finite() {
-                    return Err(Failure::error(format!("'{}' cannot take the non-finite value {x}", v.name)));
-                }
-                Self::check_bounds(v, x)?;
+        if self.set_real_inputs(vrs, xs) {
+            return Ok(());
+        }
+        for (&vr, &x) in vrs.iter().zip(xs) {
+            let v = self.variable(vr, BaseType::Real)?;
+            self.check_settable(v)?;
+            if !x.is_finite() {
+                return Err(Failure::error(format!("'{}' cannot take the non-finite value {x}", v.name)));
             }
+            Self::check_bounds(v, x)?;
         }
         for (&vr, &x) in vrs.iter().zip(xs) {
             self.values.reals[vr as usize] = x;
         }
-        if !inputs_only {
-            self.note_parameters(vrs);
-        }
+        self.note_parameters(vrs);
         self.core.stale = true;
         Ok(())
+    }
+
+    /// Real inputs, each finite and within its range, what a master sets at every step: taken with one
+    /// look-up each, and nothing else can go wrong. False, with nothing taken, where `set_reals` must check
+    /// one by one; inputs are settable in every state that allows setting.
+    #[inline]
+    pub(crate) fn set_real_inputs(&mut self, vrs: &[u32], xs: &[f64]) -> bool {
+        if !self.access.settable_inputs(vrs, xs) {
+            return false;
+        }
+        for (&vr, &x) in vrs.iter().zip(xs) {
+            // The table has a slot for every reference settable_inputs found in it.
+            if let Some(slot) = self.values.reals.get_mut(vr as usize) {
+                *slot = x;
+            }
+        }
+        self.core.stale = true;
+        true
+    }
+
+    /// Real values already computed (none stale), copied out with no model code run: what a master gets
+    /// at every step, with nothing that can go wrong. False, with `out` perhaps partly written, where `get`
+    /// must run (a value to compute, a reference that is no Real).
+    #[inline]
+    pub(crate) fn copy_computed_reals(&self, vrs: &[u32], out: &mut [f64]) -> bool {
+        if self.core.stale || !self.access.all_of(BaseType::Real, vrs) {
+            return false;
+        }
+        for (slot, &vr) in out.iter_mut().zip(vrs) {
+            let Some(&x) = self.values.reals.get(vr as usize) else { return false };
+            *slot = x;
+        }
+        true
     }
 
     pub fn set_integers(&mut self, vrs: &[u32], ks: &[i32]) -> Result<(), Failure> {
@@ -621,6 +651,10 @@ impl<M: Model> Instance<M> {
                 // current + (instant - current) may differ from the instant by an ulp: the instant is the time.
                 self.core.time = end.time;
                 self.core.last_successful_time = end.time;
+                if end.early_return {
+                    // What a step left calculated is for current + taken, which may miss the instant by an ulp.
+                    self.core.stale = true;
+                }
                 end.event_handling_needed = self.event_mode_used && self.model.at_event(end.time, start);
                 Some(end)
             }

@@ -214,6 +214,18 @@ impl GyroscopeExcitation {
         }
         Ok(self.signals.as_deref().expect("just made"))
     }
+
+    /// Every output at time t.
+    fn write_outputs(&mut self, values: &mut Values, t: f64) -> Result<(), Failure> {
+        let mut outputs = [0.0; SIGNALS.len()];
+        for (x, signal) in outputs.iter_mut().zip(self.signals(values)?) {
+            *x = signal.at(t);
+        }
+        for ((output, _), x) in SIGNALS.iter().zip(outputs) {
+            values.set_real(*output, x);
+        }
+        Ok(())
+    }
 }
 
 impl Model for GyroscopeExcitation {
@@ -229,19 +241,17 @@ impl Model for GyroscopeExcitation {
         if phase == Phase::Initialization {
             self.signals = None;
         }
-        let t = ctx.time;
-        let mut values = [0.0; SIGNALS.len()];
-        for (x, signal) in values.iter_mut().zip(self.signals(ctx.values)?) {
-            *x = signal.at(t);
-        }
-        for ((output, _), x) in SIGNALS.iter().zip(values) {
-            ctx.values.set_real(*output, x);
-        }
-        Ok(())
+        self.write_outputs(ctx.values, ctx.time)
     }
 
-    fn do_step(&mut self, _ctx: &mut Context, _step: f64) -> Result<(), Failure> {
-        Ok(())
+    // A step computes the outputs where it ends, so the master's read after it runs no model code; it
+    // reads nothing calculate computes.
+    const STEP_READS_CALCULATED: bool = false;
+    const STEP_LEAVES_CALCULATED: bool = true;
+
+    fn do_step(&mut self, ctx: &mut Context, step: f64) -> Result<(), Failure> {
+        // The framework's time after the step is this same sum.
+        self.write_outputs(ctx.values, ctx.time + step)
     }
 
     /// The next step time after `time` of a Step signal: a time event in Model Exchange, where the output
