@@ -564,7 +564,8 @@ impl Simulation {
     }
 
     /// Sets the inputs of element i whose sources are visited earlier (or later) at a point, or all.
-    #[inline]
+    /// Inlined into the step, where most groups are empty.
+    #[inline(always)]
     fn set_inputs(&mut self, i: usize, which: Sources) -> Result<(), String> {
         let group = &mut self.input_groups[i][which as usize];
         for (value, &(from, slot)) in group.values.iter_mut().zip(&group.sources) {
