@@ -222,8 +222,12 @@ impl<M: Model> Drop for Instance<M> {
 /// How far a communication point may be from the instance's time and still be taken as the same point:
 /// masters send points such as `0.30000000000000004`.
 pub fn time_tolerance(t: f64, step: f64) -> f64 {
-    let scale = t.abs().max(1.0);
-    (1e-9 * scale).min(1e-6 * step.abs()).max(64.0 * f64::EPSILON * scale)
+    // Comparisons where f64::max and min would test for NaN apart: a NaN falls to the other side alike.
+    let scale = if t.abs() > 1.0 { t.abs() } else { 1.0 };
+    let by_step = 1e-6 * step.abs();
+    let tolerance = if by_step < 1e-9 * scale { by_step } else { 1e-9 * scale };
+    let floor = 64.0 * f64::EPSILON * scale;
+    if tolerance > floor { tolerance } else { floor }
 }
 
 fn type_name(kind: &Kind) -> &'static str {
@@ -557,7 +561,8 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn do_step(&mut self, current: f64, step: f64) -> Result<(), Failure> {
-        if !current.is_finite() || !step.is_finite() || step <= 0.0 {
+        // A positive step below infinity: no NaN passes a comparison.
+        if !(current.is_finite() && step > 0.0 && step <= f64::MAX) {
             return Err(Failure::error(format!(
                 "communication point {} and step {}: the point must be finite and the step positive and finite",
                 number(current),
@@ -847,6 +852,33 @@ mod tests {
     use crate::state::{Interface, State};
     use crate::types::fmi2Status;
     use model_description::{EnumType, Kind};
+
+    /// The tolerance is the clamped formula it states, written with f64::max and min: the same bits for
+    /// every time and step, the special ones included.
+    #[test]
+    fn the_time_tolerance_is_its_clamped_formula() {
+        let clamped = |t: f64, step: f64| {
+            let scale = t.abs().max(1.0);
+            (1e-9 * scale).min(1e-6 * step.abs()).max(64.0 * f64::EPSILON * scale)
+        };
+        let special = [0.0, -0.0, 1.0, -1.0, 1e-3, 0.1, 0.30000000000000004, 1e3, 1e300, f64::MIN_POSITIVE, 5e-324];
+        let mut values: Vec<f64> = special.iter().flat_map(|&x| [x, -x]).collect();
+        values.extend([f64::INFINITY, f64::NEG_INFINITY, f64::NAN, f64::MAX]);
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        for _ in 0..10_000 {
+            // xorshift: any bit pattern, so every exponent and sign.
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            values.push(f64::from_bits(state));
+        }
+        for (i, &t) in values.iter().enumerate() {
+            for &step in values.iter().skip(i % 97).step_by(97) {
+                let (got, want) = (time_tolerance(t, step), clamped(t, step));
+                assert!(got.to_bits() == want.to_bits(), "t = {t:e}, step = {step:e}: {got:e} against {want:e}");
+            }
+        }
+    }
 
     /// A co-simulation core after a step, written and read back as an FMU state holds it.
     fn restored(start: f64, stop: Option<f64>, time: f64, last_successful: f64) -> Result<Core, String> {
