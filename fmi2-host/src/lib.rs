@@ -524,11 +524,15 @@ impl Slave {
         unsafe { (self.f().reset)(self.component) }
     }
 
+    /// Inline: a master's call at every step.
+    #[inline]
     pub fn get_real(&self, vrs: &[u32], out: &mut [f64]) -> fmi2Status {
         assert_eq!(vrs.len(), out.len());
         unsafe { (self.f().get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) }
     }
 
+    /// Inline: a master's call at every step.
+    #[inline]
     pub fn set_real(&self, vrs: &[u32], xs: &[f64]) -> fmi2Status {
         assert_eq!(vrs.len(), xs.len());
         unsafe { (self.f().set_real)(self.component, vrs.as_ptr(), vrs.len(), xs.as_ptr()) }
@@ -554,6 +558,8 @@ impl Slave {
         unsafe { (self.f().set_boolean)(self.component, vrs.as_ptr(), vrs.len(), xs.as_ptr()) }
     }
 
+    /// Inline: a master's call at every step.
+    #[inline]
     pub fn do_step(&self, current: f64, step: f64) -> fmi2Status {
         unsafe { (self.f().do_step)(self.component, current, step, FMI2_TRUE) }
     }
