@@ -510,12 +510,15 @@ impl<M: Model> Instance<M> {
     /// must run (a value to compute, a reference that is no Real).
     #[inline]
     pub(crate) fn copy_computed_reals(&self, vrs: &[u32], out: &mut [f64]) -> bool {
-        if self.core.stale || !self.access.all_of(BaseType::Real, vrs) {
+        if self.core.stale {
             return false;
         }
+        // One pass: a reference that is no Real ends it, and the whole way then says so.
         for (slot, &vr) in out.iter_mut().zip(vrs) {
-            let Some(&x) = self.values.reals.get(vr as usize) else { return false };
-            *slot = x;
+            match (self.access.base.get(vr as usize), self.values.reals.get(vr as usize)) {
+                (Some(BaseType::Real), Some(&x)) => *slot = x,
+                _ => return false,
+            }
         }
         true
     }
