@@ -227,7 +227,10 @@ pub fn bad_arguments(subject: &Subject) {
         let calls: [(Call, &str); 7] = [
             (Box::new(|| (f.enter_configuration_mode)(c)), "structural parameters"),
             (Box::new(|| (f.evaluate_discrete_states)(c)), "providesEvaluateDiscreteStates"),
-            (Box::new(|| (f.get_float32)(c, output.as_ptr(), 1, [0f32].as_mut_ptr(), 1)), "no Float32 variable"),
+            (
+                Box::new(|| (f.get_float32)(c, output.as_ptr(), 1, [0f32].as_mut_ptr(), 1)),
+                "of type Float64: the FMU has no Float32 variable",
+            ),
             (Box::new(|| (f.get_clock)(c, output.as_ptr(), 1, [0u8].as_mut_ptr())), "no Clock variable"),
             (
                 Box::new(|| (f.get_float64)(c, output.as_ptr(), 1, [0.0; 2].as_mut_ptr(), 2)),
