@@ -17,6 +17,7 @@ pub enum MemoryChoice {
 // Kept inline: an operator holds one memory for its life, and a Box would add an indirection to every step.
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
+#[repr(u8)]
 pub enum GlMemory {
     Full(FullGl),
     Soe(SoeGl),
@@ -157,11 +158,22 @@ impl Memory for GlMemory {
         }
     }
 
+    #[inline]
     fn push(&mut self, x: f64) {
+        // The other kinds out of line: the exponential sum's push, the one that must be fast, then
+        // saves no registers around its pass.
+        #[cold]
+        #[inline(never)]
+        fn other(memory: &mut GlMemory, x: f64) {
+            match memory {
+                GlMemory::Full(m) => m.push(x),
+                GlMemory::Soe(m) => m.push(x),
+                GlMemory::Short(m) => m.push(x),
+            }
+        }
         match self {
-            GlMemory::Full(m) => m.push(x),
             GlMemory::Soe(m) => m.push(x),
-            GlMemory::Short(m) => m.push(x),
+            other_kind => other(other_kind, x),
         }
     }
 

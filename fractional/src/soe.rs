@@ -9,6 +9,7 @@
 //! mode z_k = sum_{j>L} lambda_k^j x_(n-j) is updated with one multiply-add per step.
 
 use crate::{Memory, extend_weights};
+use std::cell::Cell;
 use std::sync::Arc;
 
 /// The exact window of lags 1..=WINDOW.
@@ -343,13 +344,17 @@ impl Reduction {
 /// for the hot loops.
 #[derive(Clone, Debug, PartialEq)]
 struct Lanes {
-    lambda: Vec<f64>,
-    weight: Vec<f64>,
-    far: Vec<f64>,
+    lambda: Chunks,
+    weight: Chunks,
+    far: Chunks,
     /// g_1 ..= g_WINDOW, against lags 1 ..= WINDOW.
     exact: [f64; WINDOW],
     /// g_2 ..= g_WINDOW and a zero: the exact weights one lag later.
     shifted: [f64; WINDOW],
+    /// The chunks of LANES modes that every column holds.
+    chunks: usize,
+    /// Whether the passes over memories of these lanes take the AVX form: found once, here.
+    wide: bool,
 }
 
 const LANES: usize = 4;
@@ -357,31 +362,103 @@ const LANES: usize = 4;
 /// The numbers of LANES modes or lags, one per lane.
 type Lane = [f64; LANES];
 
+/// LANES numbers on a 32-byte boundary: a four-wide load or store of them never straddles two cache
+/// lines, which cost Zen 3 about a sixth more per SoeGl step at K = 58 than aligned numbers (the
+/// allocator aligns a `Vec<f64>` to 16 bytes only).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
+struct Chunk(Lane);
+
+/// Numbers padded with zeros to whole chunks, seen as one slice of them.
+#[derive(Clone, Debug, PartialEq)]
+struct Chunks(Vec<Chunk>);
+
+impl Chunks {
+    fn zeros(numbers: usize) -> Chunks {
+        Chunks(vec![Chunk::default(); numbers.div_ceil(LANES)])
+    }
+
+    fn of(numbers: &[f64]) -> Chunks {
+        let mut chunks = Chunks::zeros(numbers.len());
+        chunks[..numbers.len()].copy_from_slice(numbers);
+        chunks
+    }
+}
+
+impl std::ops::Deref for Chunks {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        // SAFETY: a Chunk is LANES numbers with no padding (see the assertion below), so n chunks are n LANES
+        // numbers in a row.
+        unsafe { std::slice::from_raw_parts(self.0.as_ptr().cast::<f64>(), self.0.len() * LANES) }
+    }
+}
+
+impl std::ops::DerefMut for Chunks {
+    fn deref_mut(&mut self) -> &mut [f64] {
+        // SAFETY: as for deref, borrowed mutably.
+        unsafe { std::slice::from_raw_parts_mut(self.0.as_mut_ptr().cast::<f64>(), self.0.len() * LANES) }
+    }
+}
+
+const _: () = assert!(std::mem::size_of::<Chunk>() == LANES * std::mem::size_of::<f64>());
+
 impl Lanes {
     fn of(design: &SoeDesign) -> Lanes {
-        let k = design.modes.len().div_ceil(LANES) * LANES;
         let mut exact = [0.0; WINDOW];
         exact.copy_from_slice(&design.exact[1..]);
         let mut shifted = [0.0; WINDOW];
         shifted[..WINDOW - 1].copy_from_slice(&design.exact[2..]);
-        let mut lanes = Lanes { lambda: vec![0.0; k], weight: vec![0.0; k], far: vec![0.0; k], exact, shifted };
-        for (i, &(lambda, weight, far)) in design.modes.iter().enumerate() {
-            lanes.lambda[i] = lambda;
-            lanes.weight[i] = weight;
-            lanes.far[i] = far;
-        }
-        lanes
+        let column = |pick: fn(&(f64, f64, f64)) -> f64| Chunks::of(&design.modes.iter().map(pick).collect::<Vec<_>>());
+        Lanes::new([column(|m| m.0), column(|m| m.1), column(|m| m.2)], exact, shifted)
+    }
+
+    fn new([lambda, weight, far]: [Chunks; 3], exact: [f64; WINDOW], shifted: [f64; WINDOW]) -> Lanes {
+        let chunks = lambda.len().min(weight.len()).min(far.len()) / LANES;
+        #[cfg(target_arch = "x86_64")]
+        let wide = std::arch::is_x86_feature_detected!("avx");
+        #[cfg(not(target_arch = "x86_64"))]
+        let wide = false;
+        Lanes { lambda, weight, far, exact, shifted, chunks, wide }
     }
 }
 
-/// What a push computes for the queries until the next one, by lane: the exact weights and the
-/// shifted ones against the window, and the weights against the modes one push later.
+/// What a push computes for the queries until the next one: one sum of the window, and the weights
+/// against the modes one push later, their lanes added as far as every query adds them (the pass adds
+/// them in the registers that hold them).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Sums {
-    exact: Lane,
-    shifted: Lane,
-    weighted_ahead: Lane,
+    /// The window against `window_weights`.
+    window: f64,
+    window_weights: WindowWeights,
+    weighted_ahead: Pair,
 }
+
+/// The weights of a sum of the window: `lagged_sum`'s, g_j against lag j, or `lagged_sum_after`'s,
+/// g_(j+1) against lag j. A memory's queries are of one kind (the law asks the acceleration's memories
+/// for the sum after the newest sample, the others for the sum), so a push sums the window for the kind
+/// of the last query, and a query of the other kind sums it itself, the same numbers in the same order.
+/// A push that made both sums would cost every memory the other's work, about a twentieth of a SoeGl
+/// step on Zen 3, where the CPU holds about one push's instructions at a time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum WindowWeights {
+    #[default]
+    Exact,
+    Shifted,
+}
+
+impl Lanes {
+    fn window_weights(&self, kind: WindowWeights) -> &[f64; WINDOW] {
+        match kind {
+            WindowWeights::Exact => &self.exact,
+            WindowWeights::Shifted => &self.shifted,
+        }
+    }
+}
+
+/// A dot product's lanes added in pairs, (l0 + l1, l2 + l3): the dot product is their sum, and a query
+/// adds another number between them.
+type Pair = [f64; 2];
 
 /// A memory that may be a SoeGl: what a pass over several memories takes, as SoeGl or GlMemory.
 pub(crate) trait AsSoeGl {
@@ -412,22 +489,35 @@ impl<T: AsSoeGl + ?Sized> AsSoeGl for &mut T {
 /// AVX form is then a few instructions, which every push pays.
 /// The memories come as pointers, which a caller can gather from memories of any kind without moving
 /// them into a new array.
+/// The form is the one the design's lanes chose when they were made (`Lanes::wide`): a push then does
+/// not ask the CPU's features again.
 /// SAFETY: each pointer is to a live SoeGl, no two to the same, and nothing else reads or writes them
 /// until the pass returns.
 unsafe fn look_ahead<const N: usize>(memories: [*mut SoeGl; N]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the CPU was just found to have AVX; the memories are as this function's caller says.
+    if let Some(&first) = memories.first()
+        // SAFETY: the memory is live, by the caller.
+        && unsafe { &*first }.lanes.wide
+    {
+        // SAFETY: the lanes are wide only where the CPU has AVX; the memories are as this function's
+        // caller says.
         return unsafe { wide::look_ahead(memories) };
     }
     // SAFETY: as this function's caller says.
     unsafe { look_ahead_portable(memories) }
 }
 
+/// The lanes of a dot product added in pairs.
+#[inline(always)]
+fn pair(acc: Lane) -> Pair {
+    [acc[0] + acc[1], acc[2] + acc[3]]
+}
+
 /// The lanes of a dot product summed in the one order every caller uses.
 #[inline(always)]
 fn reduce(acc: Lane) -> f64 {
-    (acc[0] + acc[1]) + (acc[2] + acc[3])
+    let [low, high] = pair(acc);
+    low + high
 }
 
 /// sum_i a_i b_i by lane: lane l sums the products at l, l + LANES, ... in that order.
@@ -445,8 +535,12 @@ fn dot_lanes(a: &[f64], b: &[f64]) -> Lane {
 /// The AVX form of `look_ahead_portable`, operation for operation.
 #[cfg(target_arch = "x86_64")]
 mod wide {
-    use super::{LANES, Lane, Lanes, SoeGl, Sums, WINDOW, lags_of};
-    use std::arch::x86_64::{__m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd};
+    use super::{LANES, Lanes, Pair, SoeGl, Sums, WINDOW, lags_of};
+    use std::arch::x86_64::{
+        __m128d, __m256d, _mm_cvtsd_f64, _mm_hadd_pd, _mm_set_pd, _mm_storeu_pd, _mm256_add_pd, _mm256_castpd128_pd256,
+        _mm256_castpd256_pd128, _mm256_extractf128_pd, _mm256_insertf128_pd, _mm256_loadu_pd, _mm256_mul_pd,
+        _mm256_set1_pd, _mm256_storeu_pd,
+    };
 
     /// Four lanes from `x[4 c ..]`; the callers keep 4 c + 4 within the slice.
     #[inline]
@@ -457,13 +551,40 @@ mod wide {
         unsafe { _mm256_loadu_pd(x.as_ptr().add(LANES * c)) }
     }
 
+    /// Lags 1 to 4. Lag 1 is the sample the push just wrote, eight bytes: a load of 32 bytes over it
+    /// would wait for that store to reach the cache, a third of a SoeGl step at K = 24 on Zen 3. Loads of
+    /// the stores' own width take their numbers straight from the stores.
     #[inline]
     #[target_feature(enable = "avx")]
-    fn lanes_of(v: __m256d) -> Lane {
-        let mut out = [0.0; LANES];
-        // SAFETY: out holds four numbers.
-        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
+    fn newest_lags(lags: &[f64; WINDOW]) -> __m256d {
+        // SAFETY: the four are numbers of the array. Volatile, each one: the compiler would otherwise
+        // merge them into the one wide load.
+        let [l1, l2, l3, l4] = std::array::from_fn(|j| unsafe { std::ptr::read_volatile(&lags[j]) });
+        _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_set_pd(l2, l1)), _mm_set_pd(l4, l3))
+    }
+
+    /// `super::pair` of the lanes, added in registers: the adds of the pairs are the same.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    fn pairs(v: __m256d) -> __m128d {
+        _mm_hadd_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd::<1>(v))
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx")]
+    fn pair_of(v: __m256d) -> Pair {
+        let mut out = [0.0; 2];
+        // SAFETY: out holds two numbers.
+        unsafe { _mm_storeu_pd(out.as_mut_ptr(), pairs(v)) };
         out
+    }
+
+    /// `super::reduce` of the lanes.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    fn reduced(v: __m256d) -> f64 {
+        let p = pairs(v);
+        _mm_cvtsd_f64(_mm_hadd_pd(p, p))
     }
 
     /// The memories' modes chunk by chunk, each chunk's coefficients loaded once for all of them: the
@@ -475,82 +596,92 @@ mod wide {
         // SAFETY: the lanes live in the first memory's Arc, which it holds through the pass; nothing
         // writes them.
         let l: &Lanes = unsafe { &(*first).lanes };
-        let mut chunks = l.weight.len().min(l.lambda.len()).min(l.far.len());
-        // Each memory's pointers in registers, not read again through the memories at every chunk.
-        let mut modes = [std::ptr::null(); N];
-        let mut ahead = [std::ptr::null_mut(); N];
+        let mut chunks = l.chunks;
+        // Each memory's pointer in a register, not read again through the memory at every chunk.
+        let mut modes = [std::ptr::null_mut(); N];
         let mut leaving = [_mm256_set1_pd(0.0); N];
         for i in 0..N {
             // SAFETY: by the caller, memory i is live and this pass's alone.
             let m = unsafe { &mut *memories[i] };
-            chunks = chunks.min(m.modes.len()).min(m.ahead.len());
-            modes[i] = m.modes.as_ptr();
-            ahead[i] = m.ahead.as_mut_ptr();
-            leaving[i] = _mm256_set1_pd(lags_of(&m.window, m.head)[WINDOW - 1]);
+            chunks = chunks.min(m.modes.len() / LANES);
+            modes[i] = m.modes.as_mut_ptr();
+            leaving[i] = _mm256_set1_pd(m.lags()[WINDOW - 1]);
         }
-        let chunks = chunks / LANES;
-        // The design's slices held here too: the stores into `ahead` could otherwise be the Vecs' own.
+        // The design's slices held here too: the stores into the modes could otherwise be the Vecs' own.
         let (lambdas, fars, weights) = (&l.lambda[..], &l.far[..], &l.weight[..]);
         let mut sum = [_mm256_set1_pd(0.0); N];
-        for c in 0..chunks {
-            // SAFETY: c < len / 4 for every memory's modes and ahead, and the lanes', so the loads and
-            // the store of four numbers at 4 c lie within them.
-            unsafe {
-                let (lambda, far, weight) = (load(lambdas, c), load(fars, c), load(weights, c));
-                for i in 0..N {
-                    let z = _mm256_loadu_pd(modes[i].add(LANES * c));
-                    let next = _mm256_add_pd(_mm256_mul_pd(lambda, z), _mm256_mul_pd(far, leaving[i]));
-                    _mm256_storeu_pd(ahead[i].add(LANES * c), next);
-                    sum[i] = _mm256_add_pd(sum[i], _mm256_mul_pd(weight, next));
-                }
+        // One chunk: the modes at 4 c one push later, stored over them, and added into the sums.
+        // SAFETY (of calls): c < len / 4 for every memory's modes and the lanes', so the loads and the
+        // store of four numbers at 4 c lie within them.
+        let chunk = |c: usize, sum: &mut [__m256d; N]| unsafe {
+            let (lambda, far, weight) = (load(lambdas, c), load(fars, c), load(weights, c));
+            for i in 0..N {
+                let z = _mm256_loadu_pd(modes[i].add(LANES * c));
+                let next = _mm256_add_pd(_mm256_mul_pd(lambda, z), _mm256_mul_pd(far, leaving[i]));
+                _mm256_storeu_pd(modes[i].add(LANES * c), next);
+                sum[i] = _mm256_add_pd(sum[i], _mm256_mul_pd(weight, next));
+            }
+        };
+        // Four chunks a turn: the loop's own count and branch then cost a quarter as much.
+        for four in 0..chunks / 4 {
+            for c in 4 * four..4 * four + 4 {
+                chunk(c, &mut sum);
             }
         }
+        for c in chunks / 4 * 4..chunks {
+            chunk(c, &mut sum);
+        }
         for (memory, sum) in memories.into_iter().zip(sum) {
-            // SAFETY: as above; the pointers into its modes and ahead are no longer used.
+            // SAFETY: as above; the pointer into its modes is no longer used.
             let m = unsafe { &mut *memory };
             let lags = lags_of(&m.window, m.head);
-            let (mut exact, mut shifted) = (_mm256_set1_pd(0.0), _mm256_set1_pd(0.0));
+            let kind = m.last_query.get();
+            let weights = m.lanes.window_weights(kind);
+            let mut window = _mm256_set1_pd(0.0);
             for c in 0..WINDOW / LANES {
-                // SAFETY: the three arrays hold WINDOW numbers.
+                // SAFETY: both arrays hold WINDOW numbers.
                 unsafe {
-                    let lag = load(lags, c);
-                    exact = _mm256_add_pd(exact, _mm256_mul_pd(load(&m.lanes.exact, c), lag));
-                    shifted = _mm256_add_pd(shifted, _mm256_mul_pd(load(&m.lanes.shifted, c), lag));
+                    let lag = if c == 0 { newest_lags(lags) } else { load(lags, c) };
+                    window = _mm256_add_pd(window, _mm256_mul_pd(load(weights, c), lag));
                 }
             }
-            m.sums = Sums { exact: lanes_of(exact), shifted: lanes_of(shifted), weighted_ahead: lanes_of(sum) };
+            m.sums = Sums { window: reduced(window), window_weights: kind, weighted_ahead: pair_of(sum) };
         }
     }
 }
 
-/// For each memory: the window against the exact weights and the shifted ones; ahead_k = lambda_k z_k +
+/// For each memory: the window against the weights of its last query; z_k <- lambda_k z_k +
 /// far_k leaving, the modes one sample later, with the sample at lag WINDOW leaving the window into
-/// them; and sum_k w_k ahead_k. All by lane.
+/// them; and sum_k w_k z_k of those. All by lane.
 /// SAFETY: the memories as for `look_ahead`.
 #[inline(never)]
 unsafe fn look_ahead_portable<const N: usize>(memories: [*mut SoeGl; N]) {
     for memory in memories {
         // SAFETY: by the caller, the memory is live and this pass's alone.
         let m = unsafe { &mut *memory };
-        let SoeGl { lanes: l, window, head, modes, ahead, sums, .. } = m;
+        let SoeGl { lanes: l, window, head, modes, sums, last_query, .. } = m;
         let lags = lags_of(window, *head);
         let leaving = lags[WINDOW - 1];
         let mut acc = [0.0; LANES];
         let chunks = modes
-            .chunks_exact(LANES)
-            .zip(ahead.chunks_exact_mut(LANES))
+            .chunks_exact_mut(LANES)
             .zip(l.weight.chunks_exact(LANES).zip(l.lambda.chunks_exact(LANES).zip(l.far.chunks_exact(LANES))));
-        for ((z, next), (w, (lambda, far))) in chunks {
+        for (z, (w, (lambda, far))) in chunks {
             for lane in 0..LANES {
-                next[lane] = lambda[lane] * z[lane] + far[lane] * leaving;
-                acc[lane] += w[lane] * next[lane];
+                z[lane] = lambda[lane] * z[lane] + far[lane] * leaving;
+                acc[lane] += w[lane] * z[lane];
             }
         }
-        *sums = Sums { exact: dot_lanes(&l.exact, lags), shifted: dot_lanes(&l.shifted, lags), weighted_ahead: acc };
+        let kind = last_query.get();
+        *sums = Sums {
+            window: reduce(dot_lanes(l.window_weights(kind), lags)),
+            window_weights: kind,
+            weighted_ahead: pair(acc),
+        };
     }
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct SoeGl {
     design: Arc<SoeDesign>,
     lanes: Arc<Lanes>,
@@ -559,17 +690,35 @@ pub struct SoeGl {
     window: [f64; 2 * WINDOW],
     head: usize,
     count: usize,
-    /// z_k = sum_{j > WINDOW} lambda_k^j x_(n-j), padded like the lanes.
-    modes: Vec<f64>,
-    /// The modes one push later: they depend only on the modes and on the sample at lag WINDOW, which
-    /// leaves the window then, not on the sample pushed. Kept one push ahead, so that each push is one
-    /// pass over the modes, which also sums them; the next push only swaps them in.
-    ahead: Vec<f64>,
-    /// sum_k w_k z_k by lane, the modes' part of `lagged_sum`: the `weighted_ahead` of the push before,
-    /// the same numbers summed the same way.
-    weighted: Lane,
+    /// The modes one push later, z_k = sum_{j > WINDOW} lambda_k^j x_(n+1-j), padded like the lanes: they
+    /// depend only on the modes now and on the sample at lag WINDOW, which leaves the window at the next
+    /// push, not on the sample pushed then. Kept one push ahead, so that each push is one pass over them,
+    /// in place, which also sums them for the queries until the next push; the modes now are needed by
+    /// the queries only as their weighted sum (`weighted`).
+    /// In place, at one address: a pass reads the modes that the last one stored, at addresses it knows
+    /// without reading anything the push has just written (two buffers swapped, or a flag choosing
+    /// between them, cost Zen 3 about an eighth more per SoeGl step at K = 58, waiting for those stores).
+    modes: Chunks,
+    /// sum_k w_k z_k of the modes now, by pairs of lanes, the modes' part of `lagged_sum`: the
+    /// `weighted_ahead` of the push before, the same numbers summed the same way.
+    weighted: Pair,
     /// The sums for the queries, made by the last push.
     sums: Sums,
+    /// The kind of the last query, whose sum of the window the next push makes.
+    last_query: Cell<WindowWeights>,
+}
+
+/// Equal memories hold the same numbers; which sum of the window the last push made is left out, as
+/// the queries answer the same either way.
+impl PartialEq for SoeGl {
+    fn eq(&self, other: &SoeGl) -> bool {
+        self.design == other.design
+            && self.lags() == other.lags()
+            && self.count == other.count
+            && self.modes == other.modes
+            && self.weighted == other.weighted
+            && self.sums.weighted_ahead == other.sums.weighted_ahead
+    }
 }
 
 /// Lags 1..=WINDOW of a window whose newest sample is at `head`.
@@ -583,20 +732,19 @@ fn lags_of(window: &[f64; 2 * WINDOW], head: usize) -> &[f64; WINDOW] {
 impl SoeGl {
     pub fn new(design: Arc<SoeDesign>) -> Self {
         let lanes = Arc::new(Lanes::of(&design));
-        let modes = vec![0.0; lanes.lambda.len()];
-        let mut memory = SoeGl {
+        let modes = Chunks::zeros(lanes.lambda.len());
+        // All zeros: the modes one push later and every sum of an empty memory.
+        SoeGl {
             design,
             lanes,
             window: [0.0; 2 * WINDOW],
             head: 0,
             count: 0,
-            ahead: modes.clone(),
             modes,
-            weighted: [0.0; LANES],
+            weighted: [0.0; 2],
             sums: Sums::default(),
-        };
-        memory.look_ahead();
-        memory
+            last_query: Cell::new(WindowWeights::default()),
+        }
     }
 
     pub fn design(&self) -> &SoeDesign {
@@ -607,20 +755,15 @@ impl SoeGl {
         lags_of(&self.window, self.head)
     }
 
-    /// The sums for the queries and the modes one push later, from the window and the modes as they are.
-    fn look_ahead(&mut self) {
-        // SAFETY: the one memory, borrowed mutably for the pass.
-        unsafe { look_ahead([self as *mut SoeGl]) }
-    }
-
-    /// The push up to its pass: the modes made by the last pass swapped in, x written into the window.
+    /// The push up to its pass: the modes one push later become the modes now, x is written into the
+    /// window.
     #[inline]
     fn shift_in(&mut self, x: f64) {
-        std::mem::swap(&mut self.modes, &mut self.ahead);
         self.weighted = self.sums.weighted_ahead;
-        self.head = (self.head + WINDOW - 1) % WINDOW;
-        self.window[self.head] = x;
-        self.window[self.head + WINDOW] = x;
+        let head = (self.head + WINDOW - 1) % WINDOW;
+        self.head = head;
+        self.window[head] = x;
+        self.window[head + WINDOW] = x;
         self.count += 1;
     }
 
@@ -635,18 +778,20 @@ impl SoeGl {
         }
     }
 
-    /// Numbers that restore the memory: count, the window (lag 1 first), the modes.
+    /// Numbers that restore the memory: count, the window (lag 1 first), the modes one push later, and
+    /// the weighted sum of the modes now by its two pairs of lanes.
     pub fn to_numbers(&self) -> Vec<f64> {
         let mut out = vec![self.count as f64];
         out.extend_from_slice(self.lags());
         out.extend_from_slice(&self.modes[..self.design.modes.len()]);
+        out.extend_from_slice(&self.weighted);
         out
     }
 
     pub fn from_numbers(design: Arc<SoeDesign>, numbers: &[f64]) -> Result<SoeGl, String> {
         let mut memory = SoeGl::new(design);
         let k = memory.design.modes.len();
-        if numbers.len() != 1 + WINDOW + k {
+        if numbers.len() != 1 + WINDOW + k + 2 {
             return Err(format!("{} numbers for an exponential-sum memory of {k} modes", numbers.len()));
         }
         let count = numbers[0];
@@ -656,31 +801,52 @@ impl SoeGl {
         memory.count = count as usize;
         memory.window[..WINDOW].copy_from_slice(&numbers[1..=WINDOW]);
         memory.window[WINDOW..].copy_from_slice(&numbers[1..=WINDOW]);
-        memory.modes[..k].copy_from_slice(&numbers[1 + WINDOW..]);
-        memory.weighted = dot_lanes(&memory.lanes.weight, &memory.modes);
-        memory.look_ahead();
+        memory.modes[..k].copy_from_slice(&numbers[1 + WINDOW..1 + WINDOW + k]);
+        memory.weighted.copy_from_slice(&numbers[1 + WINDOW + k..]);
+        // The sums the last pass made: the same numbers added in the same order.
+        let (l, lags) = (&memory.lanes, lags_of(&memory.window, memory.head));
+        let kind = memory.last_query.get();
+        memory.sums = Sums {
+            window: reduce(dot_lanes(l.window_weights(kind), lags)),
+            window_weights: kind,
+            weighted_ahead: pair(dot_lanes(&l.weight, &memory.modes)),
+        };
         Ok(memory)
+    }
+}
+
+impl SoeGl {
+    /// The window against the weights of `kind`: the last push's sum where it was of that kind, or else
+    /// the same sum made here, and then made by the pushes (see `WindowWeights`).
+    #[inline]
+    fn window_sum(&self, kind: WindowWeights) -> f64 {
+        if self.sums.window_weights == kind {
+            return self.sums.window;
+        }
+        self.last_query.set(kind);
+        reduce(dot_lanes(self.lanes.window_weights(kind), self.lags()))
     }
 }
 
 impl Memory for SoeGl {
     #[inline]
     fn lagged_sum(&self) -> f64 {
-        reduce(self.sums.exact) + reduce(self.weighted)
+        self.window_sum(WindowWeights::Exact) + (self.weighted[0] + self.weighted[1])
     }
 
     #[inline]
     fn lagged_sum_after(&self, newest: f64) -> f64 {
         // g_(j+1) against lag j for j < WINDOW, with a zero weight against lag WINDOW: one aligned dot.
-        let exact = self.lanes.exact[0] * newest + reduce(self.sums.shifted);
+        let exact = self.lanes.exact[0] * newest + self.window_sum(WindowWeights::Shifted);
         // The sample at lag WINDOW leaves the window into the modes (zero while the window fills).
-        let acc = self.sums.weighted_ahead;
-        exact + (acc[0] + acc[1]) + (acc[2] + acc[3])
+        let [low, high] = self.sums.weighted_ahead;
+        exact + low + high
     }
 
     fn push(&mut self, x: f64) {
         self.shift_in(x);
-        self.look_ahead();
+        // SAFETY: the one memory, borrowed mutably for the pass.
+        unsafe { look_ahead([self as *mut SoeGl]) }
     }
 
     fn len(&self) -> usize {
@@ -712,7 +878,9 @@ pub(crate) fn push_together<M: AsSoeGl, const N: usize>(memories: &mut [M; N], x
 
 #[cfg(test)]
 mod tests {
-    use super::{Lanes, SoeDesign, SoeGl, WINDOW, look_ahead, look_ahead_portable, nodes, push_together};
+    use super::{
+        Chunks, Lanes, SoeDesign, SoeGl, WINDOW, WindowWeights, look_ahead, look_ahead_portable, nodes, push_together,
+    };
     use crate::{GlMemory, Memory, ShortMemory};
     use std::sync::Arc;
 
@@ -734,7 +902,7 @@ mod tests {
         let column = |number: &mut dyn FnMut() -> f64| (0..k).map(|_| number()).collect::<Vec<f64>>();
         let (exact, shifted) = (window(number), window(number));
         let (lambda, weight, far) = (column(number), column(number), column(number));
-        let lanes = Arc::new(Lanes { lambda, weight, far, exact, shifted });
+        let lanes = Arc::new(Lanes::new([Chunks::of(&lambda), Chunks::of(&weight), Chunks::of(&far)], exact, shifted));
         let design = Arc::new(SoeDesign::new(0.5, 1e-3, 100).expect("a design"));
         let mut memories: [SoeGl; N] = std::array::from_fn(|_| {
             let mut memory = SoeGl::new(Arc::clone(&design));
@@ -742,8 +910,8 @@ mod tests {
             memory.head = (number().to_bits() % WINDOW as u64) as usize;
             let lags = window(number);
             memory.window = std::array::from_fn(|i| lags[i % WINDOW]);
-            memory.modes = column(number);
-            memory.ahead = vec![0.0; k];
+            memory.modes = Chunks::of(&column(number));
+            memory.last_query.set(if number() > 0.0 { WindowWeights::Shifted } else { WindowWeights::Exact });
             memory
         });
         memories[0].modes[0] = 1e-310;
@@ -755,13 +923,13 @@ mod tests {
             // SAFETY: one memory, borrowed mutably for the pass.
             unsafe { look_ahead_portable([alone as *mut SoeGl]) };
             for (w, n) in [
-                (together.sums.exact, alone.sums.exact),
-                (together.sums.shifted, alone.sums.shifted),
-                (together.sums.weighted_ahead, alone.sums.weighted_ahead),
+                (&[together.sums.window][..], &[alone.sums.window][..]),
+                (&[together.sums.window_weights as u8 as f64], &[alone.sums.window_weights as u8 as f64]),
+                (&together.sums.weighted_ahead, &alone.sums.weighted_ahead),
             ] {
-                assert_eq!(bits(&w), bits(&n), "memory {i} of {N}, K = {k}");
+                assert_eq!(bits(w), bits(n), "memory {i} of {N}, K = {k}");
             }
-            assert_eq!(bits(&together.ahead), bits(&alone.ahead), "memory {i} of {N}, K = {k}");
+            assert_eq!(bits(&together.modes), bits(&alone.modes), "memory {i} of {N}, K = {k}");
         }
     }
 
@@ -783,6 +951,55 @@ mod tests {
                 compare_passes::<6>(k, &mut number);
             }
         }
+    }
+
+    /// A query answers the same bits whether the last push summed the window for it or the query sums
+    /// it itself: at every sample, a copy of the memory that last answered the other kind of query gives
+    /// both queries the memory's own bits, whichever kinds of query came before.
+    #[test]
+    fn the_window_sum_a_push_makes_is_the_one_a_query_makes() {
+        let design = Arc::new(SoeDesign::new(0.5, 1e-9, 1000).expect("a design"));
+        let mut number = random_numbers();
+        let mut memory = SoeGl::new(design);
+        let query = |m: &SoeGl, kind| match kind {
+            WindowWeights::Exact => m.lagged_sum().to_bits(),
+            WindowWeights::Shifted => m.lagged_sum_after(0.375).to_bits(),
+        };
+        let (mut made_by_push, mut made_by_query) = (0, 0);
+        for k in 0..200 {
+            memory.push(number());
+            // Some stretches of one kind of query, some of both, so that pushes make either sum.
+            let kinds = match (k / 20) % 3 {
+                0 => vec![WindowWeights::Exact],
+                1 => vec![WindowWeights::Shifted],
+                _ => vec![WindowWeights::Shifted, WindowWeights::Exact],
+            };
+            for kind in [WindowWeights::Exact, WindowWeights::Shifted] {
+                // A copy whose push made the other sum, which it must then not take.
+                let mut other = memory.clone();
+                other.sums.window_weights =
+                    if kind == WindowWeights::Exact { WindowWeights::Shifted } else { WindowWeights::Exact };
+                other.sums.window = f64::NAN;
+                let made = memory.sums.window_weights;
+                assert_eq!(
+                    query(&other, kind),
+                    query(&memory.clone(), kind),
+                    "sample {k}: {kind:?}, the push made {made:?}"
+                );
+            }
+            for kind in kinds {
+                (made_by_push, made_by_query) = if kind == memory.sums.window_weights {
+                    (made_by_push + 1, made_by_query)
+                } else {
+                    (made_by_push, made_by_query + 1)
+                };
+                match kind {
+                    WindowWeights::Exact => memory.lagged_sum(),
+                    WindowWeights::Shifted => memory.lagged_sum_after(0.5),
+                };
+            }
+        }
+        assert!(made_by_push > 100 && made_by_query > 50, "{made_by_push} sums by pushes, {made_by_query} by queries");
     }
 
     /// Memories pushed together hold the numbers and give the sums of the same memories pushed one by

@@ -15,6 +15,7 @@
 use clap::Parser;
 use fractional::{Memory, MemoryChoice, MemoryFactory, SoeMethod};
 use packaging::hot_paths::{self, CallPattern, Spread, thread_cpu_seconds};
+use std::ffi::{c_char, c_int};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -90,28 +91,52 @@ fn row(what: &str, per_window: usize, names: &[String], spreads: Vec<Spread>, pa
     }
 }
 
-/// The C floor, built once for the run's rows.
-fn build_soe_floor() -> Result<PathBuf, String> {
-    let binary = PathBuf::from("target/soe_floor");
-    let built = Command::new("gcc")
-        .args(["-O3", "-mavx2", "-ffp-contract=off", "-o"])
-        .arg(&binary)
-        .arg("../shared/bench-anchors/soe_floor.c")
-        .status()
-        .map_err(|e| format!("cannot run gcc: {e}"))?;
-    if !built.success() {
-        return Err("gcc could not build ../shared/bench-anchors/soe_floor.c".into());
-    }
-    Ok(binary)
+/// The C floor `../shared/bench-anchors/soe_floor.c`, compiled with its own flags into a library of this
+/// process, its `main` renamed: its two-pass step is then timed in windows that alternate with ours in
+/// this thread, so that both meet the machine at the same moments. Run as a process of its own after
+/// ours, the floor met other moments and its own placement in memory, and the ratio moved between 0.9
+/// and 1.9 from one run to the next.
+struct Floor {
+    /// Its `main(argc, argv)`, which sets its arrays for K modes and times its own three repetitions.
+    main: unsafe extern "C" fn(c_int, *const *const c_char) -> c_int,
+    /// One step: the window against its weights, the modes against theirs, then the modes updated.
+    two_pass: unsafe extern "C" fn(f64, *mut c_int) -> f64,
+    _library: libloading::Library,
 }
 
-/// ns per step of the C floor's two-pass SoeGl step at K modes, one figure per repetition it prints.
-fn soe_floor(binary: &Path, modes: usize) -> Result<Vec<f64>, String> {
-    let done = Command::new(binary).arg(modes.to_string()).output().map_err(|e| format!("{e}"))?;
-    let text = String::from_utf8_lossy(&done.stdout);
-    let figures: Vec<f64> =
-        text.lines().filter_map(|l| l.split("two-pass ").nth(1)?.split(" ns").next()?.trim().parse().ok()).collect();
-    if figures.is_empty() { Err(format!("soe_floor printed no two-pass figure: {text}")) } else { Ok(figures) }
+impl Floor {
+    fn build() -> Result<Floor, String> {
+        let library = std::env::current_dir().map_err(|e| e.to_string())?.join("target/libsoe_floor.so");
+        let built = Command::new("gcc")
+            .args(["-O3", "-mavx2", "-ffp-contract=off", "-shared", "-fPIC", "-Dmain=soe_floor_main", "-o"])
+            .arg(&library)
+            .arg("../shared/bench-anchors/soe_floor.c")
+            .status()
+            .map_err(|e| format!("cannot run gcc: {e}"))?;
+        if !built.success() {
+            return Err("gcc could not build ../shared/bench-anchors/soe_floor.c".into());
+        }
+        // SAFETY: the library just built from the floor's source, whose only initialization is libc's.
+        let library = unsafe { libloading::Library::new(&library) }.map_err(|e| e.to_string())?;
+        // SAFETY: the floor defines both with these signatures (main as C declares it).
+        unsafe {
+            let main = *library.get(b"soe_floor_main\0").map_err(|e| e.to_string())?;
+            let two_pass = *library.get(b"two_pass\0").map_err(|e| e.to_string())?;
+            Ok(Floor { main, two_pass, _library: library })
+        }
+    }
+
+    /// The floor's arrays set for K modes, by its own main (which prints its own three repetitions).
+    fn set_modes(&self, modes: usize) {
+        let k = std::ffi::CString::new(modes.to_string()).expect("digits have no NUL");
+        let arguments = [c"soe_floor".as_ptr(), k.as_ptr()];
+        println!("the C floor's own run, which sets its arrays for K = {modes}:");
+        // SAFETY: argv holds argc C strings that live through the call. Its main ends without a return,
+        // which only a program's own main may: the value it leaves means nothing.
+        unsafe { (self.main)(2, arguments.as_ptr()) };
+        // SAFETY: fflush(NULL) flushes every C stream: the floor's lines come before ours.
+        unsafe { libc::fflush(std::ptr::null_mut()) };
+    }
 }
 
 /// The plant's call pattern from Python through fmpy's `FMU2Slave`, and Feedthrough's with the same
@@ -200,15 +225,14 @@ fn memories_in_the_loop(ssp: &Path, reps: usize, today: &str) -> Result<Row, Str
 }
 
 /// One SoeGl step as the controller calls it (the sum at the new sample, then the push) with the design
-/// `method` makes for order 0.5 at 1e-9 over 100,001 samples, in rounds with the C floor: three windows of
-/// ours, then one run of the floor, which times three of its own; window i of a round is paired with the
-/// floor's i-th. The floor has the design's K, or `floor_modes` (the other design's, for the same bound).
-/// Returns the design's K.
+/// `method` makes for order 0.5 at 1e-9 over 100,001 samples, in windows that alternate with the C
+/// floor's two-pass step. The floor has the design's K, or `floor_modes` (the other design's, for the
+/// same bound). Returns the design's K.
 fn soegl_row(
     rows: &mut Vec<Row>,
     reps: usize,
     today: &str,
-    floor_binary: &Result<PathBuf, String>,
+    floor: &Result<Floor, String>,
     method: SoeMethod,
     floor_modes: Option<usize>,
 ) -> Result<usize, String> {
@@ -225,27 +249,25 @@ fn soegl_row(
         memory.push(x);
         k += 1;
     };
-    let mut ours = Vec::new();
-    let mut floor = Ok(Vec::new());
-    for _ in 0..reps.div_ceil(3) {
-        ours.extend(alternating(3, 2_000_000, &mut [Box::new(&mut step) as Box<dyn FnMut()>])[0].samples.clone());
-        floor = floor.and_then(|mut figures: Vec<f64>| {
-            let run = soe_floor(floor_binary.as_ref().map_err(String::clone)?, floor_modes)?;
-            if run.len() != 3 {
-                return Err(format!("soe_floor printed {} two-pass figures, not 3", run.len()));
-            }
-            figures.extend(run);
-            Ok(figures)
-        });
-    }
-    std::hint::black_box(sink);
+    let timed = floor.as_ref().map_err(String::clone).map(|floor| {
+        floor.set_modes(floor_modes);
+        let (mut head, mut k, mut sink) = (0 as c_int, 0u64, 0.0);
+        let mut floor_step = || {
+            // SAFETY: head is the floor's window position, 0 to 15, as its main keeps it.
+            sink += unsafe { (floor.two_pass)(1e-3 * (k & 255) as f64, &mut head) };
+            k += 1;
+        };
+        let spreads = alternating(reps, 2_000_000, &mut [Box::new(&mut step), Box::new(&mut floor_step)]);
+        std::hint::black_box(sink);
+        spreads
+    });
     let names =
         [today.to_string(), format!("C floor at K = {floor_modes} (two-pass, gcc -O3 -mavx2 -ffp-contract=off)")];
     let (what, note) = match method {
         SoeMethod::Trapezoidal => (
             format!("SoeGl step at K = {modes} (ns)"),
-            "ratio: SoeGl over the C floor at the same K (2e6 steps a window; the floor's windows are its own runs' \
-             three, right after ours)"
+            "ratio: SoeGl over the C floor at the same K (2e6 steps a window, the floor's two-pass step in a library of \
+             this process, in turns with ours)"
                 .to_string(),
         ),
         SoeMethod::Balanced => (
@@ -256,12 +278,14 @@ fn soegl_row(
             ),
         ),
     };
-    rows.push(match floor {
-        Ok(figures) => row(&what, 2_000_000, &names, vec![Spread::of(ours), Spread::of(figures)], true, &note),
+    rows.push(match timed {
+        Ok(spreads) => row(&what, 2_000_000, &names, spreads, true, &note),
         Err(e) => {
-            row(&what, 2_000_000, &names[..1], vec![Spread::of(ours)], true, &format!("C floor not measured: {e}"))
+            let ours = alternating(reps, 2_000_000, &mut [Box::new(&mut step)]);
+            row(&what, 2_000_000, &names[..1], ours, true, &format!("C floor not measured: {e}"))
         }
     });
+    std::hint::black_box(sink);
     Ok(modes)
 }
 
@@ -363,7 +387,7 @@ fn run(a: &Arguments) -> Result<(), String> {
         "a later run in this process, to its first row: the archives were unpacked and loaded by the first (for the baseline's too: the master is this one), so what remains is reading the SSP, instantiating, initializing, and the controller's memory design unless its library kept it; a first run is `first_run_fixed_cost` in INSTRUCTIONS.md",
     ));
 
-    let floor = build_soe_floor();
+    let floor = Floor::build();
     let trapezoidal_modes = soegl_row(&mut rows, reps, &today, &floor, SoeMethod::Trapezoidal, None)?;
     soegl_row(&mut rows, reps, &today, &floor, SoeMethod::Balanced, Some(trapezoidal_modes))?;
 
