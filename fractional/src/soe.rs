@@ -751,6 +751,7 @@ impl SoeGl {
         &self.design
     }
 
+    #[inline(always)]
     fn lags(&self) -> &[f64; WINDOW] {
         lags_of(&self.window, self.head)
     }
@@ -818,7 +819,7 @@ impl SoeGl {
 impl SoeGl {
     /// The window against the weights of `kind`: the last push's sum where it was of that kind, or else
     /// the same sum made here, and then made by the pushes (see `WindowWeights`).
-    #[inline]
+    #[inline(always)]
     fn window_sum(&self, kind: WindowWeights) -> f64 {
         if self.sums.window_weights == kind {
             return self.sums.window;
