@@ -147,6 +147,11 @@ fn balanced_designs_take_at_most_two_thirds_of_the_modes() {
             }
         }
     }
+    // The cut starts from a design for a tenth of the tolerance where one can be made: for the
+    // controller's default (order 0.5, 1e-9 over 100,001 lags) its cut keeps 24 modes, where the cut of
+    // the design for the tolerance itself keeps 25.
+    let default = SoeDesign::balanced(0.5, 1e-9, 100_001).unwrap();
+    assert_eq!((default.modes.len(), default.method), (24, SoeMethod::Balanced));
 }
 
 #[test]
