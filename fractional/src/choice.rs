@@ -16,6 +16,8 @@ pub enum MemoryChoice {
 /// One GL memory of any kind, cloneable and restorable from plain numbers.
 // Kept inline: an operator holds one memory for its life, and a Box would add an indirection to every step.
 #[allow(clippy::large_enum_variant)]
+// An explicit tag: a match then loads one byte, where decoding the compiler's niche in a Vec's capacity took
+// five instructions more at every query and push.
 #[derive(Clone, Debug, PartialEq)]
 #[repr(u8)]
 pub enum GlMemory {

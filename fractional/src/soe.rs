@@ -421,6 +421,20 @@ impl Lanes {
         let wide = false;
         Lanes { lambda, weight, far, exact, shifted, chunks, wide }
     }
+
+    fn window_weights(&self, kind: WindowWeights) -> &[f64; WINDOW] {
+        match kind {
+            WindowWeights::Exact => &self.exact,
+            WindowWeights::Shifted => &self.shifted,
+        }
+    }
+
+    /// The window against the weights of `kind`, in the portable form: the sum the AVX pass makes, the
+    /// same numbers added in the same order.
+    #[inline(always)]
+    fn window_sum(&self, lags: &[f64; WINDOW], kind: WindowWeights) -> f64 {
+        reduce(dot_lanes(self.window_weights(kind), lags))
+    }
 }
 
 /// What a push computes for the queries until the next one: one sum of the window, and the weights
@@ -445,15 +459,6 @@ enum WindowWeights {
     #[default]
     Exact,
     Shifted,
-}
-
-impl Lanes {
-    fn window_weights(&self, kind: WindowWeights) -> &[f64; WINDOW] {
-        match kind {
-            WindowWeights::Exact => &self.exact,
-            WindowWeights::Shifted => &self.shifted,
-        }
-    }
 }
 
 /// A dot product's lanes added in pairs, (l0 + l1, l2 + l3): the dot product is their sum, and a query
@@ -673,11 +678,7 @@ unsafe fn look_ahead_portable<const N: usize>(memories: [*mut SoeGl; N]) {
             }
         }
         let kind = last_query.get();
-        *sums = Sums {
-            window: reduce(dot_lanes(l.window_weights(kind), lags)),
-            window_weights: kind,
-            weighted_ahead: pair(acc),
-        };
+        *sums = Sums { window: l.window_sum(lags, kind), window_weights: kind, weighted_ahead: pair(acc) };
     }
 }
 
@@ -808,15 +809,13 @@ impl SoeGl {
         let (l, lags) = (&memory.lanes, lags_of(&memory.window, memory.head));
         let kind = memory.last_query.get();
         memory.sums = Sums {
-            window: reduce(dot_lanes(l.window_weights(kind), lags)),
+            window: l.window_sum(lags, kind),
             window_weights: kind,
             weighted_ahead: pair(dot_lanes(&l.weight, &memory.modes)),
         };
         Ok(memory)
     }
-}
 
-impl SoeGl {
     /// The window against the weights of `kind`: the last push's sum where it was of that kind, or else
     /// the same sum made here, and then made by the pushes (see `WindowWeights`).
     #[inline(always)]
@@ -825,7 +824,7 @@ impl SoeGl {
             return self.sums.window;
         }
         self.last_query.set(kind);
-        reduce(dot_lanes(self.lanes.window_weights(kind), self.lags()))
+        self.lanes.window_sum(self.lags(), kind)
     }
 }
 
@@ -955,8 +954,9 @@ mod tests {
     }
 
     /// A query answers the same bits whether the last push summed the window for it or the query sums
-    /// it itself: at every sample, a copy of the memory that last answered the other kind of query gives
-    /// both queries the memory's own bits, whichever kinds of query came before.
+    /// it itself: at every sample, for each kind of query, a copy whose push is marked as having made
+    /// the other sum (and whose sum is spoiled) answers with the memory's own bits, whichever kinds of
+    /// query came before.
     #[test]
     fn the_window_sum_a_push_makes_is_the_one_a_query_makes() {
         let design = Arc::new(SoeDesign::new(0.5, 1e-9, 1000).expect("a design"));
@@ -982,6 +982,7 @@ mod tests {
                     if kind == WindowWeights::Exact { WindowWeights::Shifted } else { WindowWeights::Exact };
                 other.sums.window = f64::NAN;
                 let made = memory.sums.window_weights;
+                // The memory asked through a copy too: a query may change which sum the next push makes.
                 assert_eq!(
                     query(&other, kind),
                     query(&memory.clone(), kind),
