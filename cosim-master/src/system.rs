@@ -100,21 +100,21 @@ struct Element {
     name: String,
     unit: Box<dyn Unit>,
     output_vrs: Vec<u32>,
-    outputs: Vec<f64>,
+    /// Where its outputs sit in the point's values (`Simulation::point`), in the order of `output_vrs`.
+    outputs: std::ops::Range<usize>,
 }
 
-/// Inputs set in one call: their value references, the (element, output index) each comes from, and
+/// Inputs set in one call: their value references, where in the point's values each comes from, and
 /// the values to pass.
 struct InputGroup {
     vrs: Vec<u32>,
-    sources: Vec<(usize, usize)>,
+    sources: Vec<usize>,
     values: Vec<f64>,
 }
 
 impl InputGroup {
-    fn of<'a>(inputs: impl Iterator<Item = &'a (u32, usize, usize)>) -> InputGroup {
-        let (vrs, sources): (Vec<u32>, Vec<(usize, usize)>) =
-            inputs.map(|&(vr, from, slot)| (vr, (from, slot))).unzip();
+    fn of<'a>(inputs: impl Iterator<Item = &'a (u32, usize)>) -> InputGroup {
+        let (vrs, sources): (Vec<u32>, Vec<usize>) = inputs.copied().unzip();
         InputGroup { values: vec![0.0; vrs.len()], vrs, sources }
     }
 }
@@ -202,6 +202,9 @@ fn recorded_columns(columns: &[String], names: &[String]) -> Result<Vec<usize>, 
 /// The system, initialized and connected, stepped one communication point at a time.
 pub struct Simulation {
     elements: Vec<Element>,
+    /// The current communication point's row: the time, then every element's Real outputs as read there,
+    /// element by element (the columns). The exchange reads its inputs from here.
+    point: Vec<f64>,
     /// The Gauss-Seidel visiting order.
     order: Vec<usize>,
     /// The order in which the elements step: those that may return early first, each with that flag.
@@ -439,8 +442,10 @@ impl Simulation {
         };
 
         let mut elements = Vec::new();
-        // Each element's connected inputs: (value reference, source element, output index).
+        // Each element's connected inputs: (value reference, source element, its column in the point).
         let mut connected: Vec<Vec<(u32, usize, usize)>> = Vec::new();
+        let first_column =
+            |element: usize| 1 + descriptions[..element].iter().map(|d| d.real_outputs().count()).sum::<usize>();
         for (i, unit) in units.into_iter().enumerate() {
             let d = unit.description();
             // The trace and the exchange are of Real signals; an FMU's other outputs are not read.
@@ -462,11 +467,11 @@ impl Simulation {
                 if input.causality != "input" || input.type_name != "Real" {
                     return Err(format!("connection to {}.{}: not a Real input", c.to.0, c.to.1));
                 }
-                inputs.push((input.value_reference, from, slot));
+                inputs.push((input.value_reference, from, first_column(from) + slot));
             }
             elements.push(Element {
                 name: system.components[i].name.clone(),
-                outputs: vec![0.0; output_vrs.len()],
+                outputs: first_column(i)..first_column(i) + output_vrs.len(),
                 output_vrs,
                 unit,
             });
@@ -494,17 +499,20 @@ impl Simulation {
             .enumerate()
             .map(|(i, inputs)| {
                 let earlier = |&&(_, from, _): &&(u32, usize, usize)| position(from) < position(i);
-                [
-                    InputGroup::of(inputs.iter().filter(earlier)),
-                    InputGroup::of(inputs.iter().filter(|input| !earlier(input))),
-                    InputGroup::of(inputs.iter()),
-                ]
+                let sourced = |(vr, _, column): &(u32, usize, usize)| (*vr, *column);
+                let [earlier, later, all]: [Vec<(u32, usize)>; 3] = [
+                    inputs.iter().filter(earlier).map(sourced).collect(),
+                    inputs.iter().filter(|input| !earlier(input)).map(sourced).collect(),
+                    inputs.iter().map(sourced).collect(),
+                ];
+                [InputGroup::of(earlier.iter()), InputGroup::of(later.iter()), InputGroup::of(all.iter())]
             })
             .collect();
         let early = |i: &&usize| elements[**i].unit.description().might_return_early;
         let stepping =
             order.iter().filter(early).chain(order.iter().filter(|i| !early(i))).map(|i| (*i, early(&i))).collect();
         let mut simulation = Simulation {
+            point: vec![0.0; columns.len()],
             elements,
             input_groups,
             order,
@@ -560,7 +568,7 @@ impl Simulation {
 
     fn read(&mut self, i: usize) -> Result<(), String> {
         let el = &mut self.elements[i];
-        el.unit.get_reals(&el.output_vrs, &mut el.outputs)
+        el.unit.get_reals(&el.output_vrs, &mut self.point[el.outputs.clone()])
     }
 
     /// Sets the inputs of element i whose sources are visited earlier (or later) at a point, or all.
@@ -568,14 +576,12 @@ impl Simulation {
     #[inline(always)]
     fn set_inputs(&mut self, i: usize, which: Sources) -> Result<(), String> {
         let group = &mut self.input_groups[i][which as usize];
-        for (value, &(from, slot)) in group.values.iter_mut().zip(&group.sources) {
-            *value = self.elements[from].outputs[slot];
+        for (value, &column) in group.values.iter_mut().zip(&group.sources) {
+            *value = self.point[column];
         }
         if group.vrs.is_empty() { Ok(()) } else { self.elements[i].unit.set_reals(&group.vrs, &group.values) }
     }
 
-    /// Exchanges the values at the current communication point and writes its row; then, unless it is
-    /// the last point, steps every element.
     /// Whether the last communication point (the stop time) has been advanced.
     pub fn finished(&self) -> bool {
         self.done
@@ -602,7 +608,12 @@ impl Simulation {
         }
     }
 
+    /// Exchanges the values at the current communication point and writes its row into `row`, one number
+    /// per column; then, unless it is the last point, steps every element.
     pub fn advance(&mut self, row: &mut [f64]) -> Result<(), String> {
+        if row.len() != self.point.len() {
+            return Err(format!("a row of {} numbers for {} columns", row.len(), self.point.len()));
+        }
         let t = self.time;
         let n = self.elements.len();
         match self.coupling {
@@ -619,12 +630,8 @@ impl Simulation {
                 }
             }
         }
-        row[0] = t;
-        let mut column = 1;
-        for el in &self.elements {
-            row[column..column + el.outputs.len()].copy_from_slice(&el.outputs);
-            column += el.outputs.len();
-        }
+        self.point[0] = t;
+        row.copy_from_slice(&self.point);
         let last = match self.clock {
             Clock::Grid => self.k >= self.steps,
             Clock::Summed | Clock::Steps(_) => t >= self.stop,

@@ -56,11 +56,27 @@ pub(crate) fn call_in<M: Model>(
     if instance.logger.wants_trace() {
         instance.logger.trace(&format!("{function} in state {}", state.name()));
     }
-    let failure = match crate::library::guarded(|| body(&mut *instance)) {
-        Ok(Ok(())) => return fmi2Status::OK,
-        Ok(Err(failure)) => failure,
-        Err(panic) => Failure::error(panic),
-    };
+    run(instance, function, body)
+}
+
+/// Runs `body` on an instance whose call has passed its checks, under the panic guard; a failure is
+/// logged with the function's name and moves the state machine, out of the way of the calls that pass.
+#[inline(always)]
+pub(crate) fn run<M: Model>(
+    instance: &mut Instance<M>,
+    function: &'static str,
+    body: impl FnOnce(&mut Instance<M>) -> Result<(), Failure>,
+) -> fmi2Status {
+    match crate::library::guarded(|| body(&mut *instance)) {
+        Ok(Ok(())) => fmi2Status::OK,
+        Ok(Err(failure)) => failed(instance, function, failure),
+        Err(panic) => failed(instance, function, Failure::error(panic)),
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn failed<M: Model>(instance: &mut Instance<M>, function: &'static str, failure: Failure) -> fmi2Status {
     let message = format!("{function}: {}", failure.message);
     match failure.status {
         fmi2Status::Warning => instance.logger.log(fmi2Status::Warning, crate::logger::CATEGORY_WARNING, &message),
@@ -169,25 +185,50 @@ pub(crate) fn whole_way<T>(call: impl FnOnce() -> T) -> T {
     call()
 }
 
-/// The short way of a get of Reals (fmi2GetReal, fmi3GetFloat64): values already computed, of Real
-/// variables of the table. False where the call must go the whole way.
+/// A co-simulation step (fmi2DoStep, fmi3DoStep): where `ready` lets it, `body` runs with no other
+/// check before it; anything else goes the whole way, which says what is wrong.
+#[inline(always)]
+pub(crate) fn step_call<M: Model>(
+    face: Face,
+    c: fmi2Component,
+    function: &'static str,
+    body: impl FnOnce(&mut Instance<M>) -> Result<(), Failure>,
+) -> fmi2Status {
+    if let Some(instance) = ready::<M>(face, c, state::DO_STEP)
+        && instance.interface() == Interface::CoSimulation
+    {
+        return run(instance, function, body);
+    }
+    whole_way(|| call_for_in::<M>(face, c, function, Interface::CoSimulation, state::DO_STEP, body))
+}
+
+/// The short way of a get of Reals (fmi2GetReal, fmi3GetFloat64) of Real variables of the table: the
+/// values already computed are copied with no model code run, and stale ones computed first under the
+/// panic guard. None where the call must go the whole way.
 ///
 /// # Safety
 /// `vr` and `value` must be NULL or hold `n` elements.
 #[inline(always)]
-pub(crate) unsafe fn got_computed_reals<M: Model>(
+pub(crate) unsafe fn get_table_reals<M: Model>(
     face: Face,
     c: fmi2Component,
+    function: &'static str,
     vr: *const fmi2ValueReference,
     n: size_t,
     value: *mut fmi2Real,
-) -> bool {
+) -> Option<fmi2Status> {
     // SAFETY: passed on from the caller.
     let arrays = unsafe { (array(vr, n), array_mut(value, n)) };
-    match (ready::<M>(face, c, state::GET_VALUES), arrays) {
-        (Some(instance), (Some(vrs), Some(out))) => instance.copy_computed_reals(vrs, out),
-        _ => false,
+    let (Some(instance), (Some(vrs), Some(out))) = (ready::<M>(face, c, state::GET_VALUES), arrays) else {
+        return None;
+    };
+    if instance.copy_computed_reals(vrs, out) {
+        return Some(fmi2Status::OK);
     }
+    if !instance.all_reals(vrs) {
+        return None;
+    }
+    Some(run(instance, function, |inst| inst.get(BaseType::Real, vrs, out, |v, i| v.reals[i])))
 }
 
 /// The short way of a set of Reals (fmi2SetReal, fmi3SetFloat64): inputs, each within its range.
@@ -442,8 +483,8 @@ pub unsafe fn get_real<M: Model>(
     value: *mut fmi2Real,
 ) -> fmi2Status {
     // SAFETY: passed on from the caller.
-    if unsafe { got_computed_reals::<M>(Face::Fmi2, c, vr, nvr, value) } {
-        return fmi2Status::OK;
+    if let Some(status) = unsafe { get_table_reals::<M>(Face::Fmi2, c, "fmi2GetReal", vr, nvr, value) } {
+        return status;
     }
     whole_way(|| {
         call::<M>(c, "fmi2GetReal", state::GET_VALUES, |inst| {
@@ -837,7 +878,7 @@ pub fn do_step<M: Model>(
     step: fmi2Real,
     _no_set_prior: fmi2Boolean,
 ) -> fmi2Status {
-    call_for::<M>(c, "fmi2DoStep", Interface::CoSimulation, state::DO_STEP, |inst| inst.do_step(current, step))
+    step_call::<M>(Face::Fmi2, c, "fmi2DoStep", |inst| inst.do_step(current, step))
 }
 
 /// # Safety

@@ -330,8 +330,10 @@ pub unsafe fn get_float64<M: Model>(
     n_values: size_t,
 ) -> fmi3Status {
     // SAFETY: passed on from the caller. `time` is no variable of the table, so it goes the whole way.
-    if n_vr == n_values && unsafe { ffi::got_computed_reals::<M>(FACE, c, vr, n_vr, value) } {
-        return fmi3Status::OK;
+    if n_vr == n_values
+        && let Some(status) = unsafe { ffi::get_table_reals::<M>(FACE, c, "fmi3GetFloat64", vr, n_vr, value) }
+    {
+        return fmi3_status(status);
     }
     ffi::whole_way(|| {
         call::<M>(c, "fmi3GetFloat64", state::GET_VALUES, |inst| {
@@ -891,7 +893,7 @@ pub unsafe fn do_step<M: Model>(
     early_return: *mut fmi3Boolean,
     last_successful_time: *mut fmi3Float64,
 ) -> fmi3Status {
-    call_for::<M>(c, "fmi3DoStep", Interface::CoSimulation, state::DO_STEP, |inst| {
+    fmi3_status(ffi::step_call::<M>(FACE, c, "fmi3DoStep", |inst| {
         if event_handling_needed.is_null()
             || terminate_simulation.is_null()
             || early_return.is_null()
@@ -913,5 +915,5 @@ pub unsafe fn do_step<M: Model>(
             }
         }
         outcome
-    })
+    }))
 }

@@ -505,6 +505,12 @@ impl<M: Model> Instance<M> {
         true
     }
 
+    /// Every value reference is of a Real variable of the table.
+    #[inline]
+    pub(crate) fn all_reals(&self, vrs: &[u32]) -> bool {
+        self.access.all_of(BaseType::Real, vrs)
+    }
+
     /// Real values already computed (none stale), copied out with no model code run: what a master gets
     /// at every step, with nothing that can go wrong. False, with `out` perhaps partly written, where `get`
     /// must run (a value to compute, a reference that is no Real).

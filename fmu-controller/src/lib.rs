@@ -342,10 +342,12 @@ fn horizon_note(settings: &Settings, start: f64, stop: Option<f64>) -> Option<St
 }
 
 impl FosmcStcController {
-    fn law(&mut self, ctx: &Context) -> Result<&mut Law, Failure> {
+    /// The law, made on first use. Of the field, not of `self`, so that `do_step` can read the pending
+    /// sample beside it.
+    fn law_in<'a>(law: &'a mut Option<Law>, ctx: &Context) -> Result<&'a mut Law, Failure> {
         // No parameter is tunable: the settings change only before the end of initialization, where
         // `calculate` starts the law anew, and with an FMU state, which brings its own law.
-        if self.law.is_none() {
+        if law.is_none() {
             let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
             let (factory, provenance) = memory_factory(&wanted)?;
             let how = match provenance {
@@ -362,19 +364,94 @@ impl FosmcStcController {
                 }
                 _ => 0,
             };
-            self.law = Some(Law::new(wanted, factory, capacity)?);
+            *law = Some(Law::new(wanted, factory, capacity)?);
         }
-        Ok(self.law.as_mut().expect("just set"))
+        Ok(law.as_mut().expect("just set"))
     }
 
-    /// A sample whose every output is a finite number.
-    fn checked(sample: Sample, time: f64) -> Result<Sample, Failure> {
+    /// Takes every grid instant from the current time up to the end of the step (the end excluded: its
+    /// sample follows the inputs set there). The instant at the current time uses the sample evaluated
+    /// with the inputs set there; the others, which a coarse or off-grid step passes, the inputs held since
+    /// the step began.
+    fn take_samples(&mut self, ctx: &mut Context, step: f64) -> Result<(), Failure> {
+        let held = measurement(ctx.values);
+        let (time, start) = (ctx.time, ctx.start_time);
+        let end = time + step;
+        let law = Self::law_in(&mut self.law, ctx)?;
+        let pending = &self.pending;
+        let h = law.settings.sample_period;
+        let passed = (end - grid_instant(start, law.samples(), h)) / h;
+        if passed > MAX_SAMPLES_PER_STEP as f64 {
+            return Err(Failure::discard(format!(
+                "the step from {} by {} passes {} sample instants of sample_period = {}, more than {MAX_SAMPLES_PER_STEP} in one call: \
+                 take shorter steps",
+                number(time),
+                number(step),
+                number(passed.floor()),
+                number(h)
+            )));
+        }
+        let mut taken = 0u64;
+        let mut held_samples = 0u64;
+        loop {
+            let k = law.samples();
+            let instant = grid_instant(start, k, h);
+            if instant >= end - GRID_TOLERANCE * h {
+                break;
+            }
+            let evaluated;
+            let sample = match pending {
+                Some((j, sample)) if *j == k && on_grid(time, instant, h) => sample,
+                _ => {
+                    held_samples += 1;
+                    evaluated = law.evaluate(instant, &held);
+                    Self::check(&evaluated, instant)?;
+                    &evaluated
+                }
+            };
+            if law.settings.memory == MemoryChoice::Full && k >= MAX_FULL_SAMPLES as u64 {
+                return Err(Failure::discard(format!(
+                    "memory = 1 (FullGl) holds its limit of {MAX_FULL_SAMPLES} samples; use memory = 2 (SoeGl) for longer runs"
+                )));
+            }
+            law.commit(sample);
+            Self::write_outputs(ctx.values, sample);
+            taken += 1;
+            if let MemoryChoice::SumOfExponentials { horizon, .. } = law.settings.memory
+                && law.samples() == horizon as u64 + 1
+            {
+                ctx.log_event(&format!(
+                        "t = {}: past the memory design's horizon of {horizon} samples; its error bound is no longer guaranteed",
+                        number(instant)
+                    ));
+            }
+        }
+        if taken > 1 && !self.coarse_logged {
+            // A master that exchanges data less often than the law samples opens the loop for the samples
+            // in between: the first such step says so, once, as a warning every tool shows. (A step from
+            // off the grid that passes one instant holds the measurement for less than a period: no warning.)
+            self.coarse_logged = true;
+            return Err(Failure::warning(format!(
+                "the step from {} by {} takes {taken} samples of sample_period = {}, {held_samples} of them with the \
+                 measurement held since the step began: the loop is open between communication points. Step at \
+                 sample_period, or set sample_period to the communication step (warned once)",
+                number(time),
+                number(step),
+                number(h)
+            )));
+        }
+        Ok(())
+    }
+
+    /// Refuses a sample with an output that is not a finite number. By reference: a Sample is some
+    /// 200 bytes, which a move would copy at every step.
+    fn check(sample: &Sample, time: f64) -> Result<(), Failure> {
         for (name, x) in [("u", sample.u), ("s", sample.s), ("e", sample.e), ("q_d", sample.q_d)] {
             if !x.iter().all(|c| c.is_finite()) {
                 return Err(Failure::error(format!("{name} left the finite numbers at t = {}", number(time))));
             }
         }
-        Ok(sample)
+        Ok(())
     }
 
     fn write_outputs(v: &mut Values, sample: &Sample) {
@@ -410,7 +487,7 @@ impl Model for FosmcStcController {
         }
         let m = measurement(ctx.values);
         let (time, start) = (ctx.time, ctx.start_time);
-        let law = self.law(ctx)?;
+        let law = Self::law_in(&mut self.law, ctx)?;
         let (modes, weight_error) = (law.memory().modes(), law.memory().weight_error());
         let k = law.samples();
         let instant = grid_instant(start, k, law.settings.sample_period);
@@ -418,7 +495,8 @@ impl Model for FosmcStcController {
             // Between grid instants the outputs hold those of the last sample.
             return Ok(());
         }
-        let sample = Self::checked(law.evaluate(instant, &m), instant)?;
+        let sample = law.evaluate(instant, &m);
+        Self::check(&sample, instant)?;
         let v = &mut *ctx.values;
         Self::write_outputs(v, &sample);
         v.set_integer(Var::MemoryModes, modes as i32);
@@ -427,75 +505,11 @@ impl Model for FosmcStcController {
         Ok(())
     }
 
-    /// Takes every grid instant from the current time up to the end of the step (the end excluded: its
-    /// sample follows the inputs set there). The instant at the current time uses the sample evaluated
-    /// with the inputs set there; the others, which a coarse or off-grid step passes, the inputs held since
-    /// the step began.
     fn do_step(&mut self, ctx: &mut Context, step: f64) -> Result<(), Failure> {
-        let pending = self.pending.take();
-        let held = measurement(ctx.values);
-        let (time, start) = (ctx.time, ctx.start_time);
-        let end = time + step;
-        let law = self.law(ctx)?;
-        let h = law.settings.sample_period;
-        let passed = (end - grid_instant(start, law.samples(), h)) / h;
-        if passed > MAX_SAMPLES_PER_STEP as f64 {
-            return Err(Failure::discard(format!(
-                "the step from {} by {} passes {} sample instants of sample_period = {}, more than {MAX_SAMPLES_PER_STEP} in one call: \
-                 take shorter steps",
-                number(time),
-                number(step),
-                number(passed.floor()),
-                number(h)
-            )));
-        }
-        let mut taken = 0u64;
-        let mut held_samples = 0u64;
-        loop {
-            let k = law.samples();
-            let instant = grid_instant(start, k, h);
-            if instant >= end - GRID_TOLERANCE * h {
-                break;
-            }
-            let sample = match pending {
-                Some((j, sample)) if j == k && on_grid(time, instant, h) => sample,
-                _ => {
-                    held_samples += 1;
-                    Self::checked(law.evaluate(instant, &held), instant)?
-                }
-            };
-            if law.settings.memory == MemoryChoice::Full && k >= MAX_FULL_SAMPLES as u64 {
-                return Err(Failure::discard(format!(
-                    "memory = 1 (FullGl) holds its limit of {MAX_FULL_SAMPLES} samples; use memory = 2 (SoeGl) for longer runs"
-                )));
-            }
-            law.commit(&sample);
-            Self::write_outputs(ctx.values, &sample);
-            taken += 1;
-            if let MemoryChoice::SumOfExponentials { horizon, .. } = law.settings.memory
-                && law.samples() == horizon as u64 + 1
-            {
-                ctx.log_event(&format!(
-                        "t = {}: past the memory design's horizon of {horizon} samples; its error bound is no longer guaranteed",
-                        number(instant)
-                    ));
-            }
-        }
-        if taken > 1 && !self.coarse_logged {
-            // A master that exchanges data less often than the law samples opens the loop for the samples
-            // in between: the first such step says so, once, as a warning every tool shows. (A step from
-            // off the grid that passes one instant holds the measurement for less than a period: no warning.)
-            self.coarse_logged = true;
-            return Err(Failure::warning(format!(
-                "the step from {} by {} takes {taken} samples of sample_period = {}, {held_samples} of them with the \
-                 measurement held since the step began: the loop is open between communication points. Step at \
-                 sample_period, or set sample_period to the communication step (warned once)",
-                number(time),
-                number(step),
-                number(h)
-            )));
-        }
-        Ok(())
+        let outcome = self.take_samples(ctx, step);
+        // Taken or not, it was evaluated for the inputs of this step's start.
+        self.pending = None;
+        outcome
     }
 
     /// The next sample instant after `time`: one within the grid tolerance of `time` is `time` itself.
