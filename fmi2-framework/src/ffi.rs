@@ -228,7 +228,7 @@ pub(crate) unsafe fn get_table_reals<M: Model>(
     if !instance.all_reals(vrs) {
         return None;
     }
-    Some(run(instance, function, |inst| inst.get(BaseType::Real, vrs, out, |v, i| v.reals[i])))
+    Some(run(instance, function, |inst| inst.get_table_reals(vrs, out)))
 }
 
 /// The short way of a set of Reals (fmi2SetReal, fmi3SetFloat64): inputs, each within its range.

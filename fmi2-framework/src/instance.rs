@@ -511,6 +511,19 @@ impl<M: Model> Instance<M> {
         self.access.all_of(BaseType::Real, vrs)
     }
 
+    /// `get` of Reals of the table (`all_reals`), their references already checked.
+    #[inline]
+    pub(crate) fn get_table_reals(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), Failure> {
+        self.refresh()?;
+        for (slot, &vr) in out.iter_mut().zip(vrs) {
+            // all_reals found every reference in the table.
+            if let Some(&x) = self.values.reals.get(vr as usize) {
+                *slot = x;
+            }
+        }
+        Ok(())
+    }
+
     /// Real values already computed (none stale), copied out with no model code run: what a master gets
     /// at every step, with nothing that can go wrong. False, with `out` perhaps partly written, where `get`
     /// must run (a value to compute, a reference that is no Real).
@@ -579,7 +592,8 @@ impl<M: Model> Instance<M> {
             )));
         }
         let time = self.core.time;
-        if (current - time).abs() > time_tolerance(time, step) {
+        // The tolerances only where the times are not the same or the step ends past the stop time.
+        if current != time && (current - time).abs() > time_tolerance(time, step) {
             return Err(Failure::error(format!(
                 "communication point {} is not where the last step ended ({})",
                 number(current),
@@ -587,6 +601,7 @@ impl<M: Model> Instance<M> {
             )));
         }
         if let Some(stop) = self.core.stop_time
+            && current + step > stop
             && current + step > stop + time_tolerance(stop, step)
         {
             return Err(Failure::error(format!(

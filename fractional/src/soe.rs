@@ -598,19 +598,21 @@ mod wide {
     #[target_feature(enable = "avx")]
     pub(super) unsafe fn look_ahead<const N: usize>(memories: [*mut SoeGl; N]) {
         let Some(&first) = memories.first() else { return };
-        // SAFETY: the lanes live in the first memory's Arc, which it holds through the pass; nothing
-        // writes them.
+        // SAFETY: the lanes live in the first memory, which the caller keeps through the pass; the pass
+        // writes only the memories' modes and sums, never the lanes.
         let l: &Lanes = unsafe { &(*first).lanes };
         let mut chunks = l.chunks;
         // Each memory's pointer in a register, not read again through the memory at every chunk.
         let mut modes = [std::ptr::null_mut(); N];
         let mut leaving = [_mm256_set1_pd(0.0); N];
         for i in 0..N {
-            // SAFETY: by the caller, memory i is live and this pass's alone.
-            let m = unsafe { &mut *memories[i] };
-            chunks = chunks.min(m.modes.len() / LANES);
-            modes[i] = m.modes.as_mut_ptr();
-            leaving[i] = _mm256_set1_pd(m.lags()[WINDOW - 1]);
+            // SAFETY: by the caller, memory i is live and this pass's alone. Field by field, never the
+            // whole memory: the first one's lanes are borrowed above.
+            let (m_modes, window, head) =
+                unsafe { (&mut (*memories[i]).modes, &(*memories[i]).window, (*memories[i]).head) };
+            chunks = chunks.min(m_modes.len() / LANES);
+            modes[i] = m_modes.as_mut_ptr();
+            leaving[i] = _mm256_set1_pd(lags_of(window, head)[WINDOW - 1]);
         }
         // The design's slices held here too: the stores into the modes could otherwise be the Vecs' own.
         let (lambdas, fars, weights) = (&l.lambda[..], &l.far[..], &l.weight[..]);
@@ -637,7 +639,7 @@ mod wide {
             chunk(c, &mut sum);
         }
         for (memory, sum) in memories.into_iter().zip(sum) {
-            // SAFETY: as above; the pointer into its modes is no longer used.
+            // SAFETY: as above; the pointer into its modes and the first memory's lanes are no longer used.
             let m = unsafe { &mut *memory };
             let lags = lags_of(&m.window, m.head);
             let kind = m.last_query.get();
@@ -685,7 +687,9 @@ unsafe fn look_ahead_portable<const N: usize>(memories: [*mut SoeGl; N]) {
 #[derive(Clone, Debug)]
 pub struct SoeGl {
     design: Arc<SoeDesign>,
-    lanes: Arc<Lanes>,
+    /// In the memory itself, not behind a shared pointer: the pass then finds its columns with one load
+    /// fewer before its first (Zen 4: about 0.04 off the ratio to the C floor at K = 58).
+    lanes: Lanes,
     /// Lags 1..=WINDOW are `window[head..head + WINDOW]`, newest first: each sample is written twice,
     /// WINDOW apart, so that the window is always one contiguous slice. Unfilled lags are zero.
     window: [f64; 2 * WINDOW],
@@ -732,7 +736,7 @@ fn lags_of(window: &[f64; 2 * WINDOW], head: usize) -> &[f64; WINDOW] {
 
 impl SoeGl {
     pub fn new(design: Arc<SoeDesign>) -> Self {
-        let lanes = Arc::new(Lanes::of(&design));
+        let lanes = Lanes::of(&design);
         let modes = Chunks::zeros(lanes.lambda.len());
         // All zeros: the modes one push later and every sum of an empty memory.
         SoeGl {
@@ -902,11 +906,11 @@ mod tests {
         let column = |number: &mut dyn FnMut() -> f64| (0..k).map(|_| number()).collect::<Vec<f64>>();
         let (exact, shifted) = (window(number), window(number));
         let (lambda, weight, far) = (column(number), column(number), column(number));
-        let lanes = Arc::new(Lanes::new([Chunks::of(&lambda), Chunks::of(&weight), Chunks::of(&far)], exact, shifted));
+        let lanes = Lanes::new([Chunks::of(&lambda), Chunks::of(&weight), Chunks::of(&far)], exact, shifted);
         let design = Arc::new(SoeDesign::new(0.5, 1e-3, 100).expect("a design"));
         let mut memories: [SoeGl; N] = std::array::from_fn(|_| {
             let mut memory = SoeGl::new(Arc::clone(&design));
-            memory.lanes = Arc::clone(&lanes);
+            memory.lanes = lanes.clone();
             memory.head = (number().to_bits() % WINDOW as u64) as usize;
             let lags = window(number);
             memory.window = std::array::from_fn(|i| lags[i % WINDOW]);
