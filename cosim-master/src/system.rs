@@ -104,18 +104,20 @@ struct Element {
     outputs: std::ops::Range<usize>,
 }
 
-/// Inputs set in one call: their value references, where in the point's values each comes from, and
-/// the values to pass.
-struct InputGroup {
-    vrs: Vec<u32>,
-    sources: Vec<usize>,
-    values: Vec<f64>,
+/// One call of the exchange at a communication point.
+enum Exchange {
+    /// Sets inputs of an element: their value references, the point's columns their values come from,
+    /// and the values to pass.
+    Set { element: usize, vrs: Vec<u32>, sources: Vec<usize>, values: Vec<f64> },
+    /// Reads an element's outputs into its columns.
+    Read(usize),
 }
 
-impl InputGroup {
-    fn of<'a>(inputs: impl Iterator<Item = &'a (u32, usize)>) -> InputGroup {
-        let (vrs, sources): (Vec<u32>, Vec<usize>) = inputs.copied().unzip();
-        InputGroup { values: vec![0.0; vrs.len()], vrs, sources }
+impl Exchange {
+    /// The call that sets these inputs, (value reference, source column) each; none for no inputs.
+    fn set(element: usize, inputs: impl Iterator<Item = (u32, usize)>) -> Option<Exchange> {
+        let (vrs, sources): (Vec<u32>, Vec<usize>) = inputs.unzip();
+        (!vrs.is_empty()).then(|| Exchange::Set { element, values: vec![0.0; vrs.len()], vrs, sources })
     }
 }
 
@@ -205,14 +207,15 @@ pub struct Simulation {
     /// The current communication point's row: the time, then every element's Real outputs as read there,
     /// element by element (the columns). The exchange reads its inputs from here.
     point: Vec<f64>,
-    /// The Gauss-Seidel visiting order.
-    order: Vec<usize>,
     /// The order in which the elements step: those that may return early first, each with that flag.
     stepping: Vec<(usize, bool)>,
-    /// By element, its connected inputs whose sources are visited earlier at a point, later, and all of
-    /// them (indexed by [`Sources`]): split once, so that a step only copies values.
-    input_groups: Vec<[InputGroup; 3]>,
-    coupling: Coupling,
+    /// The exchange at a point before its row is written, in order. Gauss-Seidel: each element in the
+    /// visiting order gets the inputs from elements visited before it, then is read. Jacobi: every
+    /// element is read. Made once, with no call for an element without such inputs.
+    before_row: Vec<Exchange>,
+    /// The exchange after the row, before the steps (none at the last point): Gauss-Seidel, the inputs
+    /// from elements visited later, the feedback; Jacobi, all inputs.
+    after_row: Vec<Exchange>,
     columns: Vec<String>,
     /// The indices in a row of the columns the trace records.
     recorded: Vec<usize>,
@@ -245,11 +248,23 @@ fn value_of(description: &ParsedDescription, element: &str, variable: &str, text
     })
 }
 
-#[derive(Clone, Copy)]
-enum Sources {
-    Earlier = 0,
-    Later = 1,
-    All = 2,
+/// Makes the calls of an exchange, in order, with the point's values.
+fn exchange(calls: &mut [Exchange], elements: &mut [Element], point: &mut [f64]) -> Result<(), String> {
+    for call in calls {
+        match call {
+            Exchange::Set { element, vrs, sources, values } => {
+                for (value, &column) in values.iter_mut().zip(sources.iter()) {
+                    *value = point[column];
+                }
+                elements[*element].unit.set_reals(vrs, values)?;
+            }
+            Exchange::Read(element) => {
+                let el = &mut elements[*element];
+                el.unit.get_reals(&el.output_vrs, &mut point[el.outputs.clone()])?;
+            }
+        }
+    }
+    Ok(())
 }
 
 enum Typed {
@@ -494,30 +509,38 @@ impl Simulation {
         }
 
         let position = |i: usize| order.iter().position(|&o| o == i).expect("every element is ordered");
-        let input_groups = connected
-            .iter()
-            .enumerate()
-            .map(|(i, inputs)| {
-                let earlier = |&&(_, from, _): &&(u32, usize, usize)| position(from) < position(i);
-                let sourced = |(vr, _, column): &(u32, usize, usize)| (*vr, *column);
-                let [earlier, later, all]: [Vec<(u32, usize)>; 3] = [
-                    inputs.iter().filter(earlier).map(sourced).collect(),
-                    inputs.iter().filter(|input| !earlier(input)).map(sourced).collect(),
-                    inputs.iter().map(sourced).collect(),
-                ];
-                [InputGroup::of(earlier.iter()), InputGroup::of(later.iter()), InputGroup::of(all.iter())]
-            })
-            .collect();
+        // Element i's inputs whose sources are visited before it (or after it), as (vr, column).
+        let inputs_of = |i: usize, before: bool| {
+            connected[i]
+                .iter()
+                .filter(move |&&(_, from, _)| (position(from) < position(i)) == before)
+                .map(|&(vr, _, column)| (vr, column))
+        };
+        let (before_row, after_row): (Vec<Exchange>, Vec<Exchange>) = match options.coupling {
+            Coupling::GaussSeidel => (
+                order
+                    .iter()
+                    .flat_map(|&i| Exchange::set(i, inputs_of(i, true)).into_iter().chain([Exchange::Read(i)]))
+                    .collect(),
+                order.iter().filter_map(|&i| Exchange::set(i, inputs_of(i, false))).collect(),
+            ),
+            Coupling::Jacobi => (
+                order.iter().map(|&i| Exchange::Read(i)).collect(),
+                order
+                    .iter()
+                    .filter_map(|&i| Exchange::set(i, connected[i].iter().map(|&(vr, _, column)| (vr, column))))
+                    .collect(),
+            ),
+        };
         let early = |i: &&usize| elements[**i].unit.description().might_return_early;
         let stepping =
             order.iter().filter(early).chain(order.iter().filter(|i| !early(i))).map(|i| (*i, early(&i))).collect();
         let mut simulation = Simulation {
             point: vec![0.0; columns.len()],
             elements,
-            input_groups,
-            order,
+            before_row,
+            after_row,
             stepping,
-            coupling: options.coupling,
             columns,
             recorded,
             start: e.start_time,
@@ -566,22 +589,6 @@ impl Simulation {
         self.steps
     }
 
-    fn read(&mut self, i: usize) -> Result<(), String> {
-        let el = &mut self.elements[i];
-        el.unit.get_reals(&el.output_vrs, &mut self.point[el.outputs.clone()])
-    }
-
-    /// Sets the inputs of element i whose sources are visited earlier (or later) at a point, or all.
-    /// Inlined into the step, where most groups are empty.
-    #[inline(always)]
-    fn set_inputs(&mut self, i: usize, which: Sources) -> Result<(), String> {
-        let group = &mut self.input_groups[i][which as usize];
-        for (value, &column) in group.values.iter_mut().zip(&group.sources) {
-            *value = self.point[column];
-        }
-        if group.vrs.is_empty() { Ok(()) } else { self.elements[i].unit.set_reals(&group.vrs, &group.values) }
-    }
-
     /// Whether the last communication point (the stop time) has been advanced.
     pub fn finished(&self) -> bool {
         self.done
@@ -615,21 +622,7 @@ impl Simulation {
             return Err(format!("a row of {} numbers for {} columns", row.len(), self.point.len()));
         }
         let t = self.time;
-        let n = self.elements.len();
-        match self.coupling {
-            Coupling::GaussSeidel => {
-                for position in 0..n {
-                    let i = self.order[position];
-                    self.set_inputs(i, Sources::Earlier)?;
-                    self.read(i)?;
-                }
-            }
-            Coupling::Jacobi => {
-                for position in 0..n {
-                    self.read(self.order[position])?;
-                }
-            }
-        }
+        exchange(&mut self.before_row, &mut self.elements, &mut self.point)?;
         self.point[0] = t;
         row.copy_from_slice(&self.point);
         let last = match self.clock {
@@ -637,14 +630,7 @@ impl Simulation {
             Clock::Summed | Clock::Steps(_) => t >= self.stop,
         };
         if !last {
-            for position in 0..n {
-                let i = self.order[position];
-                match self.coupling {
-                    // The inputs from elements visited later at this point: the feedback.
-                    Coupling::GaussSeidel => self.set_inputs(i, Sources::Later)?,
-                    Coupling::Jacobi => self.set_inputs(i, Sources::All)?,
-                }
-            }
+            exchange(&mut self.after_row, &mut self.elements, &mut self.point)?;
             let (step, next) = self.next_step();
             // A unit that may return early steps first; the others then step to the time it reached.
             let mut reached: Option<f64> = None;

@@ -199,7 +199,7 @@ pub(crate) fn step_call<M: Model>(
     {
         return run(instance, function, body);
     }
-    whole_way(|| call_for_in::<M>(face, c, function, Interface::CoSimulation, state::DO_STEP, body))
+    whole_way(move || call_for_in::<M>(face, c, function, Interface::CoSimulation, state::DO_STEP, body))
 }
 
 /// The short way of a get of Reals (fmi2GetReal, fmi3GetFloat64) of Real variables of the table: the
@@ -486,7 +486,7 @@ pub unsafe fn get_real<M: Model>(
     if let Some(status) = unsafe { get_table_reals::<M>(Face::Fmi2, c, "fmi2GetReal", vr, nvr, value) } {
         return status;
     }
-    whole_way(|| {
+    whole_way(move || {
         call::<M>(c, "fmi2GetReal", state::GET_VALUES, |inst| {
             let (vrs, out) = unsafe { (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?) };
             inst.get(BaseType::Real, vrs, out, |v, i| v.reals[i])
@@ -548,7 +548,7 @@ pub unsafe fn set_real<M: Model>(
     if unsafe { set_real_inputs::<M>(Face::Fmi2, c, vr, nvr, value) } {
         return fmi2Status::OK;
     }
-    whole_way(|| {
+    whole_way(move || {
         call::<M>(c, "fmi2SetReal", state::SET_VALUES, |inst| {
             let (vrs, xs) = unsafe { (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?) };
             inst.set_reals(vrs, xs)

@@ -335,7 +335,7 @@ pub unsafe fn get_float64<M: Model>(
     {
         return fmi3_status(status);
     }
-    ffi::whole_way(|| {
+    ffi::whole_way(move || {
         call::<M>(c, "fmi3GetFloat64", state::GET_VALUES, |inst| {
             check_counts(n_vr, n_values)?;
             let (vrs, out) = unsafe { (slice(vr, n_vr, "valueReferences")?, slice_mut(value, n_vr, "values")?) };
@@ -445,7 +445,7 @@ pub unsafe fn set_float64<M: Model>(
     if n_vr == n_values && unsafe { ffi::set_real_inputs::<M>(FACE, c, vr, n_vr, value) } {
         return fmi3Status::OK;
     }
-    ffi::whole_way(|| {
+    ffi::whole_way(move || {
         call::<M>(c, "fmi3SetFloat64", state::SET_VALUES, |inst| {
             check_counts(n_vr, n_values)?;
             let (vrs, xs) = unsafe { (slice(vr, n_vr, "valueReferences")?, slice(value, n_vr, "values")?) };

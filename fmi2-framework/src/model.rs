@@ -51,6 +51,21 @@ impl Values {
         self.reals[vr.into() as usize] = x;
     }
 
+    /// Several Reals at once, read as `real` reads one: the array is looked up once, not at each.
+    pub fn reals_of<V: Into<u32>, const N: usize>(&self, vrs: [V; N]) -> [f64; N] {
+        let reals = &self.reals[..];
+        vrs.map(|vr| reals[vr.into() as usize])
+    }
+
+    /// Several Reals set at once, as `set_real` sets one: a model writes its outputs so, and the array
+    /// is looked up once (through the model's context, each store could otherwise move it).
+    pub fn set_reals<V: Into<u32>, const N: usize>(&mut self, pairs: [(V, f64); N]) {
+        let reals = &mut self.reals[..];
+        for (vr, x) in pairs {
+            reals[vr.into() as usize] = x;
+        }
+    }
+
     /// The slope of a Real input over the coming step (zero unless the master set one).
     pub fn input_slope(&self, vr: impl Into<u32>) -> f64 {
         self.input_slopes[vr.into() as usize]

@@ -287,11 +287,8 @@ pub fn settings(v: &Values, start: f64, stop: Option<f64>) -> Result<Settings, S
 }
 
 fn measurement(v: &Values) -> Measurement {
-    Measurement {
-        q: Vector2::new(v.real(Var::Qx), v.real(Var::Qy)),
-        v: Vector2::new(v.real(Var::Vx), v.real(Var::Vy)),
-        disturbance: Vector2::new(v.real(Var::EHatX), v.real(Var::EHatY)),
-    }
+    let [qx, qy, vx, vy, ex, ey] = v.reals_of([Var::Qx, Var::Qy, Var::Vx, Var::Vy, Var::EHatX, Var::EHatY]);
+    Measurement { q: Vector2::new(qx, qy), v: Vector2::new(vx, vy), disturbance: Vector2::new(ex, ey) }
 }
 
 #[derive(Clone, Debug)]
@@ -455,7 +452,7 @@ impl FosmcStcController {
     }
 
     fn write_outputs(v: &mut Values, sample: &Sample) {
-        for (var, x) in [
+        v.set_reals([
             (Var::Ux, sample.u[0]),
             (Var::Uy, sample.u[1]),
             (Var::Xd, sample.q_d[0]),
@@ -464,9 +461,7 @@ impl FosmcStcController {
             (Var::ErrorY, sample.e[1]),
             (Var::Sx, sample.s[0]),
             (Var::Sy, sample.s[1]),
-        ] {
-            v.set_real(var, x);
-        }
+        ]);
     }
 }
 
@@ -495,13 +490,16 @@ impl Model for FosmcStcController {
             // Between grid instants the outputs hold those of the last sample.
             return Ok(());
         }
-        let sample = law.evaluate(instant, &m);
-        Self::check(&sample, instant)?;
+        // Evaluated where it is kept until the step commits it: a Sample moved there would be copied.
+        let (_, sample) = self.pending.insert((k, law.evaluate(instant, &m)));
+        if let Err(failure) = Self::check(sample, instant) {
+            self.pending = None;
+            return Err(failure);
+        }
         let v = &mut *ctx.values;
-        Self::write_outputs(v, &sample);
+        Self::write_outputs(v, sample);
         v.set_integer(Var::MemoryModes, modes as i32);
         v.set_real(Var::MemoryWeightError, weight_error);
-        self.pending = Some((k, sample));
         Ok(())
     }
 
