@@ -170,23 +170,19 @@ pub fn physical_parameters(v: &Values) -> PhysicalParameters {
 }
 
 fn coefficients(v: &Values) -> Coefficients {
-    Coefficients {
-        omega_x2: v.real(Var::OmegaX2),
-        omega_y2: v.real(Var::OmegaY2),
-        omega_xy: v.real(Var::OmegaXy),
-        d_xx: v.real(Var::DnXx),
-        d_yy: v.real(Var::DnYy),
-        d_xy: v.real(Var::DnXy),
-    }
+    let [omega_x2, omega_y2, omega_xy, d_xx, d_yy, d_xy] =
+        v.reals_of([Var::OmegaX2, Var::OmegaY2, Var::OmegaXy, Var::DnXx, Var::DnYy, Var::DnXy]);
+    Coefficients { omega_x2, omega_y2, omega_xy, d_xx, d_yy, d_xy }
 }
 
 pub fn state_vector(v: &Values) -> Vector4<f64> {
-    Vector4::new(v.real(Var::X), v.real(Var::Y), v.real(Var::Vx), v.real(Var::Vy))
+    Vector4::from(v.reals_of(STATES))
 }
 
 /// u + E now, and its slope over the coming step.
 fn force_and_slope(v: &Values) -> (Vector2<f64>, Vector2<f64>) {
-    let force = Vector2::new(v.real(Var::Ux) + v.real(Var::DisturbanceX), v.real(Var::Uy) + v.real(Var::DisturbanceY));
+    let [ux, uy, dx, dy] = v.reals_of([Var::Ux, Var::Uy, Var::DisturbanceX, Var::DisturbanceY]);
+    let force = Vector2::new(ux + dx, uy + dy);
     let slope = Vector2::new(
         v.input_slope(Var::Ux) + v.input_slope(Var::DisturbanceX),
         v.input_slope(Var::Uy) + v.input_slope(Var::DisturbanceY),
@@ -228,9 +224,8 @@ fn set_derivatives(v: &mut Values) -> Result<(), Failure> {
 }
 
 fn write_derivatives(v: &mut Values, z: &Vector4<f64>, acceleration: &Vector2<f64>) {
-    for (var, x) in DERIVATIVES.into_iter().zip([z[2], z[3], acceleration[0], acceleration[1]]) {
-        v.set_real(var, x);
-    }
+    let [dx, dy, dvx, dvy] = DERIVATIVES;
+    v.set_reals([(dx, z[2]), (dy, z[3]), (dvx, acceleration[0]), (dvy, acceleration[1])]);
 }
 
 fn var_of(vr: u32) -> Option<Var> {
@@ -313,9 +308,8 @@ impl Model for GyroscopePlant {
         }
         // The state derivatives at the end of the step must exist too, with the inputs where they end.
         let acceleration = acceleration_at(v, &c, &z, &if held { force } else { force + slope * step })?;
-        for (var, x) in STATES.into_iter().zip(z.iter()) {
-            v.set_real(var, *x);
-        }
+        let [x, y, vx, vy] = STATES;
+        v.set_reals([(x, z[0]), (y, z[1]), (vx, z[2]), (vy, z[3])]);
         // Held inputs end where they began, so these are what `calculate` would write now (STEP_LEAVES_CALCULATED).
         write_derivatives(v, &z, &acceleration);
         Ok(())
