@@ -363,7 +363,7 @@ const LANES: usize = 4;
 type Lane = [f64; LANES];
 
 /// LANES numbers on a 32-byte boundary: a four-wide load or store of them never straddles two cache
-/// lines, which cost Zen 3 about a sixth more per SoeGl step at K = 58 than aligned numbers (the
+/// lines, which cost Zen 4 about a sixth more per SoeGl step at K = 58 than aligned numbers (the
 /// allocator aligns a `Vec<f64>` to 16 bytes only).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C, align(32))]
@@ -453,7 +453,7 @@ struct Sums {
 /// for the sum after the newest sample, the others for the sum), so a push sums the window for the kind
 /// of the last query, and a query of the other kind sums it itself, the same numbers in the same order.
 /// A push that made both sums would cost every memory the other's work, about a twentieth of a SoeGl
-/// step on Zen 3, where the CPU holds about one push's instructions at a time.
+/// step on Zen 4, where the CPU holds about one push's instructions at a time.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 enum WindowWeights {
     #[default]
@@ -557,7 +557,7 @@ mod wide {
     }
 
     /// Lags 1 to 4. Lag 1 is the sample the push just wrote, eight bytes: a load of 32 bytes over it
-    /// would wait for that store to reach the cache, a third of a SoeGl step at K = 24 on Zen 3. Loads of
+    /// would wait for that store to reach the cache, a third of a SoeGl step at K = 24 on Zen 4. Loads of
     /// the stores' own width take their numbers straight from the stores.
     #[inline]
     #[target_feature(enable = "avx")]
@@ -702,7 +702,7 @@ pub struct SoeGl {
     /// the queries only as their weighted sum (`weighted`).
     /// In place, at one address: a pass reads the modes that the last one stored, at addresses it knows
     /// without reading anything the push has just written (two buffers swapped, or a flag choosing
-    /// between them, cost Zen 3 about an eighth more per SoeGl step at K = 58, waiting for those stores).
+    /// between them, cost Zen 4 about an eighth more per SoeGl step at K = 58, waiting for those stores).
     modes: Chunks,
     /// sum_k w_k z_k of the modes now, by pairs of lanes, the modes' part of `lagged_sum`: the
     /// `weighted_ahead` of the push before, the same numbers summed the same way.
