@@ -213,3 +213,63 @@ fn an_instance_of_one_face_is_refused_by_the_others_short_ways() {
     assert_eq!(unsafe { ffi3::set_float64::<Scaled>(c, U.as_ptr(), 1, [0.0, 0.0].as_ptr(), 2) } as i32, 3);
     unsafe { ffi3::free_instance::<Scaled>(c) };
 }
+
+/// fmi2DoStep, and fmi2GetReal of stale values, go straight to the model once the instance, its face and
+/// state allow the call and no trace is asked for; each of those broken alone takes the whole way, and a
+/// step the model or the time checks refuse is refused with the function's name either way.
+#[test]
+fn a_step_and_a_stale_get_answer_as_the_whole_way_does() {
+    let log = Mutex::new(Vec::new());
+    let c = stepped(&log);
+    // Stale after the set: computed, then copied, with nothing logged.
+    assert_eq!(set(c, &U, -0.5), fmi2Status::OK);
+    assert_eq!(get(c, &Y), (fmi2Status::OK, -1.0));
+    // Stale, with a reference that is no Real: the whole way's refusal, which names the variable.
+    assert_eq!(set(c, &U, 0.25), fmi2Status::OK);
+    let mut two = [f64::NAN; 2];
+    let both = [Var::Y as u32, Var::Flag as u32];
+    assert_eq!(unsafe { ffi::get_real::<Scaled>(c, both.as_ptr(), 2, two.as_mut_ptr()) }, fmi2Status::Error);
+    assert!(last_text(&log).starts_with("fmi2GetReal") && last_text(&log).contains("'flag'"), "{}", last_text(&log));
+    unsafe { ffi::free_instance::<Scaled>(c) };
+
+    // A step from a point where the last one did not end: refused by the step's own check, named.
+    let c = stepped(&log);
+    assert_eq!(ffi::do_step::<Scaled>(c, 0.5, 0.1, 1), fmi2Status::Error);
+    assert!(last_text(&log).starts_with("fmi2DoStep: communication point 0.5"), "{}", last_text(&log));
+    assert_eq!(ffi::do_step::<Scaled>(c, 0.1, 0.1, 1), fmi2Status::Error, "in Error now");
+    assert!(last_text(&log).contains("not allowed in state Error"), "{}", last_text(&log));
+    unsafe { ffi::free_instance::<Scaled>(c) };
+
+    // Traced: the whole way, which logs the call first; the step is taken.
+    let c = stepped(&log);
+    let all = CString::new("logAll").unwrap();
+    assert_eq!(unsafe { ffi::set_debug_logging::<Scaled>(c, 1, 1, [all.as_ptr()].as_ptr()) }, fmi2Status::OK);
+    let before = log.lock().unwrap().len();
+    assert_eq!(ffi::do_step::<Scaled>(c, 0.1, 0.1, 1), fmi2Status::OK);
+    assert!(
+        log.lock().unwrap()[before].text.starts_with("fmi2DoStep in state StepComplete"),
+        "{:?}",
+        log.lock().unwrap()
+    );
+    assert_eq!(get(c, &Y), (fmi2Status::OK, 1.0));
+    unsafe { ffi::free_instance::<Scaled>(c) };
+
+    // After fmi2Terminate a step is not allowed.
+    let c = stepped(&log);
+    assert_eq!(ffi::terminate::<Scaled>(c), fmi2Status::OK);
+    assert_eq!(ffi::do_step::<Scaled>(c, 0.1, 0.1, 1), fmi2Status::Error);
+    assert!(last_text(&log).contains("fmi2DoStep: not allowed in state Terminated"), "{}", last_text(&log));
+    unsafe { ffi::free_instance::<Scaled>(c) };
+
+    // An instance of the FMI 2 face, stepped through FMI 3's function: refused, with the face named.
+    let c = stepped(&log);
+    let (mut event, mut terminate, mut early, mut last) = (0, 0, 0, 0.0);
+    let stepped_3 =
+        unsafe { ffi3::do_step::<Scaled>(c, 0.1, 0.1, 1, &mut event, &mut terminate, &mut early, &mut last) };
+    assert_eq!(stepped_3 as i32, fmi2Status::Error as i32);
+    assert!(last_text(&log).contains("made by fmi2Instantiate"), "{}", last_text(&log));
+    unsafe { ffi::free_instance::<Scaled>(c) };
+    // Not a component of this model.
+    let mut not_an_instance = [0u64; 128];
+    assert_eq!(ffi::do_step::<Scaled>(not_an_instance.as_mut_ptr() as fmi2Component, 0.0, 0.1, 1), fmi2Status::Error);
+}
