@@ -582,6 +582,7 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
+    #[inline]
     pub fn do_step(&mut self, current: f64, step: f64) -> Result<(), Failure> {
         // A positive step below infinity: no NaN passes a comparison.
         if !(current.is_finite() && step > 0.0 && step <= f64::MAX) {

@@ -340,30 +340,34 @@ fn horizon_note(settings: &Settings, start: f64, stop: Option<f64>) -> Option<St
 
 impl FosmcStcController {
     /// The law, made on first use. Of the field, not of `self`, so that `do_step` can read the pending
-    /// sample beside it.
+    /// sample beside it. Inline: at every sample but the first the law is there.
+    #[inline]
     fn law_in<'a>(law: &'a mut Option<Law>, ctx: &Context) -> Result<&'a mut Law, Failure> {
+        match law {
+            Some(made) => Ok(made),
+            none => Self::make_law(none, ctx),
+        }
+    }
+
+    #[cold]
+    fn make_law<'a>(law: &'a mut Option<Law>, ctx: &Context) -> Result<&'a mut Law, Failure> {
         // No parameter is tunable: the settings change only before the end of initialization, where
         // `calculate` starts the law anew, and with an FMU state, which brings its own law.
-        if law.is_none() {
-            let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
-            let (factory, provenance) = memory_factory(&wanted)?;
-            let how = match provenance {
-                Provenance::Designed => "designed now",
-                Provenance::Reused => "reused: designed once for these settings in this process",
-            };
-            ctx.log_event(&format!("{} ({how})", factory.describe(wanted.sample_period)));
-            if let Some(note) = horizon_note(&wanted, ctx.start_time, ctx.stop_time) {
-                ctx.log_event(&note);
-            }
-            let capacity = match (wanted.memory, ctx.stop_time) {
-                (MemoryChoice::Full, Some(stop)) => {
-                    experiment_samples(wanted.sample_period, ctx.start_time, stop) as usize
-                }
-                _ => 0,
-            };
-            *law = Some(Law::new(wanted, factory, capacity)?);
+        let wanted = settings(ctx.values, ctx.start_time, ctx.stop_time)?;
+        let (factory, provenance) = memory_factory(&wanted)?;
+        let how = match provenance {
+            Provenance::Designed => "designed now",
+            Provenance::Reused => "reused: designed once for these settings in this process",
+        };
+        ctx.log_event(&format!("{} ({how})", factory.describe(wanted.sample_period)));
+        if let Some(note) = horizon_note(&wanted, ctx.start_time, ctx.stop_time) {
+            ctx.log_event(&note);
         }
-        Ok(law.as_mut().expect("just set"))
+        let capacity = match (wanted.memory, ctx.stop_time) {
+            (MemoryChoice::Full, Some(stop)) => experiment_samples(wanted.sample_period, ctx.start_time, stop) as usize,
+            _ => 0,
+        };
+        Ok(law.insert(Law::new(wanted, factory, capacity)?))
     }
 
     /// Takes every grid instant from the current time up to the end of the step (the end excluded: its
