@@ -509,27 +509,25 @@ impl Simulation {
         }
 
         let position = |i: usize| order.iter().position(|&o| o == i).expect("every element is ordered");
-        // Element i's inputs whose sources are visited before it (or after it), as (vr, column).
-        let inputs_of = |i: usize, before: bool| {
+        // Element i's inputs, as (vr, column): all of them, or those whose sources are visited before it
+        // (or after it).
+        let inputs_of = |i: usize, before: Option<bool>| {
             connected[i]
                 .iter()
-                .filter(move |&&(_, from, _)| (position(from) < position(i)) == before)
+                .filter(move |&&(_, from, _)| before.is_none_or(|b| (position(from) < position(i)) == b))
                 .map(|&(vr, _, column)| (vr, column))
         };
         let (before_row, after_row): (Vec<Exchange>, Vec<Exchange>) = match options.coupling {
             Coupling::GaussSeidel => (
                 order
                     .iter()
-                    .flat_map(|&i| Exchange::set(i, inputs_of(i, true)).into_iter().chain([Exchange::Read(i)]))
+                    .flat_map(|&i| Exchange::set(i, inputs_of(i, Some(true))).into_iter().chain([Exchange::Read(i)]))
                     .collect(),
-                order.iter().filter_map(|&i| Exchange::set(i, inputs_of(i, false))).collect(),
+                order.iter().filter_map(|&i| Exchange::set(i, inputs_of(i, Some(false)))).collect(),
             ),
             Coupling::Jacobi => (
                 order.iter().map(|&i| Exchange::Read(i)).collect(),
-                order
-                    .iter()
-                    .filter_map(|&i| Exchange::set(i, connected[i].iter().map(|&(vr, _, column)| (vr, column))))
-                    .collect(),
+                order.iter().filter_map(|&i| Exchange::set(i, inputs_of(i, None))).collect(),
             ),
         };
         let early = |i: &&usize| elements[**i].unit.description().might_return_early;

@@ -396,6 +396,18 @@ impl<M: Model> Instance<M> {
                 self.variable(vr, base)?;
             }
         }
+        self.copy_refreshed(vrs, out, pick)
+    }
+
+    /// `get` once its references are known to be of its type: the model computes what is stale, then
+    /// the values are copied.
+    #[inline]
+    fn copy_refreshed<T: Copy>(
+        &mut self,
+        vrs: &[u32],
+        out: &mut [T],
+        pick: impl Fn(&Values, usize) -> T,
+    ) -> Result<(), Failure> {
         self.refresh()?;
         for (slot, &vr) in out.iter_mut().zip(vrs) {
             *slot = pick(&self.values, vr as usize);
@@ -511,17 +523,10 @@ impl<M: Model> Instance<M> {
         self.access.all_of(BaseType::Real, vrs)
     }
 
-    /// `get` of Reals of the table (`all_reals`), their references already checked.
+    /// `get` of Reals of the table, their references already checked (`all_reals`).
     #[inline]
     pub(crate) fn get_table_reals(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), Failure> {
-        self.refresh()?;
-        for (slot, &vr) in out.iter_mut().zip(vrs) {
-            // all_reals found every reference in the table.
-            if let Some(&x) = self.values.reals.get(vr as usize) {
-                *slot = x;
-            }
-        }
-        Ok(())
+        self.copy_refreshed(vrs, out, |v, i| v.reals[i])
     }
 
     /// Real values already computed (none stale), copied out with no model code run: what a master gets
