@@ -592,11 +592,38 @@ mod wide {
         _mm_cvtsd_f64(_mm_hadd_pd(p, p))
     }
 
-    /// The memories' modes chunk by chunk, each chunk's coefficients loaded once for all of them: the
-    /// first memory's, which are every memory's, as their design is.
+    /// The memories' modes chunk by chunk, in groups of at most `GROUP` memories: each chunk's
+    /// coefficients are loaded once for a group, from the first memory's lanes, which are every memory's,
+    /// as their design is. A memory's numbers do not depend on its group.
     /// SAFETY: AVX, and the memories as for `super::look_ahead`.
     #[target_feature(enable = "avx")]
     pub(super) unsafe fn look_ahead<const N: usize>(memories: [*mut SoeGl; N]) {
+        let mut start = 0;
+        while start < N {
+            // N is a constant, so each group's size is one too.
+            // SAFETY: as this function's caller says, for each group of its memories.
+            unsafe {
+                match N - start {
+                    1 => group::<1>(memories[start..].try_into().expect("one")),
+                    2 => group::<2>(memories[start..].try_into().expect("two")),
+                    _ => group::<GROUP>(memories[start..start + GROUP].try_into().expect("a group")),
+                }
+            }
+            start += GROUP;
+        }
+    }
+
+    /// The most memories one pass over the modes takes. Each holds two registers through the pass (its
+    /// sum and the sample leaving its window), beside the chunk's three coefficients: three memories
+    /// fit AVX's sixteen registers; six spilled some to the stack at every chunk (the controller's six
+    /// memories: 995 instructions a loop step in one pass, 968 in two groups).
+    const GROUP: usize = 3;
+
+    /// `look_ahead` of at most GROUP memories.
+    /// SAFETY: as for `look_ahead`.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    unsafe fn group<const N: usize>(memories: [*mut SoeGl; N]) {
         let Some(&first) = memories.first() else { return };
         // SAFETY: the lanes live in the first memory, which the caller keeps through the pass; the pass
         // writes only the memories' modes and sums, never the lanes.
@@ -949,10 +976,14 @@ mod tests {
         let mut number = random_numbers();
         for k in [4, 8, 64, 256] {
             for _ in 0..50 {
+                // Each way of splitting memories into groups of three: whole groups, and one or two left.
                 compare_passes::<1>(k, &mut number);
                 compare_passes::<2>(k, &mut number);
+                compare_passes::<3>(k, &mut number);
                 compare_passes::<4>(k, &mut number);
+                compare_passes::<5>(k, &mut number);
                 compare_passes::<6>(k, &mut number);
+                compare_passes::<7>(k, &mut number);
             }
         }
     }
