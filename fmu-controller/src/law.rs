@@ -17,6 +17,7 @@
 //!   linear system that results is solved for u.
 //! - The integrals of sig(e)^(r/m) and sign(e) use the trapezoid rule over the samples.
 
+use crate::powers::{Exponents, powers};
 use fmi2_framework::types::number;
 use fmi2_framework::{StateReader, StateWriter};
 use fractional::{GlMemory, Memory, MemoryChoice, MemoryFactory};
@@ -179,9 +180,19 @@ struct Previous {
     integral_sign: Vector2<f64>,
 }
 
-/// sig(x)^p = sign(x) |x|^p, component by component.
-fn sig(x: Vector2<f64>, p: f64) -> Vector2<f64> {
-    x.map(|c| c.signum() * libm::pow(c.abs(), p))
+/// The exponents of `sigs`: r/m and r/2m for each axis.
+fn sig_exponents(gains: &Gains) -> Exponents {
+    let p = gains.exponent_r / gains.exponent_m;
+    Exponents::new([p, p, p / 2.0, p / 2.0])
+}
+
+/// sig(x)^p and sig(x)^(p/2), where sig(x)^p = sign(x) |x|^p component by component: the four powers
+/// in one pass (`powers`), each with the bits of `libm::pow`.
+fn sigs(x: Vector2<f64>, exponents: &Exponents) -> [Vector2<f64>; 2] {
+    let [a, b] = [x[0].abs(), x[1].abs()];
+    let [a_p, b_p, a_half, b_half] = powers([a, b, a, b], exponents);
+    let signed = |a, b| Vector2::new(x[0].signum() * a, x[1].signum() * b);
+    [signed(a_p, b_p), signed(a_half, b_half)]
 }
 
 fn sign(x: Vector2<f64>) -> Vector2<f64> {
@@ -203,6 +214,8 @@ pub struct Law {
     /// (I + alpha h^-q Gamma_v / h)^-1, the implicit solve.
     solve: Matrix2<f64>,
     scale: f64,
+    /// The exponents of sig(e)^(r/m) and sig(e)^(r/2m), as `sigs` takes them.
+    sig_exponents: Exponents,
     /// Per axis: GL memories of e - e(0), of w - w(0) and of the acceleration error.
     factory: MemoryFactory,
     position: [GlMemory; 2],
@@ -252,6 +265,7 @@ impl Law {
             velocity_map,
             solve,
             scale,
+            sig_exponents: sig_exponents(&settings.gains),
             factory: factory.clone(),
             position: memory(),
             velocity: memory(),
@@ -300,8 +314,7 @@ impl Law {
         let w_rel = w - w0;
         let d_mid = axes(&|i| self.velocity[i].scaled_sum(w_rel[i], self.scale));
 
-        let exponent = g.exponent_r / g.exponent_m;
-        let sig_e = sig(e, exponent);
+        let [sig_e, sig_e_half] = sigs(e, &self.sig_exponents);
         let sign_e = sign(e);
         let (integral_sig, integral_sign) = match &self.previous {
             None => (Vector2::zeros(), Vector2::zeros()),
@@ -315,7 +328,7 @@ impl Law {
         let mm = st.nominal.damping_and_coriolis(st.nominal_omega_z);
         let mut rest = mm * m.v + n * m.q - m.disturbance + a_d - d_mid * g.beta - sig_e * g.gamma - s * g.k_s;
         if st.mode == Mode::FosmcStc {
-            rest -= sig(e, exponent / 2.0) * g.k_1 + integral_sign * g.k_2;
+            rest -= sig_e_half * g.k_1 + integral_sign * g.k_2;
         }
 
         let z = Vector4::new(m.q[0], m.q[1], m.v[0], m.v[1]);
@@ -445,10 +458,9 @@ impl Law {
         let v = |i: usize| Vector2::new(scalars[i], scalars[i + 1]);
         self.samples = k as u64;
         self.start = (k > 0).then(|| (v(1), v(3), scalars[5]));
-        let exponent = self.settings.gains.exponent_r / self.settings.gains.exponent_m;
         self.previous = (k > 0).then(|| Previous {
             e: v(6),
-            sig_e: sig(v(6), exponent),
+            sig_e: sigs(v(6), &self.sig_exponents)[0],
             sign_e: sign(v(6)),
             w: v(8),
             prediction: v(10),

@@ -1,6 +1,7 @@
 //! The `FosmcStcController` FMU model: the sampled-data FOSMC / FOSMC+STC law of the paper, sections III-V.
 
 pub mod law;
+mod powers;
 
 use fmi2_framework::model_description::{
     DefaultExperiment, EnumItem, EnumType, InternalInstants, ModelDescription, Unit, Variable,
