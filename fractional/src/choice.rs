@@ -141,29 +141,48 @@ impl GlMemory {
     }
 }
 
+/// The exponential sum's queries and push inline, the other kinds' out of line: the calls that must be
+/// fast then inline into their callers as a test of the kind and the SoeGl's own code, and its push
+/// saves no registers around its pass. Out of line, the queries were a call of their own that also
+/// tested for the other kinds (Zen 5: 1.2 times the C floor for a SoeGl step at K = 58, 1.07 with them
+/// inline).
 impl Memory for GlMemory {
     #[inline]
     fn lagged_sum(&self) -> f64 {
+        #[cold]
+        #[inline(never)]
+        fn other(memory: &GlMemory) -> f64 {
+            match memory {
+                GlMemory::Full(m) => m.lagged_sum(),
+                GlMemory::Soe(m) => m.lagged_sum(),
+                GlMemory::Short(m) => m.lagged_sum(),
+            }
+        }
         match self {
-            GlMemory::Full(m) => m.lagged_sum(),
             GlMemory::Soe(m) => m.lagged_sum(),
-            GlMemory::Short(m) => m.lagged_sum(),
+            other_kind => other(other_kind),
         }
     }
 
     #[inline]
     fn lagged_sum_after(&self, newest: f64) -> f64 {
+        #[cold]
+        #[inline(never)]
+        fn other(memory: &GlMemory, newest: f64) -> f64 {
+            match memory {
+                GlMemory::Full(m) => m.lagged_sum_after(newest),
+                GlMemory::Soe(m) => m.lagged_sum_after(newest),
+                GlMemory::Short(m) => m.lagged_sum_after(newest),
+            }
+        }
         match self {
-            GlMemory::Full(m) => m.lagged_sum_after(newest),
             GlMemory::Soe(m) => m.lagged_sum_after(newest),
-            GlMemory::Short(m) => m.lagged_sum_after(newest),
+            other_kind => other(other_kind, newest),
         }
     }
 
     #[inline]
     fn push(&mut self, x: f64) {
-        // The other kinds out of line: the exponential sum's push, the one that must be fast, then
-        // saves no registers around its pass.
         #[cold]
         #[inline(never)]
         fn other(memory: &mut GlMemory, x: f64) {

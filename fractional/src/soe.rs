@@ -348,16 +348,80 @@ struct Lanes {
     weight: Chunks,
     far: Chunks,
     /// g_1 ..= g_WINDOW, against lags 1 ..= WINDOW.
-    exact: [f64; WINDOW],
+    exact: Aligned<[f64; WINDOW]>,
     /// g_2 ..= g_WINDOW and a zero: the exact weights one lag later.
-    shifted: [f64; WINDOW],
+    shifted: Aligned<[f64; WINDOW]>,
     /// The chunks of LANES modes that every column holds.
     chunks: usize,
-    /// Whether the passes over memories of these lanes take the AVX form: found once, here.
-    wide: bool,
+    /// The form the passes over memories of these lanes take: found once, here.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    form: Form,
+}
+
+/// The forms of the pass over the memories (`push_pass`): the portable one, and where the CPU has them
+/// (every x86_64 CPU since 2011 has AVX; Zen 4 and 5 and Intel's server CPUs since 2017 have AVX-512),
+/// ones on four-wide and on eight-wide registers, which the compiler does not find by itself. Every form
+/// multiplies and adds lane by lane in the same order for each memory, with no fused multiply-add, so
+/// all give the same bits: the choice, made at run time, is only about speed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Form {
+    Portable,
+    #[cfg(target_arch = "x86_64")]
+    Avx,
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+impl Form {
+    /// The fastest form this CPU can take.
+    fn fastest() -> Form {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Form::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx") {
+                return Form::Avx;
+            }
+        }
+        Form::Portable
+    }
+
+    /// The forms this CPU can take.
+    #[cfg(test)]
+    fn available() -> Vec<Form> {
+        let mut forms = vec![Form::Portable];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx") {
+                forms.push(Form::Avx);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                forms.push(Form::Avx512);
+            }
+        }
+        forms
+    }
 }
 
 const LANES: usize = 4;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+struct Aligned<T>(T);
+
+impl<T> std::ops::Deref for Aligned<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.0
+    }
+}
+
+impl<T> std::ops::DerefMut for Aligned<T> {
+    fn deref_mut(&mut self) -> &mut T {
+        &mut self.0
+    }
+}
 
 /// The numbers of LANES modes or lags, one per lane.
 type Lane = [f64; LANES];
@@ -369,13 +433,24 @@ type Lane = [f64; LANES];
 #[repr(C, align(32))]
 struct Chunk(Lane);
 
-/// Numbers padded with zeros to whole chunks, seen as one slice of them.
+/// Two chunks on a 64-byte boundary, so that the eight-wide loads and stores of the AVX-512 form never
+/// straddle two cache lines either.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(64))]
+struct Block([Chunk; 2]);
+
+/// Numbers padded with zeros to whole chunks, seen as one slice of them; held in whole blocks, whose
+/// last chunk, where their count is odd, is no part of the slice.
 #[derive(Clone, Debug, PartialEq)]
-struct Chunks(Vec<Chunk>);
+struct Chunks {
+    blocks: Vec<Block>,
+    chunks: usize,
+}
 
 impl Chunks {
     fn zeros(numbers: usize) -> Chunks {
-        Chunks(vec![Chunk::default(); numbers.div_ceil(LANES)])
+        let chunks = numbers.div_ceil(LANES);
+        Chunks { blocks: vec![Block::default(); chunks.div_ceil(2)], chunks }
     }
 
     fn of(numbers: &[f64]) -> Chunks {
@@ -388,20 +463,21 @@ impl Chunks {
 impl std::ops::Deref for Chunks {
     type Target = [f64];
     fn deref(&self) -> &[f64] {
-        // SAFETY: a Chunk is LANES numbers with no padding (see the assertion below), so n chunks are n LANES
-        // numbers in a row.
-        unsafe { std::slice::from_raw_parts(self.0.as_ptr().cast::<f64>(), self.0.len() * LANES) }
+        // SAFETY: a Block is two Chunks and a Chunk LANES numbers, with no padding (see the assertions
+        // below), so the blocks hold 2 LANES numbers each in a row, and at least `chunks` LANES in all.
+        unsafe { std::slice::from_raw_parts(self.blocks.as_ptr().cast::<f64>(), self.chunks * LANES) }
     }
 }
 
 impl std::ops::DerefMut for Chunks {
     fn deref_mut(&mut self) -> &mut [f64] {
         // SAFETY: as for deref, borrowed mutably.
-        unsafe { std::slice::from_raw_parts_mut(self.0.as_mut_ptr().cast::<f64>(), self.0.len() * LANES) }
+        unsafe { std::slice::from_raw_parts_mut(self.blocks.as_mut_ptr().cast::<f64>(), self.chunks * LANES) }
     }
 }
 
 const _: () = assert!(std::mem::size_of::<Chunk>() == LANES * std::mem::size_of::<f64>());
+const _: () = assert!(std::mem::size_of::<Block>() == 2 * std::mem::size_of::<Chunk>());
 
 impl Lanes {
     fn of(design: &SoeDesign) -> Lanes {
@@ -415,11 +491,7 @@ impl Lanes {
 
     fn new([lambda, weight, far]: [Chunks; 3], exact: [f64; WINDOW], shifted: [f64; WINDOW]) -> Lanes {
         let chunks = lambda.len().min(weight.len()).min(far.len()) / LANES;
-        #[cfg(target_arch = "x86_64")]
-        let wide = std::arch::is_x86_feature_detected!("avx");
-        #[cfg(not(target_arch = "x86_64"))]
-        let wide = false;
-        Lanes { lambda, weight, far, exact, shifted, chunks, wide }
+        Lanes { lambda, weight, far, exact: Aligned(exact), shifted: Aligned(shifted), chunks, form: Form::fastest() }
     }
 
     fn window_weights(&self, kind: WindowWeights) -> &[f64; WINDOW] {
@@ -438,8 +510,8 @@ impl Lanes {
 }
 
 /// What a push computes for the queries until the next one: one sum of the window, and the weights
-/// against the modes one push later, their lanes added as far as every query adds them (the pass adds
-/// them in the registers that hold them).
+/// against the modes one push later (read by the pass before it moves them on), their lanes added as
+/// far as every query adds them (the pass adds them in the registers that hold them).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Sums {
     /// The window against `window_weights`.
@@ -485,31 +557,30 @@ impl<T: AsSoeGl + ?Sized> AsSoeGl for &mut T {
 }
 
 /// The pass over the windows and the modes of N memories of one design, every one a SoeGl (a memory
-/// that is not is left out). It has two forms: the portable one, and where the CPU has AVX (every x86_64
-/// CPU since 2011) one on four-wide registers, which the compiler does not find by itself. Both
-/// multiply and add lane by lane in the same order for each memory, with no fused multiply-add, so both
-/// give the same bits, and a memory's bits do not depend on the others in its pass: the choice, made
-/// at run time, is only about speed.
+/// that is not is left out), in the form the design's lanes chose when they were made (`Form`): a push
+/// then does not ask the CPU's features again. A memory's bits do not depend on the others in its pass.
 /// The sums go straight into each memory, and the portable form is not inlined: the call around the
-/// AVX form is then a few instructions, which every push pays.
+/// other forms is then a few instructions, which every push pays.
 /// The memories come as pointers, which a caller can gather from memories of any kind without moving
 /// them into a new array.
-/// The form is the one the design's lanes chose when they were made (`Lanes::wide`): a push then does
-/// not ask the CPU's features again.
+/// Each memory's sample is shifted into its window by the pass itself (`SoeGl::shift_in`), not before
+/// it: the new position of the window and the sample then stay in registers, not read back from the
+/// memory just after they were stored.
 /// SAFETY: each pointer is to a live SoeGl, no two to the same, and nothing else reads or writes them
 /// until the pass returns.
-unsafe fn look_ahead<const N: usize>(memories: [*mut SoeGl; N]) {
+unsafe fn push_pass<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
     #[cfg(target_arch = "x86_64")]
-    if let Some(&first) = memories.first()
-        // SAFETY: the memory is live, by the caller.
-        && unsafe { &*first }.lanes.wide
-    {
-        // SAFETY: the lanes are wide only where the CPU has AVX; the memories are as this function's
-        // caller says.
-        return unsafe { wide::look_ahead(memories) };
+    if let Some(&first) = memories.first() {
+        // SAFETY: the memory is live, by the caller; each form is chosen only where the CPU has it, and
+        // the memories are as this function's caller says.
+        match unsafe { &*first }.lanes.form {
+            Form::Avx512 => return unsafe { wide::push_pass_512(memories, xs) },
+            Form::Avx => return unsafe { wide::push_pass(memories, xs) },
+            Form::Portable => {}
+        }
     }
     // SAFETY: as this function's caller says.
-    unsafe { look_ahead_portable(memories) }
+    unsafe { push_pass_portable(memories, xs) }
 }
 
 /// The lanes of a dot product added in pairs.
@@ -537,14 +608,15 @@ fn dot_lanes(a: &[f64], b: &[f64]) -> Lane {
     acc
 }
 
-/// The AVX form of `look_ahead_portable`, operation for operation.
+/// The AVX and AVX-512 forms of `push_pass_portable`, operation for operation.
 #[cfg(target_arch = "x86_64")]
 mod wide {
     use super::{LANES, Lanes, Pair, SoeGl, Sums, WINDOW, lags_of};
     use std::arch::x86_64::{
-        __m128d, __m256d, _mm_cvtsd_f64, _mm_hadd_pd, _mm_set_pd, _mm_storeu_pd, _mm256_add_pd, _mm256_castpd128_pd256,
-        _mm256_castpd256_pd128, _mm256_extractf128_pd, _mm256_insertf128_pd, _mm256_loadu_pd, _mm256_mul_pd,
-        _mm256_set1_pd, _mm256_storeu_pd,
+        __m128d, __m256d, __m512d, _mm_cvtsd_f64, _mm_hadd_pd, _mm_set_pd, _mm_storeu_pd, _mm256_add_pd,
+        _mm256_castpd128_pd256, _mm256_castpd256_pd128, _mm256_extractf128_pd, _mm256_insertf128_pd, _mm256_loadu_pd,
+        _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd, _mm512_add_pd, _mm512_castpd512_pd256, _mm512_extractf64x4_pd,
+        _mm512_loadu_pd, _mm512_mul_pd, _mm512_set1_pd, _mm512_storeu_pd,
     };
 
     /// Four lanes from `x[4 c ..]`; the callers keep 4 c + 4 within the slice.
@@ -556,16 +628,26 @@ mod wide {
         unsafe { _mm256_loadu_pd(x.as_ptr().add(LANES * c)) }
     }
 
-    /// Lags 1 to 4. Lag 1 is the sample the push just wrote, eight bytes: a load of 32 bytes over it
-    /// would wait for that store to reach the cache, a third of a SoeGl step at K = 24 on Zen 4. Loads of
-    /// the stores' own width take their numbers straight from the stores.
+    /// The eight lanes of chunks 2 p and 2 p + 1 from `x`; the callers keep 8 p + 8 within the slice.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn load_two(x: &[f64], p: usize) -> __m512d {
+        debug_assert!(2 * LANES * p + 2 * LANES <= x.len());
+        // SAFETY: by the caller, the eight numbers lie within x.
+        unsafe { _mm512_loadu_pd(x.as_ptr().add(2 * LANES * p)) }
+    }
+
+    /// Lags 1 to 4, lag 1 being `newest`, the sample the push just wrote. Written as eight bytes, lags 1
+    /// to 3 may still be in the store queue: a load of 32 bytes over them would wait for those stores to
+    /// reach the cache, a third of a SoeGl step at K = 24 on Zen 4. Loads of the stores' own width take
+    /// their numbers straight from the stores.
     #[inline]
     #[target_feature(enable = "avx")]
-    fn newest_lags(lags: &[f64; WINDOW]) -> __m256d {
-        // SAFETY: the four are numbers of the array. Volatile, each one: the compiler would otherwise
-        // merge them into the one wide load.
-        let [l1, l2, l3, l4] = std::array::from_fn(|j| unsafe { std::ptr::read_volatile(&lags[j]) });
-        _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_set_pd(l2, l1)), _mm_set_pd(l4, l3))
+    fn newest_lags(lags: &[f64; WINDOW], newest: f64) -> __m256d {
+        // SAFETY: the three are numbers of the array. Volatile, each one: the compiler would otherwise
+        // merge them into wider loads.
+        let [l2, l3, l4] = std::array::from_fn(|j| unsafe { std::ptr::read_volatile(&lags[j + 1]) });
+        _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_set_pd(l2, newest)), _mm_set_pd(l4, l3))
     }
 
     /// `super::pair` of the lanes, added in registers: the adds of the pairs are the same.
@@ -592,81 +674,136 @@ mod wide {
         _mm_cvtsd_f64(_mm_hadd_pd(p, p))
     }
 
-    /// The memories' modes chunk by chunk, in groups of at most `GROUP` memories: each chunk's
-    /// coefficients are loaded once for a group, from the first memory's lanes, which are every memory's,
-    /// as their design is. A memory's numbers do not depend on its group.
-    /// SAFETY: AVX, and the memories as for `super::look_ahead`.
-    #[target_feature(enable = "avx")]
-    pub(super) unsafe fn look_ahead<const N: usize>(memories: [*mut SoeGl; N]) {
-        let mut start = 0;
-        while start < N {
-            // N is a constant, so each group's size is one too.
-            // SAFETY: as this function's caller says, for each group of its memories.
-            unsafe {
-                match N - start {
-                    1 => group::<1>(memories[start..].try_into().expect("one")),
-                    2 => group::<2>(memories[start..].try_into().expect("two")),
-                    _ => group::<GROUP>(memories[start..start + GROUP].try_into().expect("a group")),
+    /// The memories in groups of at most `$size`, each group one pass over the modes, by `$group`: each
+    /// chunk's coefficients are loaded once for a group, from the first memory's lanes, which are every
+    /// memory's, as their design is. A memory's numbers do not depend on its group. `$n` are the sizes
+    /// of a last group smaller than `$size`.
+    macro_rules! in_groups {
+        ($group:ident, $size:literal, $memories:expr, $xs:expr, $($n:literal)*) => {{
+            let (memories, xs) = ($memories, $xs);
+            let mut start = 0;
+            while start < N {
+                // N is a constant, so each group's size is one too.
+                // SAFETY: as the caller of the function this expands in says, for each group of its memories.
+                unsafe {
+                    match N - start {
+                        $($n => $group::<$n>(
+                            memories[start..].try_into().expect("a last group"),
+                            xs[start..].try_into().expect("a last group"),
+                        ),)*
+                        _ => $group::<$size>(
+                            memories[start..start + $size].try_into().expect("a group"),
+                            xs[start..start + $size].try_into().expect("a group"),
+                        ),
+                    }
                 }
+                start += $size;
             }
-            start += GROUP;
-        }
+        }};
     }
 
-    /// The most memories one pass over the modes takes. Each holds two registers through the pass (its
-    /// sum and the sample leaving its window), beside the chunk's three coefficients: three memories
-    /// fit AVX's sixteen registers; six spilled some to the stack at every chunk (the controller's six
-    /// memories: 995 instructions a loop step in one pass, 968 in two groups).
-    const GROUP: usize = 3;
+    /// The AVX form.
+    /// SAFETY: AVX, and the memories as for `super::push_pass`.
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn push_pass<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
+        // Each memory holds two registers through the pass (its sum and the sample that moves its modes
+        // on), beside the chunk's three coefficients: three memories fit AVX's sixteen registers; six
+        // spilled some to the stack at every chunk (the controller's six memories: 995 instructions a
+        // loop step in one pass, 968 in two groups).
+        in_groups!(group, 3, memories, xs, 1 2)
+    }
 
-    /// `look_ahead` of at most GROUP memories.
-    /// SAFETY: as for `look_ahead`.
+    /// The AVX-512 form: two chunks a turn, their products added into each memory's four lanes as two
+    /// chunks one after the other, as the other forms add them.
+    /// SAFETY: AVX-512F, and the memories as for `super::push_pass`.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn push_pass_512<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
+        // Thirty-two registers: the controller's six memories in one group.
+        in_groups!(group_512, 6, memories, xs, 1 2 3 4 5)
+    }
+
+    /// The start of a pass over a group: each memory's sample shifted in; the design's columns, from
+    /// the first memory's lanes; the chunks every memory and the columns hold; each memory's modes; and
+    /// the sample that moves each memory's modes on. None for no memories.
+    /// SAFETY: as for `push_pass`, for the group; the columns live while the first memory does, and the
+    /// pass writes only the memories' windows, modes and sums, never the lanes.
     #[inline]
     #[target_feature(enable = "avx")]
-    unsafe fn group<const N: usize>(memories: [*mut SoeGl; N]) {
-        let Some(&first) = memories.first() else { return };
-        // SAFETY: the lanes live in the first memory, which the caller keeps through the pass; the pass
-        // writes only the memories' modes and sums, never the lanes.
-        let l: &Lanes = unsafe { &(*first).lanes };
-        let mut chunks = l.chunks;
+    unsafe fn start<'a, const N: usize>(
+        memories: [*mut SoeGl; N],
+        xs: [f64; N],
+    ) -> Option<(Columns<'a>, usize, [*mut f64; N], [f64; N])> {
+        let &first = memories.first()?;
+        // SAFETY: as this function's caller says.
+        let lanes: &'a Lanes = unsafe { &(*first).lanes };
+        let mut chunks = lanes.chunks;
         // Each memory's pointer in a register, not read again through the memory at every chunk.
         let mut modes = [std::ptr::null_mut(); N];
-        let mut leaving = [_mm256_set1_pd(0.0); N];
+        let mut next_leaving = [0.0; N];
         for i in 0..N {
-            // SAFETY: by the caller, memory i is live and this pass's alone. Field by field, never the
-            // whole memory: the first one's lanes are borrowed above.
+            // SAFETY: by the caller, memory i is live and this pass's alone. The shift writes neither
+            // the lanes nor the modes.
+            unsafe { (*memories[i]).shift_in(xs[i]) };
+            // SAFETY: as above. Field by field, never the whole memory: the first one's lanes are
+            // borrowed above.
             let (m_modes, window, head) =
                 unsafe { (&mut (*memories[i]).modes, &(*memories[i]).window, (*memories[i]).head) };
             chunks = chunks.min(m_modes.len() / LANES);
             modes[i] = m_modes.as_mut_ptr();
-            leaving[i] = _mm256_set1_pd(lags_of(window, head)[WINDOW - 1]);
+            next_leaving[i] = lags_of(window, head)[WINDOW - 2];
         }
-        // The design's slices held here too: the stores into the modes could otherwise be the Vecs' own.
-        let (lambdas, fars, weights) = (&l.lambda[..], &l.far[..], &l.weight[..]);
-        let mut sum = [_mm256_set1_pd(0.0); N];
-        // One chunk: the modes at 4 c one push later, stored over them, and added into the sums.
-        // SAFETY (of calls): c < len / 4 for every memory's modes and the lanes', so the loads and the
-        // store of four numbers at 4 c lie within them.
-        let chunk = |c: usize, sum: &mut [__m256d; N]| unsafe {
-            let (lambda, far, weight) = (load(lambdas, c), load(fars, c), load(weights, c));
+        Some((Columns::of(lanes), chunks, modes, next_leaving))
+    }
+
+    /// The design's columns as slices, taken once for a pass: read through the lanes at every chunk,
+    /// their addresses were read again after each store into the modes, which could have been the
+    /// Vecs' own.
+    #[derive(Clone, Copy)]
+    struct Columns<'a> {
+        lambda: &'a [f64],
+        far: &'a [f64],
+        weight: &'a [f64],
+    }
+
+    impl Columns<'_> {
+        fn of(lanes: &Lanes) -> Columns<'_> {
+            Columns { lambda: &lanes.lambda, far: &lanes.far, weight: &lanes.weight }
+        }
+    }
+
+    /// One chunk of a group's pass: the modes at 4 c one push later added into the sums, then the modes
+    /// two pushes later stored over them.
+    /// SAFETY: c < len / 4 for every memory's modes and the columns, so that the loads and the store of
+    /// four numbers at 4 c lie within them; the modes as for `start`.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    unsafe fn chunk<const N: usize>(
+        c: usize,
+        columns: Columns,
+        modes: [*mut f64; N],
+        next_leaving: [__m256d; N],
+        sum: &mut [__m256d; N],
+    ) {
+        // SAFETY: as this function's caller says.
+        unsafe {
+            let (lambda, far, weight) = (load(columns.lambda, c), load(columns.far, c), load(columns.weight, c));
             for i in 0..N {
                 let z = _mm256_loadu_pd(modes[i].add(LANES * c));
-                let next = _mm256_add_pd(_mm256_mul_pd(lambda, z), _mm256_mul_pd(far, leaving[i]));
-                _mm256_storeu_pd(modes[i].add(LANES * c), next);
-                sum[i] = _mm256_add_pd(sum[i], _mm256_mul_pd(weight, next));
-            }
-        };
-        // Four chunks a turn: the loop's own count and branch then cost a quarter as much.
-        for four in 0..chunks / 4 {
-            for c in 4 * four..4 * four + 4 {
-                chunk(c, &mut sum);
+                sum[i] = _mm256_add_pd(sum[i], _mm256_mul_pd(weight, z));
+                let later = _mm256_add_pd(_mm256_mul_pd(lambda, z), _mm256_mul_pd(far, next_leaving[i]));
+                _mm256_storeu_pd(modes[i].add(LANES * c), later);
             }
         }
-        for c in chunks / 4 * 4..chunks {
-            chunk(c, &mut sum);
-        }
-        for (memory, sum) in memories.into_iter().zip(sum) {
-            // SAFETY: as above; the pointer into its modes and the first memory's lanes are no longer used.
+    }
+
+    /// The end of a pass over a group: each memory's window against the weights of its last query, and
+    /// its sums stored.
+    /// SAFETY: as for `start`; the pointers into the modes and the first memory's lanes no longer used.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    unsafe fn finish<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N], sum: [__m256d; N]) {
+        for ((memory, sum), x) in memories.into_iter().zip(sum).zip(xs) {
+            // SAFETY: as this function's caller says.
             let m = unsafe { &mut *memory };
             let lags = lags_of(&m.window, m.head);
             let kind = m.last_query.get();
@@ -675,35 +812,92 @@ mod wide {
             for c in 0..WINDOW / LANES {
                 // SAFETY: both arrays hold WINDOW numbers.
                 unsafe {
-                    let lag = if c == 0 { newest_lags(lags) } else { load(lags, c) };
+                    let lag = if c == 0 { newest_lags(lags, x) } else { load(lags, c) };
                     window = _mm256_add_pd(window, _mm256_mul_pd(load(weights, c), lag));
                 }
             }
             m.sums = Sums { window: reduced(window), window_weights: kind, weighted_ahead: pair_of(sum) };
         }
     }
+
+    /// `push_pass` of one group.
+    /// SAFETY: as for `push_pass`.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    unsafe fn group<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
+        // SAFETY: as this function's caller says.
+        let Some((columns, chunks, modes, next_leaving)) = (unsafe { start(memories, xs) }) else { return };
+        let next_leaving = next_leaving.map(|x| _mm256_set1_pd(x));
+        let mut sum = [_mm256_set1_pd(0.0); N];
+        // Four chunks a turn: the loop's own count and branch then cost a quarter as much.
+        // SAFETY (of the chunks): c < chunks, which every memory's modes and the lanes hold.
+        for four in 0..chunks / 4 {
+            for c in 4 * four..4 * four + 4 {
+                unsafe { chunk(c, columns, modes, next_leaving, &mut sum) };
+            }
+        }
+        for c in chunks / 4 * 4..chunks {
+            unsafe { chunk(c, columns, modes, next_leaving, &mut sum) };
+        }
+        // SAFETY: as this function's caller says.
+        unsafe { finish(memories, xs, sum) }
+    }
+
+    /// `push_pass_512` of one group.
+    /// SAFETY: as for `push_pass_512`.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn group_512<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
+        // SAFETY: as this function's caller says.
+        let Some((columns, chunks, modes, next_leaving)) = (unsafe { start(memories, xs) }) else { return };
+        let next_leaving_two = next_leaving.map(|x| _mm512_set1_pd(x));
+        let mut sum = [_mm256_set1_pd(0.0); N];
+        // SAFETY (of the loads and stores): 2 p + 1 < chunks, which every memory's modes and the lanes
+        // hold.
+        for p in 0..chunks / 2 {
+            unsafe {
+                let (lambda, far, weight) =
+                    (load_two(columns.lambda, p), load_two(columns.far, p), load_two(columns.weight, p));
+                for i in 0..N {
+                    let z = _mm512_loadu_pd(modes[i].add(2 * LANES * p));
+                    let products = _mm512_mul_pd(weight, z);
+                    sum[i] = _mm256_add_pd(sum[i], _mm512_castpd512_pd256(products));
+                    sum[i] = _mm256_add_pd(sum[i], _mm512_extractf64x4_pd::<1>(products));
+                    let later = _mm512_add_pd(_mm512_mul_pd(lambda, z), _mm512_mul_pd(far, next_leaving_two[i]));
+                    _mm512_storeu_pd(modes[i].add(2 * LANES * p), later);
+                }
+            }
+        }
+        if chunks % 2 == 1 {
+            // SAFETY: chunks - 1 < chunks.
+            unsafe { chunk(chunks - 1, columns, modes, next_leaving.map(|x| _mm256_set1_pd(x)), &mut sum) };
+        }
+        // SAFETY: as this function's caller says.
+        unsafe { finish(memories, xs, sum) }
+    }
 }
 
-/// For each memory: the window against the weights of its last query; z_k <- lambda_k z_k +
-/// far_k leaving, the modes one sample later, with the sample at lag WINDOW leaving the window into
-/// them; and sum_k w_k z_k of those. All by lane.
-/// SAFETY: the memories as for `look_ahead`.
+/// For each memory: its sample shifted in; the window against the weights of its last query; sum_k w_k
+/// z_k of the modes one push later; and z_k <- lambda_k z_k + far_k s, the modes two pushes later, with
+/// s the sample now at lag WINDOW - 1, which leaves the window into them at the next push. All by lane.
+/// SAFETY: the memories as for `push_pass`.
 #[inline(never)]
-unsafe fn look_ahead_portable<const N: usize>(memories: [*mut SoeGl; N]) {
-    for memory in memories {
+unsafe fn push_pass_portable<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
+    for (memory, x) in memories.into_iter().zip(xs) {
         // SAFETY: by the caller, the memory is live and this pass's alone.
         let m = unsafe { &mut *memory };
+        m.shift_in(x);
         let SoeGl { lanes: l, window, head, modes, sums, last_query, .. } = m;
         let lags = lags_of(window, *head);
-        let leaving = lags[WINDOW - 1];
+        let next_leaving = lags[WINDOW - 2];
         let mut acc = [0.0; LANES];
         let chunks = modes
             .chunks_exact_mut(LANES)
             .zip(l.weight.chunks_exact(LANES).zip(l.lambda.chunks_exact(LANES).zip(l.far.chunks_exact(LANES))));
         for (z, (w, (lambda, far))) in chunks {
             for lane in 0..LANES {
-                z[lane] = lambda[lane] * z[lane] + far[lane] * leaving;
                 acc[lane] += w[lane] * z[lane];
+                z[lane] = lambda[lane] * z[lane] + far[lane] * next_leaving;
             }
         }
         let kind = last_query.get();
@@ -719,14 +913,19 @@ pub struct SoeGl {
     lanes: Lanes,
     /// Lags 1..=WINDOW are `window[head..head + WINDOW]`, newest first: each sample is written twice,
     /// WINDOW apart, so that the window is always one contiguous slice. Unfilled lags are zero.
-    window: [f64; 2 * WINDOW],
+    window: Aligned<[f64; 2 * WINDOW]>,
     head: usize,
     count: usize,
-    /// The modes one push later, z_k = sum_{j > WINDOW} lambda_k^j x_(n+1-j), padded like the lanes: they
-    /// depend only on the modes now and on the sample at lag WINDOW, which leaves the window at the next
-    /// push, not on the sample pushed then. Kept one push ahead, so that each push is one pass over them,
-    /// in place, which also sums them for the queries until the next push; the modes now are needed by
-    /// the queries only as their weighted sum (`weighted`).
+    /// The modes two pushes later, z_k = sum_{j > WINDOW} lambda_k^j x_(n+2-j), padded like the lanes:
+    /// the modes one push later moved on by the sample now at lag WINDOW - 1, which leaves the window at
+    /// the next push (the modes at any push depend only on the samples that left the window before it).
+    /// The queries need the modes now and one push later only as their weighted sums (`weighted`,
+    /// `Sums::weighted_ahead`). Kept two pushes ahead, so that each push is one pass over them, in
+    /// place, which sums the modes one push later as it loads them, before it moves them on: the sums
+    /// then wait for no arithmetic of this push. Kept one push ahead, the pass summed the modes it had
+    /// just computed from the sample leaving, and the chain of adds began only once that sample was
+    /// loaded (Zen 5: 1.13 to 1.30 times the C floor at K = 58, where the C floor's order of sum and
+    /// update gives 1.00 to 1.02, both in the speed bench's calls).
     /// In place, at one address: a pass reads the modes that the last one stored, at addresses it knows
     /// without reading anything the push has just written (two buffers swapped, or a flag choosing
     /// between them, cost Zen 4 about an eighth more per SoeGl step at K = 58, waiting for those stores).
@@ -769,7 +968,7 @@ impl SoeGl {
         SoeGl {
             design,
             lanes,
-            window: [0.0; 2 * WINDOW],
+            window: Aligned([0.0; 2 * WINDOW]),
             head: 0,
             count: 0,
             modes,
@@ -788,8 +987,8 @@ impl SoeGl {
         lags_of(&self.window, self.head)
     }
 
-    /// The push up to its pass: the modes one push later become the modes now, x is written into the
-    /// window.
+    /// The start of a push, made by its pass: the modes one push later become the modes now, x is
+    /// written into the window.
     #[inline]
     fn shift_in(&mut self, x: f64) {
         self.weighted = self.sums.weighted_ahead;
@@ -811,20 +1010,21 @@ impl SoeGl {
         }
     }
 
-    /// Numbers that restore the memory: count, the window (lag 1 first), the modes one push later, and
-    /// the weighted sum of the modes now by its two pairs of lanes.
+    /// Numbers that restore the memory: count, the window (lag 1 first), the modes two pushes later,
+    /// and the weighted sums of the modes now and one push later, each by its two pairs of lanes.
     pub fn to_numbers(&self) -> Vec<f64> {
         let mut out = vec![self.count as f64];
         out.extend_from_slice(self.lags());
         out.extend_from_slice(&self.modes[..self.design.modes.len()]);
         out.extend_from_slice(&self.weighted);
+        out.extend_from_slice(&self.sums.weighted_ahead);
         out
     }
 
     pub fn from_numbers(design: Arc<SoeDesign>, numbers: &[f64]) -> Result<SoeGl, String> {
         let mut memory = SoeGl::new(design);
         let k = memory.design.modes.len();
-        if numbers.len() != 1 + WINDOW + k + 2 {
+        if numbers.len() != 1 + WINDOW + k + 4 {
             return Err(format!("{} numbers for an exponential-sum memory of {k} modes", numbers.len()));
         }
         let count = numbers[0];
@@ -832,18 +1032,17 @@ impl SoeGl {
             return Err(format!("sample count {count:e} is not a count"));
         }
         memory.count = count as usize;
-        memory.window[..WINDOW].copy_from_slice(&numbers[1..=WINDOW]);
-        memory.window[WINDOW..].copy_from_slice(&numbers[1..=WINDOW]);
-        memory.modes[..k].copy_from_slice(&numbers[1 + WINDOW..1 + WINDOW + k]);
-        memory.weighted.copy_from_slice(&numbers[1 + WINDOW + k..]);
-        // The sums the last pass made: the same numbers added in the same order.
+        let (lags, rest) = numbers[1..].split_at(WINDOW);
+        let (modes, sums) = rest.split_at(k);
+        memory.window[..WINDOW].copy_from_slice(lags);
+        memory.window[WINDOW..].copy_from_slice(lags);
+        memory.modes[..k].copy_from_slice(modes);
+        memory.weighted.copy_from_slice(&sums[..2]);
+        // The sum of the window the last pass made: the same numbers added in the same order.
         let (l, lags) = (&memory.lanes, lags_of(&memory.window, memory.head));
         let kind = memory.last_query.get();
-        memory.sums = Sums {
-            window: l.window_sum(lags, kind),
-            window_weights: kind,
-            weighted_ahead: pair(dot_lanes(&l.weight, &memory.modes)),
-        };
+        memory.sums =
+            Sums { window: l.window_sum(lags, kind), window_weights: kind, weighted_ahead: [sums[2], sums[3]] };
         Ok(memory)
     }
 
@@ -875,9 +1074,8 @@ impl Memory for SoeGl {
     }
 
     fn push(&mut self, x: f64) {
-        self.shift_in(x);
         // SAFETY: the one memory, borrowed mutably for the pass.
-        unsafe { look_ahead([self as *mut SoeGl]) }
+        unsafe { push_pass([self as *mut SoeGl], [x]) }
     }
 
     fn len(&self) -> usize {
@@ -897,20 +1095,16 @@ pub(crate) fn push_together<M: AsSoeGl, const N: usize>(memories: &mut [M; N], x
         }
         *pointer = m as *mut SoeGl;
     }
-    for (memory, x) in memories.iter_mut().zip(xs) {
-        if let Some(m) = memory.as_soe_gl() {
-            m.shift_in(x);
-        }
-    }
     // SAFETY: the pointers come from the N distinct memories borrowed mutably here, unused meanwhile.
-    unsafe { look_ahead(soe) };
+    unsafe { push_pass(soe, xs) };
     true
 }
 
 #[cfg(test)]
 mod tests {
     use super::{
-        Chunks, Lanes, SoeDesign, SoeGl, WINDOW, WindowWeights, look_ahead, look_ahead_portable, nodes, push_together,
+        Aligned, Chunks, Form, Lanes, SoeDesign, SoeGl, WINDOW, WindowWeights, nodes, push_pass, push_pass_portable,
+        push_together,
     };
     use crate::{GlMemory, Memory, ShortMemory};
     use std::sync::Arc;
@@ -928,32 +1122,38 @@ mod tests {
 
     /// N memories of K modes with random windows and modes, of one design with random numbers, the
     /// pass over them together (AVX on a CPU that has it) against the portable pass over each alone.
-    fn compare_passes<const N: usize>(k: usize, number: &mut impl FnMut() -> f64) {
+    fn compare_passes<const N: usize>(form: Form, k: usize, number: &mut impl FnMut() -> f64) {
         let window = |number: &mut dyn FnMut() -> f64| std::array::from_fn::<f64, WINDOW, _>(|_| number());
         let column = |number: &mut dyn FnMut() -> f64| (0..k).map(|_| number()).collect::<Vec<f64>>();
         let (exact, shifted) = (window(number), window(number));
         let (lambda, weight, far) = (column(number), column(number), column(number));
-        let lanes = Lanes::new([Chunks::of(&lambda), Chunks::of(&weight), Chunks::of(&far)], exact, shifted);
+        let mut lanes = Lanes::new([Chunks::of(&lambda), Chunks::of(&weight), Chunks::of(&far)], exact, shifted);
+        lanes.form = form;
         let design = Arc::new(SoeDesign::new(0.5, 1e-3, 100).expect("a design"));
         let mut memories: [SoeGl; N] = std::array::from_fn(|_| {
             let mut memory = SoeGl::new(Arc::clone(&design));
             memory.lanes = lanes.clone();
             memory.head = (number().to_bits() % WINDOW as u64) as usize;
             let lags = window(number);
-            memory.window = std::array::from_fn(|i| lags[i % WINDOW]);
+            memory.window = Aligned(std::array::from_fn(|i| lags[i % WINDOW]));
             memory.modes = Chunks::of(&column(number));
             memory.last_query.set(if number() > 0.0 { WindowWeights::Shifted } else { WindowWeights::Exact });
             memory
         });
         memories[0].modes[0] = 1e-310;
+        let xs: [f64; N] = std::array::from_fn(|_| number());
         let mut alone = memories.clone();
         // SAFETY: N distinct memories, borrowed mutably for the pass.
-        unsafe { look_ahead::<N>(memories.each_mut().map(|m| m as *mut SoeGl)) };
+        unsafe { push_pass::<N>(memories.each_mut().map(|m| m as *mut SoeGl), xs) };
         let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        for (i, (together, alone)) in memories.iter().zip(&mut alone).enumerate() {
+        for (i, ((together, alone), x)) in memories.iter().zip(&mut alone).zip(xs).enumerate() {
             // SAFETY: one memory, borrowed mutably for the pass.
-            unsafe { look_ahead_portable([alone as *mut SoeGl]) };
+            unsafe { push_pass_portable([alone as *mut SoeGl], [x]) };
+            assert_eq!(together.lags()[0].to_bits(), x.to_bits(), "memory {i} of {N}: the sample shifted in");
+            assert_eq!((together.head, together.count), (alone.head, alone.count), "memory {i} of {N}");
             for (w, n) in [
+                (&together.window[..], &alone.window[..]),
+                (&together.weighted[..], &alone.weighted[..]),
                 (&[together.sums.window][..], &[alone.sums.window][..]),
                 (&[together.sums.window_weights as u8 as f64], &[alone.sums.window_weights as u8 as f64]),
                 (&together.sums.weighted_ahead, &alone.sums.weighted_ahead),
@@ -964,26 +1164,28 @@ mod tests {
         }
     }
 
-    /// The dispatched loops (AVX on a CPU that has it, as every CI machine has), for one memory and for
-    /// several in one pass (the law passes six, or four), give each memory the very bits of the portable
-    /// loops over it alone, on numbers of every magnitude and sign, subnormals included.
+    /// Each form of the pass this CPU has (AVX and AVX-512 where it has them: every CI machine has AVX,
+    /// and the ones seen here since Zen 4 AVX-512), for one memory and for several in one pass (the law
+    /// passes six, or four), gives each memory the very bits of the portable pass over it alone, on
+    /// numbers of every magnitude and sign, subnormals included, for even and odd numbers of chunks.
     #[test]
-    fn the_wide_loops_give_the_portable_bits() {
-        #[cfg(target_arch = "x86_64")]
-        if !std::arch::is_x86_feature_detected!("avx") {
-            eprintln!("this CPU has no AVX: both paths are the portable one, nothing to compare");
-        }
+    fn every_form_gives_the_portable_bits() {
+        let forms = Form::available();
+        eprintln!("forms of this CPU: {forms:?}");
         let mut number = random_numbers();
-        for k in [4, 8, 64, 256] {
-            for _ in 0..50 {
-                // Each way of splitting memories into groups of three: whole groups, and one or two left.
-                compare_passes::<1>(k, &mut number);
-                compare_passes::<2>(k, &mut number);
-                compare_passes::<3>(k, &mut number);
-                compare_passes::<4>(k, &mut number);
-                compare_passes::<5>(k, &mut number);
-                compare_passes::<6>(k, &mut number);
-                compare_passes::<7>(k, &mut number);
+        for form in forms {
+            for k in [4, 5, 8, 12, 58, 64, 256] {
+                for _ in 0..30 {
+                    // Each way of splitting memories into groups of three (AVX) or six (AVX-512): whole
+                    // groups, and some left.
+                    compare_passes::<1>(form, k, &mut number);
+                    compare_passes::<2>(form, k, &mut number);
+                    compare_passes::<3>(form, k, &mut number);
+                    compare_passes::<4>(form, k, &mut number);
+                    compare_passes::<5>(form, k, &mut number);
+                    compare_passes::<6>(form, k, &mut number);
+                    compare_passes::<7>(form, k, &mut number);
+                }
             }
         }
     }

@@ -44,8 +44,19 @@ struct Arguments {
 /// ns per call of each.
 fn alternating(repetitions: usize, per_window: usize, operations: &mut [Box<dyn FnMut() + '_>]) -> Vec<Spread> {
     let mut samples = vec![Vec::new(); operations.len()];
+    time_windows(repetitions, per_window, operations, &mut samples);
+    samples.into_iter().map(Spread::of).collect()
+}
+
+/// `alternating`'s windows, their ns per call added to `samples`, one list per operation.
+fn time_windows(
+    repetitions: usize,
+    per_window: usize,
+    operations: &mut [Box<dyn FnMut() + '_>],
+    samples: &mut [Vec<f64>],
+) {
     for _ in 0..repetitions {
-        for (operation, times) in operations.iter_mut().zip(&mut samples) {
+        for (operation, times) in operations.iter_mut().zip(samples.iter_mut()) {
             let started = thread_cpu_seconds();
             for _ in 0..per_window {
                 operation();
@@ -53,7 +64,42 @@ fn alternating(repetitions: usize, per_window: usize, operations: &mut [Box<dyn 
             times.push((thread_cpu_seconds() - started) * 1e9 / per_window as f64);
         }
     }
+}
+
+/// The stack depths, 64 bytes or more apart, at which `alternating_at_depths` times its windows: 64, so
+/// that they cover a page of 4 KiB.
+const STACK_DEPTHS: usize = 64;
+
+/// `alternating` at each of `STACK_DEPTHS` depths of the stack in turn, `repetitions` windows of each
+/// operation at each. The cost of a short step depends on where the stack of its calls falls against
+/// the addresses of its data, modulo 4 KiB (a load whose address matches an older store's in its low
+/// twelve bits waits for it): on Zen 5, from one depth to another, a SoeGl step moved between 0.95 and
+/// 1.35 times the C floor, the floor's own step as much, each at its own depths. At one depth, a run
+/// measured the luck of its placement; over a page of depths, the same ones for both sides, it
+/// measures the steps.
+fn alternating_at_depths(
+    repetitions: usize,
+    per_window: usize,
+    operations: &mut [Box<dyn FnMut() + '_>],
+) -> Vec<Spread> {
+    let mut samples = vec![Vec::new(); operations.len()];
+    for depth in 0..STACK_DEPTHS {
+        at_depth(depth, &mut || time_windows(repetitions, per_window, operations, &mut samples));
+    }
     samples.into_iter().map(Spread::of).collect()
+}
+
+/// Calls `f` with the stack `depth` frames of 64 bytes or more deeper than this call's.
+#[inline(never)]
+fn at_depth(depth: usize, f: &mut dyn FnMut()) {
+    let pad = [0u8; 64];
+    std::hint::black_box(&pad);
+    if depth == 0 {
+        f();
+    } else {
+        at_depth(depth - 1, f);
+    }
+    std::hint::black_box(&pad);
 }
 
 /// One operation per pattern: its communication step.
@@ -224,6 +270,9 @@ fn memories_in_the_loop(ssp: &Path, reps: usize, today: &str) -> Result<Row, Str
     ))
 }
 
+/// Steps of a SoeGl, or of the C floor, in a window of `soegl_row`.
+const SOEGL_WINDOW: usize = 50_000;
+
 /// One SoeGl step as the controller calls it (the sum at the new sample, then the push) with the design
 /// `method` makes for order 0.5 at 1e-9 over 100,001 samples, in windows that alternate with the C
 /// floor's two-pass step. The floor has the design's K, or `floor_modes` (the other design's, for the
@@ -257,7 +306,7 @@ fn soegl_row(
             sink += unsafe { (floor.two_pass)(1e-3 * (k & 255) as f64, &mut head) };
             k += 1;
         };
-        let spreads = alternating(reps, 2_000_000, &mut [Box::new(&mut step), Box::new(&mut floor_step)]);
+        let spreads = alternating_at_depths(reps, SOEGL_WINDOW, &mut [Box::new(&mut step), Box::new(&mut floor_step)]);
         std::hint::black_box(sink);
         spreads
     });
@@ -266,8 +315,8 @@ fn soegl_row(
     let (what, note) = match method {
         SoeMethod::Trapezoidal => (
             format!("SoeGl step at K = {modes} (ns)"),
-            "ratio: SoeGl over the C floor at the same K (2e6 steps a window, the floor's two-pass step in a library of \
-             this process, in turns with ours)"
+            "ratio: SoeGl over the C floor at the same K (5e4 steps a window, as many windows as the other rows at each \
+             of 64 stack depths in turn, the floor's two-pass step in a library of this process, in turns with ours)"
                 .to_string(),
         ),
         SoeMethod::Balanced => (
@@ -279,10 +328,10 @@ fn soegl_row(
         ),
     };
     rows.push(match timed {
-        Ok(spreads) => row(&what, 2_000_000, &names, spreads, true, &note),
+        Ok(spreads) => row(&what, SOEGL_WINDOW, &names, spreads, true, &note),
         Err(e) => {
-            let ours = alternating(reps, 2_000_000, &mut [Box::new(&mut step)]);
-            row(&what, 2_000_000, &names[..1], ours, true, &format!("C floor not measured: {e}"))
+            let ours = alternating_at_depths(reps, SOEGL_WINDOW, &mut [Box::new(&mut step)]);
+            row(&what, SOEGL_WINDOW, &names[..1], ours, true, &format!("C floor not measured: {e}"))
         }
     });
     std::hint::black_box(sink);
@@ -412,7 +461,7 @@ fn run(a: &Arguments) -> Result<(), String> {
     let _ = writeln!(
         md,
         "Written by `cargo run --release -p packaging --bin speed` at commit {commit} on {cpu}. Each cell is the median \
-         of {reps} windows of thread CPU time (fewer where the row says), with the least and the largest; the things \
+         of {reps} windows of thread CPU time (more where the row says), with the least and the largest; the things \
          in a row are timed in alternating windows in one run, and the ratio is the median of the ratios of windows \
          timed in turn (the machine's speed changes from minute to minute; a pair of windows shares its moment), \
          of the medians where the row says so. Compare within a row, not across runs or machines.\n"
