@@ -277,9 +277,11 @@ fn main() {
             "Written by `cargo run --release -p packaging --bin instructions -- --record` at commit {commit} on {cpu}, \
              counted by valgrind's callgrind (instructions executed, Ir: the same on any CPU of the kind, unlike wall \
              clock). Each is the difference between runs of 2N and N operations, over N, but the first run's fixed \
-             cost, which is the whole count of one. The exponential-sum memory takes its AVX loops on a CPU with AVX, \
+             cost, which is the whole count of one. The exponential-sum memory takes its AVX form on a CPU with AVX, \
              and the controller's powers their AVX2 form on one with AVX2 (every x86_64 CPU of this kind has both, \
-             and callgrind runs them; the bits are the same either way): the counts are for those. The test \
+             and callgrind runs them; the bits are the same either way): the counts are for those. Callgrind runs \
+             no AVX-512, so the memory's AVX-512 form, which a CPU that has it takes outside callgrind, is not \
+             counted here. The test \
              command runs `instructions --check`, which fails when a count grows more than {:.0} % over this record.\n",
             ALLOWED_GROWTH * 100.0
         );
