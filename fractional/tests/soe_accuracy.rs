@@ -131,6 +131,12 @@ fn balanced_designs_take_at_most_two_thirds_of_the_modes() {
                     balanced.method, balanced.weight_error
                 );
                 assert!(balanced.weight_error <= tolerance, "{:e}", balanced.weight_error);
+                // The design says what it was made for, whichever design it was cut from.
+                assert_eq!(
+                    (balanced.order, balanced.tolerance, balanced.horizon),
+                    (order, tolerance, horizon),
+                    "the balanced design's own order, tolerance and horizon"
+                );
                 assert!(balanced.modes.iter().all(|&(lambda, c, _)| lambda > 0.0 && lambda < 1.0 && c < 0.0));
                 match balanced.method {
                     SoeMethod::Balanced => {
