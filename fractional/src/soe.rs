@@ -722,18 +722,21 @@ mod wide {
         in_groups!(group_512, 6, memories, xs, 1 2 3 4 5)
     }
 
-    /// The start of a pass over a group: each memory's sample shifted in; the design's columns, from
-    /// the first memory's lanes; the chunks every memory and the columns hold; each memory's modes; and
-    /// the sample that moves each memory's modes on. None for no memories.
+    /// The start of a pass over a group: each memory's sample shifted in; then the design's columns, from
+    /// the first memory's lanes, the chunks every memory and the columns hold, each memory's modes, the
+    /// sample that moves each memory's modes on, and each memory's head. None for no memories.
     /// SAFETY: as for `push_pass`, for the group; the columns live while the first memory does, and the
     /// pass writes only the memories' windows, modes and sums, never the lanes.
     #[inline]
     #[target_feature(enable = "avx")]
-    unsafe fn start<'a, const N: usize>(
-        memories: [*mut SoeGl; N],
-        xs: [f64; N],
-    ) -> Option<(Columns<'a>, usize, [*mut f64; N], [f64; N])> {
+    unsafe fn start<'a, const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) -> Option<Group<'a, N>> {
         let &first = memories.first()?;
+        // Every shift before the lanes are borrowed: a shift borrows its whole memory.
+        let mut heads = [0; N];
+        for ((&memory, x), head) in memories.iter().zip(xs).zip(&mut heads) {
+            // SAFETY: by the caller, the memory is live and this pass's alone.
+            *head = unsafe { (*memory).shift_in(x) };
+        }
         // SAFETY: as this function's caller says.
         let lanes: &'a Lanes = unsafe { &(*first).lanes };
         let mut chunks = lanes.chunks;
@@ -741,18 +744,24 @@ mod wide {
         let mut modes = [std::ptr::null_mut(); N];
         let mut next_leaving = [0.0; N];
         for i in 0..N {
-            // SAFETY: by the caller, memory i is live and this pass's alone. The shift writes neither
-            // the lanes nor the modes.
-            unsafe { (*memories[i]).shift_in(xs[i]) };
-            // SAFETY: as above. Field by field, never the whole memory: the first one's lanes are
-            // borrowed above.
-            let (m_modes, window, head) =
-                unsafe { (&mut (*memories[i]).modes, &(*memories[i]).window, (*memories[i]).head) };
-            chunks = chunks.min(m_modes.len() / LANES);
+            // SAFETY: by the caller, memory i is live and this pass's alone. Field by field, never the
+            // whole memory: the first one's lanes are borrowed above.
+            let (m_modes, window) = unsafe { (&mut (*memories[i]).modes, &(*memories[i]).window) };
+            chunks = chunks.min(m_modes.chunks);
             modes[i] = m_modes.as_mut_ptr();
-            next_leaving[i] = lags_of(window, head)[WINDOW - 2];
+            next_leaving[i] = lags_of(window, heads[i])[WINDOW - 2];
         }
-        Some((Columns::of(lanes), chunks, modes, next_leaving))
+        Some(Group { columns: Columns::of(lanes), chunks, modes, next_leaving, heads })
+    }
+
+    /// What `start` finds for a group's pass.
+    struct Group<'a, const N: usize> {
+        columns: Columns<'a>,
+        /// The chunks every memory and the columns hold.
+        chunks: usize,
+        modes: [*mut f64; N],
+        next_leaving: [f64; N],
+        heads: [usize; N],
     }
 
     /// The design's columns as slices, taken once for a pass: read through the lanes at every chunk,
@@ -796,16 +805,16 @@ mod wide {
         }
     }
 
-    /// The end of a pass over a group: each memory's window against the weights of its last query, and
-    /// its sums stored.
+    /// The end of a pass over a group: each memory's window (at its head, from `start`) against the
+    /// weights of its last query, and its sums stored.
     /// SAFETY: as for `start`; the pointers into the modes and the first memory's lanes no longer used.
     #[inline]
     #[target_feature(enable = "avx")]
-    unsafe fn finish<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N], sum: [__m256d; N]) {
-        for ((memory, sum), x) in memories.into_iter().zip(sum).zip(xs) {
+    unsafe fn finish<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N], heads: [usize; N], sum: [__m256d; N]) {
+        for (((memory, sum), x), head) in memories.into_iter().zip(sum).zip(xs).zip(heads) {
             // SAFETY: as this function's caller says.
             let m = unsafe { &mut *memory };
-            let lags = lags_of(&m.window, m.head);
+            let lags = lags_of(&m.window, head);
             let kind = m.last_query.get();
             let weights = m.lanes.window_weights(kind);
             let mut window = _mm256_set1_pd(0.0);
@@ -826,7 +835,9 @@ mod wide {
     #[target_feature(enable = "avx")]
     unsafe fn group<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
         // SAFETY: as this function's caller says.
-        let Some((columns, chunks, modes, next_leaving)) = (unsafe { start(memories, xs) }) else { return };
+        let Some(Group { columns, chunks, modes, next_leaving, heads }) = (unsafe { start(memories, xs) }) else {
+            return;
+        };
         let next_leaving = next_leaving.map(|x| _mm256_set1_pd(x));
         let mut sum = [_mm256_set1_pd(0.0); N];
         // Four chunks a turn: the loop's own count and branch then cost a quarter as much.
@@ -840,7 +851,7 @@ mod wide {
             unsafe { chunk(c, columns, modes, next_leaving, &mut sum) };
         }
         // SAFETY: as this function's caller says.
-        unsafe { finish(memories, xs, sum) }
+        unsafe { finish(memories, xs, heads, sum) }
     }
 
     /// `push_pass_512` of one group.
@@ -849,7 +860,9 @@ mod wide {
     #[target_feature(enable = "avx512f")]
     unsafe fn group_512<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
         // SAFETY: as this function's caller says.
-        let Some((columns, chunks, modes, next_leaving)) = (unsafe { start(memories, xs) }) else { return };
+        let Some(Group { columns, chunks, modes, next_leaving, heads }) = (unsafe { start(memories, xs) }) else {
+            return;
+        };
         let next_leaving_two = next_leaving.map(|x| _mm512_set1_pd(x));
         let mut sum = [_mm256_set1_pd(0.0); N];
         // SAFETY (of the loads and stores): 2 p + 1 < chunks, which every memory's modes and the lanes
@@ -873,7 +886,7 @@ mod wide {
             unsafe { chunk(chunks - 1, columns, modes, next_leaving.map(|x| _mm256_set1_pd(x)), &mut sum) };
         }
         // SAFETY: as this function's caller says.
-        unsafe { finish(memories, xs, sum) }
+        unsafe { finish(memories, xs, heads, sum) }
     }
 }
 
@@ -988,15 +1001,16 @@ impl SoeGl {
     }
 
     /// The start of a push, made by its pass: the modes one push later become the modes now, x is
-    /// written into the window.
+    /// written into the window. Returns the window's new head, which the pass then keeps in a register.
     #[inline]
-    fn shift_in(&mut self, x: f64) {
+    fn shift_in(&mut self, x: f64) -> usize {
         self.weighted = self.sums.weighted_ahead;
         let head = (self.head + WINDOW - 1) % WINDOW;
         self.head = head;
         self.window[head] = x;
         self.window[head + WINDOW] = x;
         self.count += 1;
+        head
     }
 
     /// Pushes xs[i] into memories[i]: where they share one design, one pass over the modes for all of
