@@ -144,8 +144,10 @@ impl GlMemory {
 /// The exponential sum's queries and push inline, the other kinds' out of line: the calls that must be
 /// fast then inline into their callers as a test of the kind and the SoeGl's own code, and its push
 /// saves no registers around its pass. Out of line, the queries were a call of their own that also
-/// tested for the other kinds (Zen 5: 1.2 times the C floor for a SoeGl step at K = 58, 1.07 with them
-/// inline).
+/// tested for the other kinds: a SoeGl step 11 instructions more (279 against 268), a loop step 12
+/// fewer (4,970 against 4,982: the law's six queries inline take more than the calls), on Zen 5 a
+/// SoeGl step called as a SoeGl 1.10 times the C floor at three of four stack depths where through the
+/// out-of-line queries it was 1.17 to 1.22.
 impl Memory for GlMemory {
     #[inline]
     fn lagged_sum(&self) -> f64 {

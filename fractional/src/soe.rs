@@ -373,34 +373,35 @@ enum Form {
 }
 
 impl Form {
+    /// Every form, the slowest first.
+    const ALL: &[Form] = &[
+        Form::Portable,
+        #[cfg(target_arch = "x86_64")]
+        Form::Avx,
+        #[cfg(target_arch = "x86_64")]
+        Form::Avx512,
+    ];
+
+    /// Whether this CPU has what the form needs.
+    fn runs_here(self) -> bool {
+        match self {
+            Form::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Form::Avx => std::arch::is_x86_feature_detected!("avx"),
+            #[cfg(target_arch = "x86_64")]
+            Form::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+        }
+    }
+
     /// The fastest form this CPU can take.
     fn fastest() -> Form {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Form::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx") {
-                return Form::Avx;
-            }
-        }
-        Form::Portable
+        Form::ALL.iter().rev().copied().find(|form| form.runs_here()).unwrap_or(Form::Portable)
     }
 
     /// The forms this CPU can take.
     #[cfg(test)]
     fn available() -> Vec<Form> {
-        let mut forms = vec![Form::Portable];
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx") {
-                forms.push(Form::Avx);
-            }
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                forms.push(Form::Avx512);
-            }
-        }
-        forms
+        Form::ALL.iter().copied().filter(|form| form.runs_here()).collect()
     }
 }
 
@@ -937,8 +938,9 @@ pub struct SoeGl {
     /// place, which sums the modes one push later as it loads them, before it moves them on: the sums
     /// then wait for no arithmetic of this push. Kept one push ahead, the pass summed the modes it had
     /// just computed from the sample leaving, and the chain of adds began only once that sample was
-    /// loaded (Zen 5: 1.13 to 1.30 times the C floor at K = 58, where the C floor's order of sum and
-    /// update gives 1.00 to 1.02, both in the speed bench's calls).
+    /// loaded (on Zen 5, C code of this order 1.05 to 1.17 times the C floor at K = 58 over 64 stack
+    /// depths, C code of the other 1.04 to 1.34 at single depths; this code in its AVX form 0.93 to 0.99
+    /// times the one-push-ahead code's over 64 depths).
     /// In place, at one address: a pass reads the modes that the last one stored, at addresses it knows
     /// without reading anything the push has just written (two buffers swapped, or a flag choosing
     /// between them, cost Zen 4 about an eighth more per SoeGl step at K = 58, waiting for those stores).
