@@ -15,7 +15,7 @@ pub use choice::{GlMemory, MemoryChoice, MemoryFactory};
 pub use full::FullGl;
 pub use operator::Operator;
 pub use short::ShortMemory;
-pub use soe::{SoeDesign, SoeGl, SoeMethod, WINDOW};
+pub use soe::{PassForm, SoeDesign, SoeGl, SoeMethod, WINDOW};
 
 /// Gamma(x) by the Lanczos approximation (g = 7, nine terms), accurate to about 1e-15 relative, with the
 /// reflection formula below 1/2: for closed-form fractional derivatives and bounds.

@@ -355,7 +355,7 @@ struct Lanes {
     chunks: usize,
     /// The form the passes over memories of these lanes take: found once, here.
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-    form: Form,
+    form: PassForm,
 }
 
 /// The forms of the pass over the memories (`push_pass`): the portable one, and where the CPU has them
@@ -364,7 +364,7 @@ struct Lanes {
 /// multiplies and adds lane by lane in the same order for each memory, with no fused multiply-add, so
 /// all give the same bits: the choice, made at run time, is only about speed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Form {
+pub enum PassForm {
     Portable,
     #[cfg(target_arch = "x86_64")]
     Avx,
@@ -372,36 +372,36 @@ enum Form {
     Avx512,
 }
 
-impl Form {
+impl PassForm {
     /// Every form, the slowest first.
-    const ALL: &[Form] = &[
-        Form::Portable,
+    pub const ALL: &[PassForm] = &[
+        PassForm::Portable,
         #[cfg(target_arch = "x86_64")]
-        Form::Avx,
+        PassForm::Avx,
         #[cfg(target_arch = "x86_64")]
-        Form::Avx512,
+        PassForm::Avx512,
     ];
 
     /// Whether this CPU has what the form needs.
-    fn runs_here(self) -> bool {
+    pub fn runs_here(self) -> bool {
         match self {
-            Form::Portable => true,
+            PassForm::Portable => true,
             #[cfg(target_arch = "x86_64")]
-            Form::Avx => std::arch::is_x86_feature_detected!("avx"),
+            PassForm::Avx => std::arch::is_x86_feature_detected!("avx"),
             #[cfg(target_arch = "x86_64")]
-            Form::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            PassForm::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
         }
     }
 
-    /// The fastest form this CPU can take.
-    fn fastest() -> Form {
-        Form::ALL.iter().rev().copied().find(|form| form.runs_here()).unwrap_or(Form::Portable)
+    /// The fastest form this CPU can take: the one every memory takes when it is made.
+    pub fn fastest() -> PassForm {
+        PassForm::ALL.iter().rev().copied().find(|form| form.runs_here()).unwrap_or(PassForm::Portable)
     }
 
     /// The forms this CPU can take.
     #[cfg(test)]
-    fn available() -> Vec<Form> {
-        Form::ALL.iter().copied().filter(|form| form.runs_here()).collect()
+    fn available() -> Vec<PassForm> {
+        PassForm::ALL.iter().copied().filter(|form| form.runs_here()).collect()
     }
 }
 
@@ -492,7 +492,15 @@ impl Lanes {
 
     fn new([lambda, weight, far]: [Chunks; 3], exact: [f64; WINDOW], shifted: [f64; WINDOW]) -> Lanes {
         let chunks = lambda.len().min(weight.len()).min(far.len()) / LANES;
-        Lanes { lambda, weight, far, exact: Aligned(exact), shifted: Aligned(shifted), chunks, form: Form::fastest() }
+        Lanes {
+            lambda,
+            weight,
+            far,
+            exact: Aligned(exact),
+            shifted: Aligned(shifted),
+            chunks,
+            form: PassForm::fastest(),
+        }
     }
 
     fn window_weights(&self, kind: WindowWeights) -> &[f64; WINDOW] {
@@ -558,7 +566,7 @@ impl<T: AsSoeGl + ?Sized> AsSoeGl for &mut T {
 }
 
 /// The pass over the windows and the modes of N memories of one design, every one a SoeGl (a memory
-/// that is not is left out), in the form the design's lanes chose when they were made (`Form`): a push
+/// that is not is left out), in the form the design's lanes chose when they were made (`PassForm`): a push
 /// then does not ask the CPU's features again. A memory's bits do not depend on the others in its pass.
 /// The sums go straight into each memory, and the portable form is not inlined: the call around the
 /// other forms is then a few instructions, which every push pays.
@@ -575,9 +583,9 @@ unsafe fn push_pass<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
         // SAFETY: the memory is live, by the caller; each form is chosen only where the CPU has it, and
         // the memories are as this function's caller says.
         match unsafe { &*first }.lanes.form {
-            Form::Avx512 => return unsafe { wide::push_pass_512(memories, xs) },
-            Form::Avx => return unsafe { wide::push_pass(memories, xs) },
-            Form::Portable => {}
+            PassForm::Avx512 => return unsafe { wide::push_pass_512(memories, xs) },
+            PassForm::Avx => return unsafe { wide::push_pass(memories, xs) },
+            PassForm::Portable => {}
         }
     }
     // SAFETY: as this function's caller says.
@@ -848,8 +856,25 @@ mod wide {
                 unsafe { chunk(c, columns, modes, next_leaving, &mut sum) };
             }
         }
-        for c in chunks / 4 * 4..chunks {
-            unsafe { chunk(c, columns, modes, next_leaving, &mut sum) };
+        // The last one to three chunks in straight lines, each count its own (a SoeGl step at K = 58,
+        // fifteen chunks: 257 instructions, against 268 in a loop and 264 as three chunks each under
+        // its own test).
+        let last = chunks / 4 * 4;
+        // SAFETY (of the chunks): as above, last + chunks % 4 = chunks.
+        unsafe {
+            match chunks % 4 {
+                3 => {
+                    chunk(last, columns, modes, next_leaving, &mut sum);
+                    chunk(last + 1, columns, modes, next_leaving, &mut sum);
+                    chunk(last + 2, columns, modes, next_leaving, &mut sum);
+                }
+                2 => {
+                    chunk(last, columns, modes, next_leaving, &mut sum);
+                    chunk(last + 1, columns, modes, next_leaving, &mut sum);
+                }
+                1 => chunk(last, columns, modes, next_leaving, &mut sum),
+                _ => {}
+            }
         }
         // SAFETY: as this function's caller says.
         unsafe { finish(memories, xs, heads, sum) }
@@ -997,6 +1022,22 @@ impl SoeGl {
         &self.design
     }
 
+    /// The form of the pass this memory's pushes take.
+    pub fn pass_form(&self) -> PassForm {
+        self.lanes.form
+    }
+
+    /// Makes this memory's pushes take `form`, not the fastest the CPU has: for benchmarks of the form a
+    /// CPU without the wider registers takes. The bits are the same in every form. A form this CPU
+    /// cannot run is refused. A pass over several memories takes the first one's form.
+    pub fn take_pass_form(&mut self, form: PassForm) -> Result<(), String> {
+        if !form.runs_here() {
+            return Err(format!("this CPU cannot run the {form:?} form of the exponential-sum pass"));
+        }
+        self.lanes.form = form;
+        Ok(())
+    }
+
     #[inline(always)]
     fn lags(&self) -> &[f64; WINDOW] {
         lags_of(&self.window, self.head)
@@ -1119,11 +1160,16 @@ pub(crate) fn push_together<M: AsSoeGl, const N: usize>(memories: &mut [M; N], x
 #[cfg(test)]
 mod tests {
     use super::{
-        Aligned, Chunks, Form, Lanes, SoeDesign, SoeGl, WINDOW, WindowWeights, nodes, push_pass, push_pass_portable,
-        push_together,
+        Aligned, Chunks, Lanes, PassForm, SoeDesign, SoeGl, WINDOW, WindowWeights, nodes, push_pass,
+        push_pass_portable, push_together,
     };
     use crate::{GlMemory, Memory, ShortMemory};
     use std::sync::Arc;
+
+    /// The bits of the numbers, to compare numbers exactly (NaN and the sign of zero included).
+    fn bits(x: &[f64]) -> Vec<u64> {
+        x.iter().map(|x| x.to_bits()).collect()
+    }
 
     fn random_numbers() -> impl FnMut() -> f64 {
         let mut seed = 0x2545_f491_4f6c_dd1du64;
@@ -1138,7 +1184,7 @@ mod tests {
 
     /// N memories of K modes with random windows and modes, of one design with random numbers, the
     /// pass over them together (AVX on a CPU that has it) against the portable pass over each alone.
-    fn compare_passes<const N: usize>(form: Form, k: usize, number: &mut impl FnMut() -> f64) {
+    fn compare_passes<const N: usize>(form: PassForm, k: usize, number: &mut impl FnMut() -> f64) {
         let window = |number: &mut dyn FnMut() -> f64| std::array::from_fn::<f64, WINDOW, _>(|_| number());
         let column = |number: &mut dyn FnMut() -> f64| (0..k).map(|_| number()).collect::<Vec<f64>>();
         let (exact, shifted) = (window(number), window(number));
@@ -1161,7 +1207,6 @@ mod tests {
         let mut alone = memories.clone();
         // SAFETY: N distinct memories, borrowed mutably for the pass.
         unsafe { push_pass::<N>(memories.each_mut().map(|m| m as *mut SoeGl), xs) };
-        let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for (i, ((together, alone), x)) in memories.iter().zip(&mut alone).zip(xs).enumerate() {
             // SAFETY: one memory, borrowed mutably for the pass.
             unsafe { push_pass_portable([alone as *mut SoeGl], [x]) };
@@ -1186,7 +1231,7 @@ mod tests {
     /// numbers of every magnitude and sign, subnormals included, for even and odd numbers of chunks.
     #[test]
     fn every_form_gives_the_portable_bits() {
-        let forms = Form::available();
+        let forms = PassForm::available();
         eprintln!("forms of this CPU: {forms:?}");
         let mut number = random_numbers();
         for form in forms {
@@ -1201,6 +1246,33 @@ mod tests {
                     compare_passes::<5>(form, k, &mut number);
                     compare_passes::<6>(form, k, &mut number);
                     compare_passes::<7>(form, k, &mut number);
+                }
+            }
+        }
+    }
+
+    /// A memory takes the forms this CPU runs and refuses the others with a message; in each form it
+    /// takes, its pushes take that form and give the numbers of a memory in the fastest form.
+    #[test]
+    fn a_memory_takes_only_the_forms_this_cpu_runs() {
+        let design = Arc::new(SoeDesign::new(0.5, 1e-9, 1000).expect("a design"));
+        let mut number = random_numbers();
+        let samples: Vec<f64> = (0..300).map(|_| number()).collect();
+        let mut fastest = SoeGl::new(Arc::clone(&design));
+        assert_eq!(fastest.pass_form(), PassForm::fastest());
+        samples.iter().for_each(|&x| fastest.push(x));
+        for &form in PassForm::ALL {
+            let mut memory = SoeGl::new(Arc::clone(&design));
+            match memory.take_pass_form(form) {
+                Ok(()) => {
+                    assert!(form.runs_here(), "{form:?} taken where the CPU cannot run it");
+                    assert_eq!(memory.pass_form(), form);
+                    samples.iter().for_each(|&x| memory.push(x));
+                    assert_eq!(bits(&memory.to_numbers()), bits(&fastest.to_numbers()), "{form:?}");
+                }
+                Err(message) => {
+                    assert!(!form.runs_here(), "{form:?} refused where the CPU runs it: {message}");
+                    assert!(message.contains(&format!("{form:?}")), "{message}");
                 }
             }
         }
