@@ -13,7 +13,7 @@
 //! effects. The windows of the things compared alternate, so a slower spell of the machine falls on both.
 
 use clap::Parser;
-use fractional::{Memory, MemoryChoice, MemoryFactory, SoeMethod};
+use fractional::{GlMemory, Memory, MemoryChoice, MemoryFactory, PassForm, SoeMethod};
 use packaging::hot_paths::{self, CallPattern, Spread, thread_cpu_seconds};
 use std::ffi::{c_char, c_int};
 use std::fmt::Write as _;
@@ -40,27 +40,36 @@ struct Arguments {
     repetitions: usize,
 }
 
+/// An operation timed in windows: `run(n)` makes n of its calls, in a loop of its own, so that what the
+/// loop carries from one call to the next (a count, a sum) stays in registers, as in a caller's loop.
+/// Timed one call per closure call, with that state in the frame that made the closure, a SoeGl step in
+/// its AVX form measured 1.17 to 1.19 times the C floor's, and 0.94 to 1.07 with the loop inside (Zen 5):
+/// the closure's loads and stores of its state, at fixed addresses, met the step's own.
+type Operation<'a> = Box<dyn FnMut(usize) + 'a>;
+
+/// An operation of `call` n times.
+fn each<'a>(mut call: impl FnMut() + 'a) -> Operation<'a> {
+    Box::new(move |n| {
+        for _ in 0..n {
+            call();
+        }
+    })
+}
+
 /// Times `operations` windows of `per_window` calls each, the operations taking turns window by window:
 /// ns per call of each.
-fn alternating(repetitions: usize, per_window: usize, operations: &mut [Box<dyn FnMut() + '_>]) -> Vec<Spread> {
+fn alternating(repetitions: usize, per_window: usize, operations: &mut [Operation]) -> Vec<Spread> {
     let mut samples = vec![Vec::new(); operations.len()];
     time_windows(repetitions, per_window, operations, &mut samples);
     samples.into_iter().map(Spread::of).collect()
 }
 
 /// `alternating`'s windows, their ns per call added to `samples`, one list per operation.
-fn time_windows(
-    repetitions: usize,
-    per_window: usize,
-    operations: &mut [Box<dyn FnMut() + '_>],
-    samples: &mut [Vec<f64>],
-) {
+fn time_windows(repetitions: usize, per_window: usize, operations: &mut [Operation], samples: &mut [Vec<f64>]) {
     for _ in 0..repetitions {
         for (operation, times) in operations.iter_mut().zip(samples.iter_mut()) {
             let started = thread_cpu_seconds();
-            for _ in 0..per_window {
-                operation();
-            }
+            operation(per_window);
             times.push((thread_cpu_seconds() - started) * 1e9 / per_window as f64);
         }
     }
@@ -77,11 +86,7 @@ const STACK_DEPTHS: usize = 64;
 /// 1.35 times the C floor, the floor's own step as much, each at its own depths. At one depth, a run
 /// measured the luck of its placement; over a page of depths, the same ones for both sides, it
 /// measures the steps.
-fn alternating_at_depths(
-    repetitions: usize,
-    per_window: usize,
-    operations: &mut [Box<dyn FnMut() + '_>],
-) -> Vec<Spread> {
+fn alternating_at_depths(repetitions: usize, per_window: usize, operations: &mut [Operation]) -> Vec<Spread> {
     let mut samples = vec![Vec::new(); operations.len()];
     for depth in 0..STACK_DEPTHS {
         at_depth(depth, &mut || time_windows(repetitions, per_window, operations, &mut samples));
@@ -103,8 +108,8 @@ fn at_depth(depth: usize, f: &mut dyn FnMut()) {
 }
 
 /// One operation per pattern: its communication step.
-fn calls<'a>(patterns: impl Iterator<Item = &'a mut CallPattern>) -> Vec<Box<dyn FnMut() + 'a>> {
-    patterns.map(|p| Box::new(move || p.call()) as Box<dyn FnMut() + 'a>).collect()
+fn calls<'a>(patterns: impl Iterator<Item = &'a mut CallPattern>) -> Vec<Operation<'a>> {
+    patterns.map(|p| each(move || p.call())).collect()
 }
 
 struct Row {
@@ -235,19 +240,19 @@ fn loop_steps(loops: &mut [cosim_master::Simulation], reps: usize) -> Result<(us
     let failed = std::cell::RefCell::new(None);
     let measured = {
         let failed = &failed;
-        let mut steppers: Vec<Box<dyn FnMut()>> = loops
+        let mut steppers: Vec<Operation> = loops
             .iter_mut()
             .map(|lp| {
                 let mut row = vec![0.0; lp.columns().len()];
-                Box::new(move || {
+                each(move || {
                     if let Err(e) = lp.advance(&mut row) {
                         *failed.borrow_mut() = Some(e);
                     }
-                }) as Box<dyn FnMut()>
+                })
             })
             .collect();
         for step in steppers.iter_mut() {
-            (0..10).for_each(|_| step());
+            step(10);
         }
         let per_window = (hot_paths::STOP / hot_paths::STEP) as usize / reps - 10;
         (per_window, alternating(reps, per_window, &mut steppers))
@@ -274,15 +279,15 @@ fn memories_in_the_loop(ssp: &Path, reps: usize, today: &str) -> Result<Row, Str
 const SOEGL_WINDOW: usize = 50_000;
 
 /// One SoeGl step as the controller calls it (the sum at the new sample, then the push) with the design
-/// `method` makes for order 0.5 at 1e-9 over 100,001 samples, in windows that alternate with the C
-/// floor's two-pass step. The floor has the design's K, or `floor_modes` (the other design's, for the
-/// same bound). Returns the design's K.
+/// `method` makes for order 0.5 at 1e-9 over 100,001 samples, in the pass's `form` (the fastest this CPU
+/// has where None), in windows that alternate with the C floor's two-pass step. The floor has the
+/// design's K, or `floor_modes` (the other design's, for the same bound). Returns the design's K.
 fn soegl_row(
     rows: &mut Vec<Row>,
     reps: usize,
     today: &str,
     floor: &Result<Floor, String>,
-    method: SoeMethod,
+    (method, form): (SoeMethod, Option<PassForm>),
     floor_modes: Option<usize>,
 ) -> Result<usize, String> {
     let factory =
@@ -290,37 +295,61 @@ fn soegl_row(
     let modes = factory.modes();
     let floor_modes = floor_modes.unwrap_or(modes);
     let mut memory = factory.empty(0);
-    let mut k = 0u64;
-    let mut sink = 0.0;
-    let mut step = || {
-        let x = 1e-3 * (k & 255) as f64;
-        sink += memory.scaled_sum(x, 3.0);
-        memory.push(x);
-        k += 1;
+    let GlMemory::Soe(soe) = &mut memory else {
+        return Err("the exponential-sum factory made another kind of memory".into());
+    };
+    if let Some(form) = form {
+        soe.take_pass_form(form)?;
+    }
+    let form = soe.pass_form();
+    let (mut k, mut sink) = (0u64, 0.0);
+    let mut steps = |n: usize| {
+        let (mut count, mut sum) = (k, 0.0);
+        for _ in 0..n {
+            let x = 1e-3 * (count & 255) as f64;
+            sum += memory.scaled_sum(x, 3.0);
+            memory.push(x);
+            count += 1;
+        }
+        (k, sink) = (count, sink + sum);
     };
     let timed = floor.as_ref().map_err(String::clone).map(|floor| {
         floor.set_modes(floor_modes);
         let (mut head, mut k, mut sink) = (0 as c_int, 0u64, 0.0);
-        let mut floor_step = || {
-            // SAFETY: head is the floor's window position, 0 to 15, as its main keeps it.
-            sink += unsafe { (floor.two_pass)(1e-3 * (k & 255) as f64, &mut head) };
-            k += 1;
+        let mut floor_steps = |n: usize| {
+            let (mut position, mut count, mut sum) = (head, k, 0.0);
+            for _ in 0..n {
+                // SAFETY: position is the floor's window position, 0 to 15, as its main keeps it.
+                sum += unsafe { (floor.two_pass)(1e-3 * (count & 255) as f64, &mut position) };
+                count += 1;
+            }
+            (head, k, sink) = (position, count, sink + sum);
         };
-        let spreads = alternating_at_depths(reps, SOEGL_WINDOW, &mut [Box::new(&mut step), Box::new(&mut floor_step)]);
+        let spreads =
+            alternating_at_depths(reps, SOEGL_WINDOW, &mut [Box::new(&mut steps), Box::new(&mut floor_steps)]);
         std::hint::black_box(sink);
         spreads
     });
-    let names =
-        [today.to_string(), format!("C floor at K = {floor_modes} (two-pass, gcc -O3 -mavx2 -ffp-contract=off)")];
+    let names = [
+        format!("{today}, {form:?} form"),
+        format!("C floor at K = {floor_modes} (two-pass, gcc -O3 -mavx2 -ffp-contract=off)"),
+    ];
     let (what, note) = match method {
         SoeMethod::Trapezoidal => (
-            format!("SoeGl step at K = {modes} (ns)"),
-            "ratio: SoeGl over the C floor at the same K (5e4 steps a window, as many windows as the other rows at each \
-             of 64 stack depths in turn, the floor's two-pass step in a library of this process, in turns with ours)"
-                .to_string(),
+            format!("SoeGl step at K = {modes}, {form:?} form (ns)"),
+            format!(
+                "ratio: SoeGl over the C floor at the same K (5e4 steps a window, each window one loop of steps, as \
+                 many windows as the other rows at each of 64 stack depths in turn, the floor's two-pass step in a \
+                 library of this process, in turns with ours){}",
+                if form == PassForm::fastest() {
+                    ", in the fastest form of this CPU's pass"
+                } else {
+                    ": the form a CPU without the wider registers takes, the bits the same"
+                }
+            ),
         ),
         SoeMethod::Balanced => (
-            format!("SoeGlBalanced step at K = {modes} (ns)"),
+            format!("SoeGlBalanced step at K = {modes}, {form:?} form (ns)"),
             format!(
                 "memory = 4: the balanced design for the same tolerance and horizon; ratio: over the C floor at the \
                  trapezoidal design's K = {floor_modes}, the cost of the same bound"
@@ -330,7 +359,7 @@ fn soegl_row(
     rows.push(match timed {
         Ok(spreads) => row(&what, SOEGL_WINDOW, &names, spreads, true, &note),
         Err(e) => {
-            let ours = alternating_at_depths(reps, SOEGL_WINDOW, &mut [Box::new(&mut step)]);
+            let ours = alternating_at_depths(reps, SOEGL_WINDOW, &mut [Box::new(&mut steps)]);
             row(&what, SOEGL_WINDOW, &names[..1], ours, true, &format!("C floor not measured: {e}"))
         }
     });
@@ -412,17 +441,17 @@ fn run(a: &Arguments) -> Result<(), String> {
     ));
     drop(controllers);
 
-    let mut fixed: Vec<Box<dyn FnMut()>> = ssps
+    let mut fixed: Vec<Operation> = ssps
         .iter()
         .map(|(_, ssp)| {
             let ssp = ssp.clone();
-            Box::new(move || {
+            each(move || {
                 let started = hot_paths::closed_loop(&ssp).and_then(|mut lp| {
                     let mut row = vec![0.0; lp.columns().len()];
                     lp.advance(&mut row)
                 });
                 std::hint::black_box(started.is_ok());
-            }) as Box<dyn FnMut()>
+            })
         })
         .collect();
     let spreads = alternating(reps.min(5), 1, &mut fixed);
@@ -437,8 +466,13 @@ fn run(a: &Arguments) -> Result<(), String> {
     ));
 
     let floor = Floor::build();
-    let trapezoidal_modes = soegl_row(&mut rows, reps, &today, &floor, SoeMethod::Trapezoidal, None)?;
-    soegl_row(&mut rows, reps, &today, &floor, SoeMethod::Balanced, Some(trapezoidal_modes))?;
+    let trapezoidal_modes = soegl_row(&mut rows, reps, &today, &floor, (SoeMethod::Trapezoidal, None), None)?;
+    // The narrower forms this CPU also runs, as CPUs without its wider registers take them: the AVX form
+    // where the fastest is AVX-512 (the portable form is what the compiler makes of plain Rust).
+    for &form in PassForm::ALL.iter().skip(1).filter(|&&f| f.runs_here() && f != PassForm::fastest()) {
+        soegl_row(&mut rows, reps, &today, &floor, (SoeMethod::Trapezoidal, Some(form)), None)?;
+    }
+    soegl_row(&mut rows, reps, &today, &floor, (SoeMethod::Balanced, None), Some(trapezoidal_modes))?;
 
     let plant_file = tempfile::Builder::new().suffix(".fmu").tempfile().map_err(|e| e.to_string())?;
     std::fs::write(plant_file.path(), cosim_master::ssp::Ssp::open(&a.ssp)?.entry("resources/GyroscopePlant.fmu")?)
