@@ -294,8 +294,12 @@ fn soegl_row(
         MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001, method })?;
     let modes = factory.modes();
     let floor_modes = floor_modes.unwrap_or(modes);
-    let mut memory = factory.empty(0);
-    let GlMemory::Soe(soe) = &mut memory else {
+    // On the heap, as the controller's memories are, in its instance. On the stack, which starts at a
+    // random place within its page in each process, the step in its AVX form measured between 0.97 and
+    // 1.13 times the floor from one process to the next, against 0.97 to 1.05 on the heap (scratch
+    // harness, Zen 5, ten processes each).
+    let mut memory = Box::new(factory.empty(0));
+    let GlMemory::Soe(soe) = &mut *memory else {
         return Err("the exponential-sum factory made another kind of memory".into());
     };
     if let Some(form) = form {
