@@ -374,7 +374,7 @@ pub enum PassForm {
 
 impl PassForm {
     /// Every form, the slowest first.
-    pub const ALL: &[PassForm] = &[
+    const ALL: &[PassForm] = &[
         PassForm::Portable,
         #[cfg(target_arch = "x86_64")]
         PassForm::Avx,
@@ -395,12 +395,11 @@ impl PassForm {
 
     /// The fastest form this CPU can take: the one every memory takes when it is made.
     pub fn fastest() -> PassForm {
-        PassForm::ALL.iter().rev().copied().find(|form| form.runs_here()).unwrap_or(PassForm::Portable)
+        PassForm::available().last().copied().unwrap_or(PassForm::Portable)
     }
 
-    /// The forms this CPU can take.
-    #[cfg(test)]
-    fn available() -> Vec<PassForm> {
+    /// The forms this CPU can take, the slowest first.
+    pub fn available() -> Vec<PassForm> {
         PassForm::ALL.iter().copied().filter(|form| form.runs_here()).collect()
     }
 }

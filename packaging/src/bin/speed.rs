@@ -43,8 +43,8 @@ struct Arguments {
 /// An operation timed in windows: `run(n)` makes n of its calls, in a loop of its own, so that what the
 /// loop carries from one call to the next (a count, a sum) stays in registers, as in a caller's loop.
 /// Timed one call per closure call, with that state in the frame that made the closure, a SoeGl step in
-/// its AVX form measured 1.17 to 1.19 times the C floor's, and 0.94 to 1.07 with the loop inside (Zen 5):
-/// the closure's loads and stores of its state, at fixed addresses, met the step's own.
+/// its AVX form measured 1.17 to 1.19 times the C floor's, and 0.94 to 1.07 with the loop inside (Zen 5,
+/// a scratch harness).
 type Operation<'a> = Box<dyn FnMut(usize) + 'a>;
 
 /// An operation of `call` n times.
@@ -294,10 +294,9 @@ fn soegl_row(
         MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001, method })?;
     let modes = factory.modes();
     let floor_modes = floor_modes.unwrap_or(modes);
-    // On the heap, as the controller's memories are, in its instance. On the stack, which starts at a
-    // random place within its page in each process, the step in its AVX form measured between 0.97 and
-    // 1.13 times the floor from one process to the next, against 0.97 to 1.05 on the heap (scratch
-    // harness, Zen 5, ten processes each).
+    // On the heap, as the controller's memories are, in its instance. Where the memory's parts fall
+    // moves the step in its AVX form by a tenth or more, on the stack (whose start moves within its
+    // page from process to process) and on the heap alike: see docs/LOOP.md.
     let mut memory = Box::new(factory.empty(0));
     let GlMemory::Soe(soe) = &mut *memory else {
         return Err("the exponential-sum factory made another kind of memory".into());
@@ -473,7 +472,7 @@ fn run(a: &Arguments) -> Result<(), String> {
     let trapezoidal_modes = soegl_row(&mut rows, reps, &today, &floor, (SoeMethod::Trapezoidal, None), None)?;
     // The narrower forms this CPU also runs, as CPUs without its wider registers take them: the AVX form
     // where the fastest is AVX-512 (the portable form is what the compiler makes of plain Rust).
-    for &form in PassForm::ALL.iter().skip(1).filter(|&&f| f.runs_here() && f != PassForm::fastest()) {
+    for form in PassForm::available().into_iter().filter(|&f| f != PassForm::Portable && f != PassForm::fastest()) {
         soegl_row(&mut rows, reps, &today, &floor, (SoeMethod::Trapezoidal, Some(form)), None)?;
     }
     soegl_row(&mut rows, reps, &today, &floor, (SoeMethod::Balanced, None), Some(trapezoidal_modes))?;
