@@ -259,7 +259,7 @@ impl Law {
         if factory.order != q || factory.choice != settings.memory {
             return Err("the memory factory was made for other settings".into());
         }
-        let memory = || [factory.empty(capacity), factory.empty(capacity)];
+        let memory = || Ok::<_, String>([factory.empty(capacity)?, factory.empty(capacity)?]);
         Ok(Law {
             settings,
             velocity_map,
@@ -267,9 +267,9 @@ impl Law {
             scale,
             sig_exponents: sig_exponents(&settings.gains),
             factory: factory.clone(),
-            position: memory(),
-            velocity: memory(),
-            acceleration: memory(),
+            position: memory()?,
+            velocity: memory()?,
+            acceleration: memory()?,
             reference_memo: Cell::new((f64::NAN, [0.0; 4])),
             start: None,
             previous: None,

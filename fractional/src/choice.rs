@@ -45,12 +45,12 @@ impl MemoryFactory {
         Ok(MemoryFactory { order, choice, design })
     }
 
-    pub fn empty(&self, capacity: usize) -> GlMemory {
-        match (&self.choice, &self.design) {
-            (MemoryChoice::SumOfExponentials { .. }, Some(design)) => GlMemory::Soe(SoeGl::new(design.clone())),
+    pub fn empty(&self, capacity: usize) -> Result<GlMemory, String> {
+        Ok(match (&self.choice, &self.design) {
+            (MemoryChoice::SumOfExponentials { .. }, Some(design)) => GlMemory::Soe(SoeGl::new(design.clone())?),
             (MemoryChoice::Short { length }, _) => GlMemory::Short(ShortMemory::new(self.order, *length)),
             _ => GlMemory::Full(FullGl::with_capacity(self.order, capacity)),
-        }
+        })
     }
 
     pub fn restore(&self, numbers: &[f64]) -> Result<GlMemory, String> {

@@ -26,7 +26,7 @@ impl Operator {
             m,
             previous: [0.0; 3],
             seen: 0,
-            kernel: factory.empty(capacity),
+            kernel: factory.empty(capacity)?,
             scale: (f64::NAN, f64::NAN),
         })
     }

@@ -442,9 +442,23 @@ struct Block([Chunk; 2]);
 /// Numbers padded with zeros to whole chunks, seen as one slice of them; held in whole blocks, whose
 /// last chunk, where their count is odd, is no part of the slice.
 #[derive(Clone, Debug, PartialEq)]
-struct Chunks {
-    blocks: Vec<Block>,
+struct Chunks<B = Vec<Block>> {
+    blocks: B,
     chunks: usize,
+}
+
+/// The blocks that hold the most modes a design may have.
+const MODE_BLOCKS: usize = MAX_MODES.div_ceil(2 * LANES);
+
+/// A memory's modes, held in its `State`, with room for the most modes a design may have.
+type ModeChunks = Chunks<[Block; MODE_BLOCKS]>;
+
+impl ModeChunks {
+    /// Room for `numbers` zeros, or None where they are more than a design may have.
+    fn room(numbers: usize) -> Option<ModeChunks> {
+        let chunks = numbers.div_ceil(LANES);
+        (chunks.div_ceil(2) <= MODE_BLOCKS).then(|| Chunks { blocks: [Block::default(); MODE_BLOCKS], chunks })
+    }
 }
 
 impl Chunks {
@@ -460,19 +474,23 @@ impl Chunks {
     }
 }
 
-impl std::ops::Deref for Chunks {
+impl<B: AsRef<[Block]>> std::ops::Deref for Chunks<B> {
     type Target = [f64];
     fn deref(&self) -> &[f64] {
+        let blocks = self.blocks.as_ref();
+        debug_assert!(self.chunks <= 2 * blocks.len());
         // SAFETY: a Block is two Chunks and a Chunk LANES numbers, with no padding (see the assertions
         // below), so the blocks hold 2 LANES numbers each in a row, and at least `chunks` LANES in all.
-        unsafe { std::slice::from_raw_parts(self.blocks.as_ptr().cast::<f64>(), self.chunks * LANES) }
+        unsafe { std::slice::from_raw_parts(blocks.as_ptr().cast::<f64>(), self.chunks * LANES) }
     }
 }
 
-impl std::ops::DerefMut for Chunks {
+impl<B: AsRef<[Block]> + AsMut<[Block]>> std::ops::DerefMut for Chunks<B> {
     fn deref_mut(&mut self) -> &mut [f64] {
+        let blocks = self.blocks.as_mut();
+        debug_assert!(self.chunks <= 2 * blocks.len());
         // SAFETY: as for deref, borrowed mutably.
-        unsafe { std::slice::from_raw_parts_mut(self.blocks.as_mut_ptr().cast::<f64>(), self.chunks * LANES) }
+        unsafe { std::slice::from_raw_parts_mut(blocks.as_mut_ptr().cast::<f64>(), self.chunks * LANES) }
     }
 }
 
@@ -576,7 +594,7 @@ impl<T: AsSoeGl + ?Sized> AsSoeGl for &mut T {
 /// memory just after they were stored.
 /// SAFETY: each pointer is to a live SoeGl, no two to the same, and nothing else reads or writes them
 /// until the pass returns.
-unsafe fn push_pass<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
+unsafe fn push_pass<const N: usize>(memories: [*mut State; N], xs: [f64; N]) {
     #[cfg(target_arch = "x86_64")]
     if let Some(&first) = memories.first() {
         // SAFETY: the memory is live, by the caller; each form is chosen only where the CPU has it, and
@@ -619,7 +637,7 @@ fn dot_lanes(a: &[f64], b: &[f64]) -> Lane {
 /// The AVX and AVX-512 forms of `push_pass_portable`, operation for operation.
 #[cfg(target_arch = "x86_64")]
 mod wide {
-    use super::{LANES, Lanes, Pair, SoeGl, Sums, WINDOW, lags_of};
+    use super::{LANES, Lanes, Pair, State, Sums, WINDOW, lags_of};
     use std::arch::x86_64::{
         __m128d, __m256d, __m512d, _mm_cvtsd_f64, _mm_hadd_pd, _mm_set_pd, _mm_storeu_pd, _mm256_add_pd,
         _mm256_castpd128_pd256, _mm256_castpd256_pd128, _mm256_extractf128_pd, _mm256_insertf128_pd, _mm256_loadu_pd,
@@ -713,7 +731,7 @@ mod wide {
     /// The AVX form.
     /// SAFETY: AVX, and the memories as for `super::push_pass`.
     #[target_feature(enable = "avx")]
-    pub(super) unsafe fn push_pass<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
+    pub(super) unsafe fn push_pass<const N: usize>(memories: [*mut State; N], xs: [f64; N]) {
         // Each memory holds two registers through the pass (its sum and the sample that moves its modes
         // on), beside the chunk's three coefficients: three memories fit AVX's sixteen registers; six
         // spilled some to the stack at every chunk (the controller's six memories: 995 instructions a
@@ -725,7 +743,7 @@ mod wide {
     /// chunks one after the other, as the other forms add them.
     /// SAFETY: AVX-512F, and the memories as for `super::push_pass`.
     #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn push_pass_512<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
+    pub(super) unsafe fn push_pass_512<const N: usize>(memories: [*mut State; N], xs: [f64; N]) {
         // Thirty-two registers: the controller's six memories in one group.
         in_groups!(group_512, 6, memories, xs, 1 2 3 4 5)
     }
@@ -737,7 +755,7 @@ mod wide {
     /// pass writes only the memories' windows, modes and sums, never the lanes.
     #[inline]
     #[target_feature(enable = "avx")]
-    unsafe fn start<'a, const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) -> Option<Group<'a, N>> {
+    unsafe fn start<'a, const N: usize>(memories: [*mut State; N], xs: [f64; N]) -> Option<Group<'a, N>> {
         let &first = memories.first()?;
         // Every shift before the lanes are borrowed: a shift borrows its whole memory.
         let mut heads = [0; N];
@@ -818,7 +836,7 @@ mod wide {
     /// SAFETY: as for `start`; the pointers into the modes and the first memory's lanes no longer used.
     #[inline]
     #[target_feature(enable = "avx")]
-    unsafe fn finish<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N], heads: [usize; N], sum: [__m256d; N]) {
+    unsafe fn finish<const N: usize>(memories: [*mut State; N], xs: [f64; N], heads: [usize; N], sum: [__m256d; N]) {
         for (((memory, sum), x), head) in memories.into_iter().zip(sum).zip(xs).zip(heads) {
             // SAFETY: as this function's caller says.
             let m = unsafe { &mut *memory };
@@ -841,7 +859,7 @@ mod wide {
     /// SAFETY: as for `push_pass`.
     #[inline]
     #[target_feature(enable = "avx")]
-    unsafe fn group<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
+    unsafe fn group<const N: usize>(memories: [*mut State; N], xs: [f64; N]) {
         // SAFETY: as this function's caller says.
         let Some(Group { columns, chunks, modes, next_leaving, heads }) = (unsafe { start(memories, xs) }) else {
             return;
@@ -883,7 +901,7 @@ mod wide {
     /// SAFETY: as for `push_pass_512`.
     #[inline]
     #[target_feature(enable = "avx512f")]
-    unsafe fn group_512<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
+    unsafe fn group_512<const N: usize>(memories: [*mut State; N], xs: [f64; N]) {
         // SAFETY: as this function's caller says.
         let Some(Group { columns, chunks, modes, next_leaving, heads }) = (unsafe { start(memories, xs) }) else {
             return;
@@ -920,12 +938,12 @@ mod wide {
 /// s the sample now at lag WINDOW - 1, which leaves the window into them at the next push. All by lane.
 /// SAFETY: the memories as for `push_pass`.
 #[inline(never)]
-unsafe fn push_pass_portable<const N: usize>(memories: [*mut SoeGl; N], xs: [f64; N]) {
+unsafe fn push_pass_portable<const N: usize>(memories: [*mut State; N], xs: [f64; N]) {
     for (memory, x) in memories.into_iter().zip(xs) {
         // SAFETY: by the caller, the memory is live and this pass's alone.
         let m = unsafe { &mut *memory };
         m.shift_in(x);
-        let SoeGl { lanes: l, window, head, modes, sums, last_query, .. } = m;
+        let State { lanes: l, window, head, modes, sums, last_query, .. } = m;
         let lags = lags_of(window, *head);
         let next_leaving = lags[WINDOW - 2];
         let mut acc = [0.0; LANES];
@@ -946,6 +964,21 @@ unsafe fn push_pass_portable<const N: usize>(memories: [*mut SoeGl; N], xs: [f64
 #[derive(Clone, Debug)]
 pub struct SoeGl {
     design: Arc<SoeDesign>,
+    state: Box<State>,
+}
+
+/// Everything of a memory that a push reads or writes, but the numbers of the design's columns, in one
+/// page of its own, laid out alike in every memory. A load whose address matches that of an earlier
+/// store still in flight in its low 12 bits waits for that store (4K aliasing). With the modes in an
+/// allocation of their own, where they fell modulo 4 KiB against the numbers a push stores just before
+/// it loads the modes (window, head, sums) was a matter of the heap: on Zen 5 the AVX form measured 1.00
+/// to 1.18 times the C floor at K = 58 by where a 64-byte pad put the memory against its modes (sixteen
+/// places), and 0.98 to 1.06 with both in this page, wherever the pads put it (fifty runs). A page of its
+/// own also keeps one memory's modes off the other memories' numbers in a pass over several. The
+/// columns are only loaded, never stored, and where the pads put them made no difference.
+#[derive(Clone, Debug)]
+#[repr(C, align(4096))]
+struct State {
     /// In the memory itself, not behind a shared pointer: the pass then finds its columns with one load
     /// fewer before its first (Zen 4: about 0.04 off the ratio to the C floor at K = 58).
     lanes: Lanes,
@@ -968,7 +1001,8 @@ pub struct SoeGl {
     /// In place, at one address: a pass reads the modes that the last one stored, at addresses it knows
     /// without reading anything the push has just written (two buffers swapped, or a flag choosing
     /// between them, cost Zen 4 about an eighth more per SoeGl step at K = 58, waiting for those stores).
-    modes: Chunks,
+    /// Held here, with room for MAX_MODES, so that they share the page of the numbers a push stores.
+    modes: ModeChunks,
     /// sum_k w_k z_k of the modes now, by pairs of lanes, the modes' part of `lagged_sum`: the
     /// `weighted_ahead` of the push before, the same numbers summed the same way.
     weighted: Pair,
@@ -978,16 +1012,20 @@ pub struct SoeGl {
     last_query: Cell<WindowWeights>,
 }
 
+// The state fits its page: the modes' room, the window and the rest.
+const _: () = assert!(std::mem::size_of::<State>() == 4096);
+
 /// Equal memories hold the same numbers; which sum of the window the last push made is left out, as
 /// the queries answer the same either way.
 impl PartialEq for SoeGl {
     fn eq(&self, other: &SoeGl) -> bool {
+        let (a, b) = (&self.state, &other.state);
         self.design == other.design
-            && self.lags() == other.lags()
-            && self.count == other.count
-            && self.modes == other.modes
-            && self.weighted == other.weighted
-            && self.sums.weighted_ahead == other.sums.weighted_ahead
+            && a.lags() == b.lags()
+            && a.count == b.count
+            && a.modes[..] == b.modes[..]
+            && a.weighted == b.weighted
+            && a.sums.weighted_ahead == b.sums.weighted_ahead
     }
 }
 
@@ -1000,12 +1038,15 @@ fn lags_of(window: &[f64; 2 * WINDOW], head: usize) -> &[f64; WINDOW] {
 }
 
 impl SoeGl {
-    pub fn new(design: Arc<SoeDesign>) -> Self {
+    /// An empty memory of the design; refused where the design has more modes than [`MAX_MODES`], which
+    /// no design this crate makes has.
+    pub fn new(design: Arc<SoeDesign>) -> Result<Self, String> {
         let lanes = Lanes::of(&design);
-        let modes = Chunks::zeros(lanes.lambda.len());
+        let modes = ModeChunks::room(lanes.lambda.len()).ok_or_else(|| {
+            format!("an exponential-sum memory holds at most {MAX_MODES} modes, not {}", design.modes.len())
+        })?;
         // All zeros: the modes one push later and every sum of an empty memory.
-        SoeGl {
-            design,
+        let state = Box::new(State {
             lanes,
             window: Aligned([0.0; 2 * WINDOW]),
             head: 0,
@@ -1014,7 +1055,8 @@ impl SoeGl {
             weighted: [0.0; 2],
             sums: Sums::default(),
             last_query: Cell::new(WindowWeights::default()),
-        }
+        });
+        Ok(SoeGl { design, state })
     }
 
     pub fn design(&self) -> &SoeDesign {
@@ -1023,7 +1065,7 @@ impl SoeGl {
 
     /// The form of the pass this memory's pushes take.
     pub fn pass_form(&self) -> PassForm {
-        self.lanes.form
+        self.state.lanes.form
     }
 
     /// Makes this memory's pushes take `form`, not the fastest the CPU has: for benchmarks of the form a
@@ -1033,10 +1075,60 @@ impl SoeGl {
         if !form.runs_here() {
             return Err(format!("this CPU cannot run the {form:?} form of the exponential-sum pass"));
         }
-        self.lanes.form = form;
+        self.state.lanes.form = form;
         Ok(())
     }
 
+    /// Pushes xs[i] into memories[i]: where they share one design, one pass over the modes for all of
+    /// them, each chunk of the design's numbers loaded once. Each memory gets the bits its own push
+    /// would give.
+    pub fn push_together<const N: usize>(mut memories: [&mut SoeGl; N], xs: [f64; N]) {
+        if !push_together(&mut memories, xs) {
+            for (memory, x) in memories.into_iter().zip(xs) {
+                memory.push(x);
+            }
+        }
+    }
+
+    /// Numbers that restore the memory: count, the window (lag 1 first), the modes two pushes later,
+    /// and the weighted sums of the modes now and one push later, each by its two pairs of lanes.
+    pub fn to_numbers(&self) -> Vec<f64> {
+        let s = &self.state;
+        let mut out = vec![s.count as f64];
+        out.extend_from_slice(s.lags());
+        out.extend_from_slice(&s.modes[..self.design.modes.len()]);
+        out.extend_from_slice(&s.weighted);
+        out.extend_from_slice(&s.sums.weighted_ahead);
+        out
+    }
+
+    pub fn from_numbers(design: Arc<SoeDesign>, numbers: &[f64]) -> Result<SoeGl, String> {
+        let mut memory = SoeGl::new(design)?;
+        let k = memory.design.modes.len();
+        if numbers.len() != 1 + WINDOW + k + 4 {
+            return Err(format!("{} numbers for an exponential-sum memory of {k} modes", numbers.len()));
+        }
+        let count = numbers[0];
+        if !(count >= 0.0 && count.fract() == 0.0) {
+            return Err(format!("sample count {count:e} is not a count"));
+        }
+        let s = &mut *memory.state;
+        s.count = count as usize;
+        let (lags, rest) = numbers[1..].split_at(WINDOW);
+        let (modes, sums) = rest.split_at(k);
+        s.window[..WINDOW].copy_from_slice(lags);
+        s.window[WINDOW..].copy_from_slice(lags);
+        s.modes[..k].copy_from_slice(modes);
+        s.weighted.copy_from_slice(&sums[..2]);
+        // The sum of the window the last pass made: the same numbers added in the same order.
+        let (l, lags) = (&s.lanes, lags_of(&s.window, s.head));
+        let kind = s.last_query.get();
+        s.sums = Sums { window: l.window_sum(lags, kind), window_weights: kind, weighted_ahead: [sums[2], sums[3]] };
+        Ok(memory)
+    }
+}
+
+impl State {
     #[inline(always)]
     fn lags(&self) -> &[f64; WINDOW] {
         lags_of(&self.window, self.head)
@@ -1055,53 +1147,6 @@ impl SoeGl {
         head
     }
 
-    /// Pushes xs[i] into memories[i]: where they share one design, one pass over the modes for all of
-    /// them, each chunk of the design's numbers loaded once. Each memory gets the bits its own push
-    /// would give.
-    pub fn push_together<const N: usize>(mut memories: [&mut SoeGl; N], xs: [f64; N]) {
-        if !push_together(&mut memories, xs) {
-            for (memory, x) in memories.into_iter().zip(xs) {
-                memory.push(x);
-            }
-        }
-    }
-
-    /// Numbers that restore the memory: count, the window (lag 1 first), the modes two pushes later,
-    /// and the weighted sums of the modes now and one push later, each by its two pairs of lanes.
-    pub fn to_numbers(&self) -> Vec<f64> {
-        let mut out = vec![self.count as f64];
-        out.extend_from_slice(self.lags());
-        out.extend_from_slice(&self.modes[..self.design.modes.len()]);
-        out.extend_from_slice(&self.weighted);
-        out.extend_from_slice(&self.sums.weighted_ahead);
-        out
-    }
-
-    pub fn from_numbers(design: Arc<SoeDesign>, numbers: &[f64]) -> Result<SoeGl, String> {
-        let mut memory = SoeGl::new(design);
-        let k = memory.design.modes.len();
-        if numbers.len() != 1 + WINDOW + k + 4 {
-            return Err(format!("{} numbers for an exponential-sum memory of {k} modes", numbers.len()));
-        }
-        let count = numbers[0];
-        if !(count >= 0.0 && count.fract() == 0.0) {
-            return Err(format!("sample count {count:e} is not a count"));
-        }
-        memory.count = count as usize;
-        let (lags, rest) = numbers[1..].split_at(WINDOW);
-        let (modes, sums) = rest.split_at(k);
-        memory.window[..WINDOW].copy_from_slice(lags);
-        memory.window[WINDOW..].copy_from_slice(lags);
-        memory.modes[..k].copy_from_slice(modes);
-        memory.weighted.copy_from_slice(&sums[..2]);
-        // The sum of the window the last pass made: the same numbers added in the same order.
-        let (l, lags) = (&memory.lanes, lags_of(&memory.window, memory.head));
-        let kind = memory.last_query.get();
-        memory.sums =
-            Sums { window: l.window_sum(lags, kind), window_weights: kind, weighted_ahead: [sums[2], sums[3]] };
-        Ok(memory)
-    }
-
     /// The window against the weights of `kind`: the last push's sum where it was of that kind, or else
     /// the same sum made here, and then made by the pushes (see `WindowWeights`).
     #[inline(always)]
@@ -1117,25 +1162,27 @@ impl SoeGl {
 impl Memory for SoeGl {
     #[inline]
     fn lagged_sum(&self) -> f64 {
-        self.window_sum(WindowWeights::Exact) + (self.weighted[0] + self.weighted[1])
+        let s = &self.state;
+        s.window_sum(WindowWeights::Exact) + (s.weighted[0] + s.weighted[1])
     }
 
     #[inline]
     fn lagged_sum_after(&self, newest: f64) -> f64 {
         // g_(j+1) against lag j for j < WINDOW, with a zero weight against lag WINDOW: one aligned dot.
-        let exact = self.lanes.exact[0] * newest + self.window_sum(WindowWeights::Shifted);
+        let s = &self.state;
+        let exact = s.lanes.exact[0] * newest + s.window_sum(WindowWeights::Shifted);
         // The sample at lag WINDOW leaves the window into the modes (zero while the window fills).
-        let [low, high] = self.sums.weighted_ahead;
+        let [low, high] = s.sums.weighted_ahead;
         exact + low + high
     }
 
     fn push(&mut self, x: f64) {
         // SAFETY: the one memory, borrowed mutably for the pass.
-        unsafe { push_pass([self as *mut SoeGl], [x]) }
+        unsafe { push_pass([&mut *self.state as *mut State], [x]) }
     }
 
     fn len(&self) -> usize {
-        self.count
+        self.state.count
     }
 }
 
@@ -1149,7 +1196,7 @@ pub(crate) fn push_together<M: AsSoeGl, const N: usize>(memories: &mut [M; N], x
         if *design.get_or_insert(Arc::as_ptr(&m.design)) != Arc::as_ptr(&m.design) {
             return false;
         }
-        *pointer = m as *mut SoeGl;
+        *pointer = &mut *m.state as *mut State;
     }
     // SAFETY: the pointers come from the N distinct memories borrowed mutably here, unused meanwhile.
     unsafe { push_pass(soe, xs) };
@@ -1159,8 +1206,8 @@ pub(crate) fn push_together<M: AsSoeGl, const N: usize>(memories: &mut [M; N], x
 #[cfg(test)]
 mod tests {
     use super::{
-        Aligned, Chunks, Lanes, PassForm, SoeDesign, SoeGl, WINDOW, WindowWeights, nodes, push_pass,
-        push_pass_portable, push_together,
+        Aligned, Chunks, Lanes, MAX_MODES, ModeChunks, PassForm, SoeDesign, SoeGl, State, WINDOW, WindowWeights, nodes,
+        push_pass, push_pass_portable, push_together,
     };
     use crate::{GlMemory, Memory, ShortMemory};
     use std::sync::Arc;
@@ -1192,35 +1239,41 @@ mod tests {
         lanes.form = form;
         let design = Arc::new(SoeDesign::new(0.5, 1e-3, 100).expect("a design"));
         let mut memories: [SoeGl; N] = std::array::from_fn(|_| {
-            let mut memory = SoeGl::new(Arc::clone(&design));
-            memory.lanes = lanes.clone();
-            memory.head = (number().to_bits() % WINDOW as u64) as usize;
+            let mut memory = SoeGl::new(Arc::clone(&design)).expect("a memory");
+            memory.state.lanes = lanes.clone();
+            memory.state.head = (number().to_bits() % WINDOW as u64) as usize;
             let lags = window(number);
-            memory.window = Aligned(std::array::from_fn(|i| lags[i % WINDOW]));
-            memory.modes = Chunks::of(&column(number));
-            memory.last_query.set(if number() > 0.0 { WindowWeights::Shifted } else { WindowWeights::Exact });
+            memory.state.window = Aligned(std::array::from_fn(|i| lags[i % WINDOW]));
+            let modes = column(number);
+            memory.state.modes = ModeChunks::room(k).expect("room for the modes");
+            memory.state.modes[..k].copy_from_slice(&modes);
+            memory.state.last_query.set(if number() > 0.0 { WindowWeights::Shifted } else { WindowWeights::Exact });
             memory
         });
-        memories[0].modes[0] = 1e-310;
+        memories[0].state.modes[0] = 1e-310;
         let xs: [f64; N] = std::array::from_fn(|_| number());
         let mut alone = memories.clone();
         // SAFETY: N distinct memories, borrowed mutably for the pass.
-        unsafe { push_pass::<N>(memories.each_mut().map(|m| m as *mut SoeGl), xs) };
+        unsafe { push_pass::<N>(memories.each_mut().map(|m| &mut *m.state as *mut State), xs) };
         for (i, ((together, alone), x)) in memories.iter().zip(&mut alone).zip(xs).enumerate() {
             // SAFETY: one memory, borrowed mutably for the pass.
-            unsafe { push_pass_portable([alone as *mut SoeGl], [x]) };
-            assert_eq!(together.lags()[0].to_bits(), x.to_bits(), "memory {i} of {N}: the sample shifted in");
-            assert_eq!((together.head, together.count), (alone.head, alone.count), "memory {i} of {N}");
+            unsafe { push_pass_portable([&mut *alone.state as *mut State], [x]) };
+            assert_eq!(together.state.lags()[0].to_bits(), x.to_bits(), "memory {i} of {N}: the sample shifted in");
+            assert_eq!(
+                (together.state.head, together.state.count),
+                (alone.state.head, alone.state.count),
+                "memory {i} of {N}"
+            );
             for (w, n) in [
-                (&together.window[..], &alone.window[..]),
-                (&together.weighted[..], &alone.weighted[..]),
-                (&[together.sums.window][..], &[alone.sums.window][..]),
-                (&[together.sums.window_weights as u8 as f64], &[alone.sums.window_weights as u8 as f64]),
-                (&together.sums.weighted_ahead, &alone.sums.weighted_ahead),
+                (&together.state.window[..], &alone.state.window[..]),
+                (&together.state.weighted[..], &alone.state.weighted[..]),
+                (&[together.state.sums.window][..], &[alone.state.sums.window][..]),
+                (&[together.state.sums.window_weights as u8 as f64], &[alone.state.sums.window_weights as u8 as f64]),
+                (&together.state.sums.weighted_ahead, &alone.state.sums.weighted_ahead),
             ] {
                 assert_eq!(bits(w), bits(n), "memory {i} of {N}, K = {k}");
             }
-            assert_eq!(bits(&together.modes), bits(&alone.modes), "memory {i} of {N}, K = {k}");
+            assert_eq!(bits(&together.state.modes), bits(&alone.state.modes), "memory {i} of {N}, K = {k}");
         }
     }
 
@@ -1257,11 +1310,11 @@ mod tests {
         let design = Arc::new(SoeDesign::new(0.5, 1e-9, 1000).expect("a design"));
         let mut number = random_numbers();
         let samples: Vec<f64> = (0..300).map(|_| number()).collect();
-        let mut fastest = SoeGl::new(Arc::clone(&design));
+        let mut fastest = SoeGl::new(Arc::clone(&design)).expect("a memory");
         assert_eq!(fastest.pass_form(), PassForm::fastest());
         samples.iter().for_each(|&x| fastest.push(x));
         for &form in PassForm::ALL {
-            let mut memory = SoeGl::new(Arc::clone(&design));
+            let mut memory = SoeGl::new(Arc::clone(&design)).expect("a memory");
             match memory.take_pass_form(form) {
                 Ok(()) => {
                     assert!(form.runs_here(), "{form:?} taken where the CPU cannot run it");
@@ -1277,6 +1330,21 @@ mod tests {
         }
     }
 
+    /// A design of more modes than a memory has room for, which only a design made by hand can have,
+    /// is refused with a message, not cut short; one of MAX_MODES modes is taken.
+    #[test]
+    fn a_memory_refuses_a_design_of_more_modes_than_it_holds() {
+        let design = SoeDesign::new(0.5, 1e-9, 1000).expect("a design");
+        let with =
+            |k: usize| SoeDesign { modes: design.modes.iter().copied().cycle().take(k).collect(), ..design.clone() };
+        let message = SoeGl::new(Arc::new(with(MAX_MODES + 1))).expect_err("too many modes");
+        assert!(message.contains(&format!("at most {MAX_MODES} modes, not {}", MAX_MODES + 1)), "{message}");
+        let mut full = SoeGl::new(Arc::new(with(MAX_MODES))).expect("room for MAX_MODES");
+        full.push(1.0);
+        full.push(2.0);
+        assert_eq!(full.to_numbers().len(), 1 + WINDOW + MAX_MODES + 4);
+    }
+
     /// A query answers the same bits whether the last push summed the window for it or the query sums
     /// it itself: at every sample, for each kind of query, a copy whose push is marked as having made
     /// the other sum (and whose sum is spoiled) answers with the memory's own bits, whichever kinds of
@@ -1285,7 +1353,7 @@ mod tests {
     fn the_window_sum_a_push_makes_is_the_one_a_query_makes() {
         let design = Arc::new(SoeDesign::new(0.5, 1e-9, 1000).expect("a design"));
         let mut number = random_numbers();
-        let mut memory = SoeGl::new(design);
+        let mut memory = SoeGl::new(design).expect("a memory");
         let query = |m: &SoeGl, kind| match kind {
             WindowWeights::Exact => m.lagged_sum().to_bits(),
             WindowWeights::Shifted => m.lagged_sum_after(0.375).to_bits(),
@@ -1302,10 +1370,10 @@ mod tests {
             for kind in [WindowWeights::Exact, WindowWeights::Shifted] {
                 // A copy whose push made the other sum, which it must then not take.
                 let mut other = memory.clone();
-                other.sums.window_weights =
+                other.state.sums.window_weights =
                     if kind == WindowWeights::Exact { WindowWeights::Shifted } else { WindowWeights::Exact };
-                other.sums.window = f64::NAN;
-                let made = memory.sums.window_weights;
+                other.state.sums.window = f64::NAN;
+                let made = memory.state.sums.window_weights;
                 // The memory asked through a copy too: a query may change which sum the next push makes.
                 assert_eq!(
                     query(&other, kind),
@@ -1314,7 +1382,7 @@ mod tests {
                 );
             }
             for kind in kinds {
-                (made_by_push, made_by_query) = if kind == memory.sums.window_weights {
+                (made_by_push, made_by_query) = if kind == memory.state.sums.window_weights {
                     (made_by_push + 1, made_by_query)
                 } else {
                     (made_by_push, made_by_query + 1)
@@ -1335,7 +1403,7 @@ mod tests {
         let shared = Arc::new(SoeDesign::new(0.5, 1e-6, 2_000).expect("a design"));
         let other = Arc::new(SoeDesign::new(0.5, 1e-5, 2_000).expect("a design"));
         for designs in [[&shared, &shared, &shared], [&shared, &other, &shared]] {
-            let mut together = designs.map(|d| SoeGl::new(Arc::clone(d)));
+            let mut together = designs.map(|d| SoeGl::new(Arc::clone(d)).expect("a memory"));
             let mut alone = together.clone();
             for step in 0..300 {
                 let xs = [1.0, 2.0, 3.0].map(|i| libm::sin(0.05 * i * step as f64) + i);
@@ -1361,15 +1429,16 @@ mod tests {
     fn the_pass_takes_memories_of_one_design_only() {
         let shared = Arc::new(SoeDesign::new(0.5, 1e-6, 2_000).expect("a design"));
         let other = Arc::new(SoeDesign::new(0.5, 1e-5, 2_000).expect("a design"));
-        let mut owned = [SoeGl::new(Arc::clone(&shared)), SoeGl::new(Arc::clone(&shared))];
+        let mut owned =
+            [SoeGl::new(Arc::clone(&shared)).expect("a memory"), SoeGl::new(Arc::clone(&shared)).expect("a memory")];
         assert!(push_together(&mut owned, [1.0, 2.0]));
         let [a, b] = &mut owned;
         assert!(push_together(&mut [a, b], [3.0, 4.0]));
         assert!(owned.iter().all(|m| m.len() == 2));
-        let mut mixed = [SoeGl::new(Arc::clone(&shared)), SoeGl::new(other)];
+        let mut mixed = [SoeGl::new(Arc::clone(&shared)).expect("a memory"), SoeGl::new(other).expect("a memory")];
         assert!(!push_together(&mut mixed, [1.0, 2.0]));
         assert!(mixed.iter().all(|m| m.is_empty()), "a refused pass pushes nothing");
-        let soe = || GlMemory::Soe(SoeGl::new(Arc::clone(&shared)));
+        let soe = || GlMemory::Soe(SoeGl::new(Arc::clone(&shared)).expect("a memory"));
         assert!(push_together(&mut [soe(), soe()], [1.0, 2.0]));
         let mut with_short = [soe(), GlMemory::Short(ShortMemory::new(0.5, 8))];
         assert!(!push_together(&mut with_short, [1.0, 2.0]));

@@ -66,7 +66,7 @@ fn a_preloaded_operator_continues_the_run() {
 fn every_memory_counts_its_samples() {
     let soe = MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 1000, method: SoeMethod::Trapezoidal };
     for choice in [MemoryChoice::Full, soe, MemoryChoice::Short { length: 5 }] {
-        let mut memory = MemoryFactory::new(0.5, choice).unwrap().empty(64);
+        let mut memory = MemoryFactory::new(0.5, choice).unwrap().empty(64).unwrap();
         for n in 0..40 {
             assert_eq!(memory.len(), n, "{choice:?}");
             memory.push(n as f64);
@@ -117,7 +117,7 @@ fn the_stated_weight_error_is_the_measured_one() {
             MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon, method }).unwrap();
         assert_eq!(soe.design.as_ref().unwrap().method, method);
         let full = MemoryFactory::new(0.5, MemoryChoice::Full).unwrap();
-        let (mut approximate, mut exact) = (soe.empty(horizon + 1), full.empty(horizon + 1));
+        let (mut approximate, mut exact) = (soe.empty(horizon + 1).unwrap(), full.empty(horizon + 1).unwrap());
         approximate.push(1.0);
         exact.push(1.0);
         let mut measured = 0.0;
@@ -190,7 +190,7 @@ fn a_restored_exponential_sum_must_have_a_count() {
         MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 1000, method: SoeMethod::Trapezoidal },
     )
     .unwrap();
-    let mut memory = factory.empty(0);
+    let mut memory = factory.empty(0).unwrap();
     for k in 0..20 {
         memory.push(k as f64);
     }

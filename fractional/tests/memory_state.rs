@@ -5,7 +5,7 @@ use fractional::{Memory, MemoryChoice, MemoryFactory, SoeMethod};
 
 fn continues_after_restore(choice: MemoryChoice) {
     let factory = MemoryFactory::new(0.5, choice).unwrap();
-    let mut original = factory.empty(64);
+    let mut original = factory.empty(64).unwrap();
     for k in 0..40 {
         original.push((k as f64 * 0.37).sin() + 0.1 * k as f64);
     }

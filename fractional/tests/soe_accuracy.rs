@@ -52,7 +52,7 @@ fn compare(alpha: f64, h: f64, n: usize, tolerance: f64, method: SoeMethod, sign
     let reference: Vec<f64> = full_convolution(&gl_weights(q, n), &input).iter().map(|v| v * scale).collect();
     let design = Arc::new(SoeDesign::with_method(q, tolerance, n, method).unwrap());
     assert_eq!(design.method, method);
-    let mut soe = SoeGl::new(design.clone());
+    let mut soe = SoeGl::new(design.clone()).unwrap();
     let (mut worst, mut largest, mut max_input) = (0.0f64, 0.0f64, 0.0f64);
     // The FFT reference carries rounding of about 1e-16 of the largest term, at every step.
     let input_scale = input.iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -177,7 +177,7 @@ fn designs_stay_small_and_grow_with_the_log_of_the_horizon() {
 fn lagged_sum_after_equals_pushing_for_every_memory() {
     let design = Arc::new(SoeDesign::new(0.5, 1e-9, 1000).unwrap());
     let mut memories: Vec<Box<dyn Memory>> =
-        vec![Box::new(FullGl::new(0.5)), Box::new(SoeGl::new(design)), Box::new(ShortMemory::new(0.5, 10))];
+        vec![Box::new(FullGl::new(0.5)), Box::new(SoeGl::new(design).unwrap()), Box::new(ShortMemory::new(0.5, 10))];
     for memory in &mut memories {
         for k in 0..200 {
             let x = (k as f64 * 0.37).sin();
@@ -192,7 +192,7 @@ fn lagged_sum_after_equals_pushing_for_every_memory() {
 #[test]
 fn saved_numbers_restore_the_same_memory() {
     let design = Arc::new(SoeDesign::new(0.5, 1e-9, 1000).unwrap());
-    let mut soe = SoeGl::new(design.clone());
+    let mut soe = SoeGl::new(design.clone()).unwrap();
     let mut short = ShortMemory::new(0.5, 7);
     for k in 0..50 {
         soe.push(k as f64);

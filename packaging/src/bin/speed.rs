@@ -294,10 +294,9 @@ fn soegl_row(
         MemoryFactory::new(0.5, MemoryChoice::SumOfExponentials { tolerance: 1e-9, horizon: 100_001, method })?;
     let modes = factory.modes();
     let floor_modes = floor_modes.unwrap_or(modes);
-    // On the heap, as the controller's memories are, in its instance. Where the memory's parts fall
-    // moves the step in its AVX form by a tenth or more, on the stack (whose start moves within its
-    // page from process to process) and on the heap alike: see docs/LOOP.md.
-    let mut memory = Box::new(factory.empty(0));
+    // On the heap, as the controller's memories are, in its instance (what a push stores and its modes
+    // are in a page of their own wherever the memory is: see fractional's State and docs/LOOP.md).
+    let mut memory = Box::new(factory.empty(0)?);
     let GlMemory::Soe(soe) = &mut *memory else {
         return Err("the exponential-sum factory made another kind of memory".into());
     };
