@@ -440,7 +440,9 @@ struct Chunk(Lane);
 struct Block([Chunk; 2]);
 
 /// Numbers padded with zeros to whole chunks, seen as one slice of them; held in whole blocks, whose
-/// last chunk, where their count is odd, is no part of the slice.
+/// last chunk, where their count is odd, is no part of the slice: a design's columns in a Vec of just
+/// those blocks, a memory's modes in room of a fixed size (`ModeChunks`), of which the blocks past the
+/// slice are no part either. `chunks` is set only where the blocks are made, never more than they hold.
 #[derive(Clone, Debug, PartialEq)]
 struct Chunks<B = Vec<Block>> {
     blocks: B,
