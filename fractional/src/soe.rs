@@ -589,13 +589,13 @@ impl<T: AsSoeGl + ?Sized> AsSoeGl for &mut T {
 /// then does not ask the CPU's features again. A memory's bits do not depend on the others in its pass.
 /// The sums go straight into each memory, and the portable form is not inlined: the call around the
 /// other forms is then a few instructions, which every push pays.
-/// The memories come as pointers, which a caller can gather from memories of any kind without moving
-/// them into a new array.
-/// Each memory's sample is shifted into its window by the pass itself (`SoeGl::shift_in`), not before
+/// The memories come as pointers to their states, which a caller can gather from memories of any kind
+/// without moving them into a new array.
+/// Each memory's sample is shifted into its window by the pass itself (`State::shift_in`), not before
 /// it: the new position of the window and the sample then stay in registers, not read back from the
 /// memory just after they were stored.
-/// SAFETY: each pointer is to a live SoeGl, no two to the same, and nothing else reads or writes them
-/// until the pass returns.
+/// SAFETY: each pointer is to the state of a live SoeGl, no two to the same, and nothing else reads or
+/// writes them until the pass returns.
 unsafe fn push_pass<const N: usize>(memories: [*mut State; N], xs: [f64; N]) {
     #[cfg(target_arch = "x86_64")]
     if let Some(&first) = memories.first() {
