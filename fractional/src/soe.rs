@@ -970,14 +970,16 @@ pub struct SoeGl {
 }
 
 /// Everything of a memory that a push reads or writes, but the numbers of the design's columns, in one
-/// page of its own, laid out alike in every memory. A load whose address matches that of an earlier
-/// store still in flight in its low 12 bits waits for that store (4K aliasing). With the modes in an
-/// allocation of their own, where they fell modulo 4 KiB against the numbers a push stores just before
-/// it loads the modes (window, head, sums) was a matter of the heap: on Zen 5 the AVX form measured 1.00
-/// to 1.18 times the C floor at K = 58 by where a 64-byte pad put the memory against its modes (sixteen
-/// places), and 0.98 to 1.06 with both in this page, wherever the pads put it (fifty runs). A page of its
-/// own also keeps one memory's modes off the other memories' numbers in a pass over several. The
-/// columns are only loaded, never stored, and where the pads put them made no difference.
+/// page of its own, laid out alike in every memory: no other number of a memory's that a push stores then
+/// matches its modes' addresses in the low 12 bits, on which a later load may wait for an earlier store
+/// still in flight (4K aliasing; what the slow placements had in common, though not counted, as no
+/// counter of it can be read here). With the modes in an allocation of their own, where they fell modulo
+/// 4 KiB against the numbers a push stores just before it loads them (window, head, sums) was a matter
+/// of the heap: on Zen 5 the AVX form measured 1.00 to 1.18 times the C floor at K = 58 by where a
+/// 64-byte pad put the memory against its modes (sixteen places), and 0.98 to 1.06 with both in this
+/// page, wherever the pads put it (fifty runs). A page of its own also keeps one memory's modes off the
+/// other memories' numbers in a pass over several. The columns are only loaded, never stored, and where
+/// the pads put them made no difference.
 #[derive(Clone, Debug)]
 #[repr(C, align(4096))]
 struct State {
