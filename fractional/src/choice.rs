@@ -45,6 +45,8 @@ impl MemoryFactory {
         Ok(MemoryFactory { order, choice, design })
     }
 
+    /// An empty memory of this factory's kind; refused only for a design set by hand with more modes than
+    /// a sum-of-exponentials memory holds (`SoeGl::new`).
     pub fn empty(&self, capacity: usize) -> Result<GlMemory, String> {
         Ok(match (&self.choice, &self.design) {
             (MemoryChoice::SumOfExponentials { .. }, Some(design)) => GlMemory::Soe(SoeGl::new(design.clone())?),
