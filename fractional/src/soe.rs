@@ -464,13 +464,9 @@ impl ModeChunks {
 }
 
 impl Chunks {
-    fn zeros(numbers: usize) -> Chunks {
-        let chunks = numbers.div_ceil(LANES);
-        Chunks { blocks: vec![Block::default(); chunks.div_ceil(2)], chunks }
-    }
-
     fn of(numbers: &[f64]) -> Chunks {
-        let mut chunks = Chunks::zeros(numbers.len());
+        let count = numbers.len().div_ceil(LANES);
+        let mut chunks = Chunks { blocks: vec![Block::default(); count.div_ceil(2)], chunks: count };
         chunks[..numbers.len()].copy_from_slice(numbers);
         chunks
     }
@@ -1130,6 +1126,12 @@ impl SoeGl {
         s.sums = Sums { window: l.window_sum(lags, kind), window_weights: kind, weighted_ahead: [sums[2], sums[3]] };
         Ok(memory)
     }
+
+    /// The memory's state, as the passes take it: borrowed mutably for as long as the pointer is used.
+    #[inline(always)]
+    fn state_pointer(&mut self) -> *mut State {
+        &mut *self.state
+    }
 }
 
 impl State {
@@ -1182,7 +1184,7 @@ impl Memory for SoeGl {
 
     fn push(&mut self, x: f64) {
         // SAFETY: the one memory, borrowed mutably for the pass.
-        unsafe { push_pass([&mut *self.state as *mut State], [x]) }
+        unsafe { push_pass([self.state_pointer()], [x]) }
     }
 
     fn len(&self) -> usize {
@@ -1200,7 +1202,7 @@ pub(crate) fn push_together<M: AsSoeGl, const N: usize>(memories: &mut [M; N], x
         if *design.get_or_insert(Arc::as_ptr(&m.design)) != Arc::as_ptr(&m.design) {
             return false;
         }
-        *pointer = &mut *m.state as *mut State;
+        *pointer = m.state_pointer();
     }
     // SAFETY: the pointers come from the N distinct memories borrowed mutably here, unused meanwhile.
     unsafe { push_pass(soe, xs) };
@@ -1210,7 +1212,7 @@ pub(crate) fn push_together<M: AsSoeGl, const N: usize>(memories: &mut [M; N], x
 #[cfg(test)]
 mod tests {
     use super::{
-        Aligned, Chunks, Lanes, MAX_MODES, ModeChunks, PassForm, SoeDesign, SoeGl, State, WINDOW, WindowWeights, nodes,
+        Aligned, Chunks, Lanes, MAX_MODES, ModeChunks, PassForm, SoeDesign, SoeGl, WINDOW, WindowWeights, nodes,
         push_pass, push_pass_portable, push_together,
     };
     use crate::{GlMemory, Memory, ShortMemory};
@@ -1258,10 +1260,10 @@ mod tests {
         let xs: [f64; N] = std::array::from_fn(|_| number());
         let mut alone = memories.clone();
         // SAFETY: N distinct memories, borrowed mutably for the pass.
-        unsafe { push_pass::<N>(memories.each_mut().map(|m| &mut *m.state as *mut State), xs) };
+        unsafe { push_pass::<N>(memories.each_mut().map(SoeGl::state_pointer), xs) };
         for (i, ((together, alone), x)) in memories.iter().zip(&mut alone).zip(xs).enumerate() {
             // SAFETY: one memory, borrowed mutably for the pass.
-            unsafe { push_pass_portable([&mut *alone.state as *mut State], [x]) };
+            unsafe { push_pass_portable([alone.state_pointer()], [x]) };
             assert_eq!(together.state.lags()[0].to_bits(), x.to_bits(), "memory {i} of {N}: the sample shifted in");
             assert_eq!(
                 (together.state.head, together.state.count),
